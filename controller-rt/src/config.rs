@@ -1,0 +1,215 @@
+//! Serde types of the `[controller]` section. Unknown fields are refused.
+
+use lti::Discretization;
+use plant_rt::TwoMassSpring;
+use serde::{Deserialize, Serialize};
+
+/// `[controller]`, selected by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ControllerConfig {
+    /// A SISO compensator `T(s)` from the measured output: `u = sign * T(s) * (y - r)`.
+    TransferFunction(TransferFunctionConfig),
+    /// `u = -(kp e + ki * integral(e) + kd * de/dt)`, `e = y - r`, derivative filtered.
+    Pid(PidConfig),
+    /// `u = -K (x - x_ref)` with `x` measured or estimated.
+    StateFeedback(StateFeedbackConfig),
+}
+
+/// Sign between the compensator and the command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeedbackSign {
+    /// `u = +T(s) (y - r)`: the transfer function already contains the feedback sign.
+    Plus,
+    /// `u = -T(s) (y - r)`: classic negative feedback.
+    Minus,
+}
+
+impl FeedbackSign {
+    /// +1 or -1.
+    pub fn factor(self) -> f64 {
+        match self {
+            Self::Plus => 1.0,
+            Self::Minus => -1.0,
+        }
+    }
+}
+
+/// `kind = "transfer_function"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransferFunctionConfig {
+    /// Paper equation or source, shown in reports.
+    #[serde(default)]
+    pub source: Option<String>,
+    /// `u = sign * T(s) * (y - r)`.
+    pub sign: FeedbackSign,
+    /// How the continuous `T(s)` is discretized at the controller period.
+    #[serde(default)]
+    pub discretization: Discretization,
+    /// Command limit applied by the controller itself, newtons.
+    #[serde(default)]
+    pub output_limit_n: Option<f64>,
+    /// `T(s)` in one of three forms.
+    pub transfer_function: TransferFunctionSpec,
+}
+
+/// `T(s)` as coefficients, as factors, or as zeros/poles/gain. Exactly one form is given.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct TransferFunctionSpec {
+    /// Numerator coefficients in descending powers of s.
+    pub numerator: Option<Vec<f64>>,
+    /// Denominator coefficients in descending powers of s.
+    pub denominator: Option<Vec<f64>>,
+    /// Gain multiplying the factor or zero/pole form.
+    pub gain: Option<f64>,
+    /// Numerator factors, each a polynomial in descending powers: `(s - 0.8)` is `[1, -0.8]`.
+    pub numerator_factors: Option<Vec<Vec<f64>>>,
+    /// Denominator factors: `(s^2 + 3.84 s + 10.24)` is `[1, 3.84, 10.24]`.
+    pub denominator_factors: Option<Vec<Vec<f64>>>,
+    /// Zeros as `[re, im]`; a complex zero brings its conjugate.
+    pub zeros: Option<Vec<[f64; 2]>>,
+    /// Poles as `[re, im]`; a complex pole brings its conjugate.
+    pub poles: Option<Vec<[f64; 2]>>,
+}
+
+/// `kind = "pid"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PidConfig {
+    /// Proportional gain, N/m.
+    pub kp: f64,
+    /// Integral gain, N/(m s).
+    pub ki: f64,
+    /// Derivative gain, N s/m.
+    pub kd: f64,
+    /// Time constant of the derivative filter `kd s / (tf s + 1)`, seconds (> 0 if kd != 0).
+    pub derivative_filter_s: f64,
+    /// Discretization of the PID transfer function.
+    #[serde(default)]
+    pub discretization: Discretization,
+    /// Command limit, newtons.
+    #[serde(default)]
+    pub output_limit_n: Option<f64>,
+}
+
+/// A state of the benchmark plant, for naming gain orderings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantState {
+    /// Position of m1.
+    X1,
+    /// Position of m2.
+    X2,
+    /// Velocity of m1.
+    X1Dot,
+    /// Velocity of m2.
+    X2Dot,
+}
+
+impl PlantState {
+    /// Index in `[x1, x2, x1_dot, x2_dot]`.
+    pub fn index(self) -> usize {
+        match self {
+            Self::X1 => 0,
+            Self::X2 => 1,
+            Self::X1Dot => 2,
+            Self::X2Dot => 3,
+        }
+    }
+}
+
+/// The default ordering `[x1, x2, x1_dot, x2_dot]`.
+pub const STATE_ORDER: [PlantState; 4] = [PlantState::X1, PlantState::X2, PlantState::X1Dot, PlantState::X2Dot];
+
+/// `kind = "state_feedback"`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateFeedbackConfig {
+    /// The gain `K`.
+    pub gain: GainConfig,
+    /// Where the state comes from.
+    pub estimator: EstimatorConfig,
+    /// The model the designs and the estimator use (the nominal plant by default).
+    #[serde(default = "nominal_model")]
+    pub model: TwoMassSpring,
+    /// Command limit, newtons; an estimator sees the limited command.
+    #[serde(default)]
+    pub output_limit_n: Option<f64>,
+}
+
+fn nominal_model() -> TwoMassSpring {
+    TwoMassSpring::NOMINAL
+}
+
+/// `[controller.gain]`: a printed gain or LQR weights (exactly one).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct GainConfig {
+    /// A gain as printed, in the order `printed_state_order`.
+    pub printed: Option<[f64; 4]>,
+    /// Which state each printed element multiplies (default `[x1, x2, x1_dot, x2_dot]`).
+    pub printed_state_order: Option<[PlantState; 4]>,
+    /// LQR weights for a computed gain.
+    pub lqr: Option<LqrWeights>,
+}
+
+/// Whether a Riccati design is continuous or discrete.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DesignDomain {
+    /// Continuous-time Riccati (Matlab `lqr`, `lqe`).
+    #[default]
+    Continuous,
+    /// Discrete-time Riccati at the controller period (Matlab `dlqr`).
+    Discrete,
+}
+
+/// `[controller.gain.lqr]`: `J = integral(x'Qx + u'Ru)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LqrWeights {
+    /// State weight Q (4x4, rows), order `[x1, x2, x1_dot, x2_dot]`.
+    pub q: [[f64; 4]; 4],
+    /// Control weight R.
+    pub r: f64,
+    /// Continuous or discrete design.
+    #[serde(default)]
+    pub domain: DesignDomain,
+}
+
+/// `[controller.estimator]`, selected by `kind`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum EstimatorConfig {
+    /// Use the measured (noisy) states directly: full-state feedback.
+    MeasuredState,
+    /// A Kalman filter on the model from the measured output.
+    Kalman(KalmanConfig),
+}
+
+/// `kind = "kalman"`: `xhat' = A xhat + B u + L (y - C xhat)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KalmanConfig {
+    /// A gain `L` as printed (order `[x1, x2, x1_dot, x2_dot]`).
+    pub printed_gain: Option<[f64; 4]>,
+    /// Noise intensities for a computed gain.
+    pub design: Option<KalmanDesign>,
+    /// Discretization of the continuous filter.
+    #[serde(default)]
+    pub discretization: Discretization,
+}
+
+/// Noise description for the Kalman design: process noise `[u_noise, w_noise]` entering
+/// through the control and the disturbance channels, and measurement noise on `y`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KalmanDesign {
+    /// Process noise intensity Q (2x2) of `[noise on the control channel, noise on w]`.
+    pub process_noise_q: [[f64; 2]; 2],
+    /// Measurement noise intensity V of `y`.
+    pub measurement_noise_v: f64,
+}

@@ -1,0 +1,216 @@
+//! The run configuration: one TOML file per experiment, unknown fields refused.
+
+use controller_rt::ControllerConfig;
+use plant_rt::{NoiseConfig, PlantConfig, Scenario};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// A whole run: what is simulated, how fast, how long, and how it is judged.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// `[run]`: rates, duration, seed.
+    pub run: RunSection,
+    /// `[plant]`: masses, spring, actuator.
+    pub plant: PlantConfig,
+    /// `[scenario]`: impulse on m2 or reference step.
+    pub scenario: Scenario,
+    /// `[noise]`: measurement noise.
+    #[serde(default)]
+    pub noise: NoiseConfig,
+    /// `[metrics]`: bands and horizons of the paper's metrics.
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+    /// `[controller]`: the controller under test.
+    pub controller: ControllerConfig,
+}
+
+/// `[run]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// Human-readable name, used in reports.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Simulated duration, seconds.
+    pub duration_s: f64,
+    /// Plant integration step, seconds (default 1 ms).
+    #[serde(default = "default_step")]
+    pub plant_step_s: f64,
+    /// Controller period, seconds; a whole multiple of the plant step (default 1 ms).
+    #[serde(default = "default_step")]
+    pub controller_period_s: f64,
+    /// Seed of the measurement noise.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn default_step() -> f64 {
+    0.001
+}
+
+/// `[metrics]`: defaults are the paper's section V.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsConfig {
+    /// `|y - r| <= y_band_m` is settled (paper: 0.1).
+    #[serde(default = "d_y_band")]
+    pub y_band_m: f64,
+    /// `|L| <= spring_band_m` is settled (paper: 0.05).
+    #[serde(default = "d_l_band")]
+    pub spring_band_m: f64,
+    /// Settling later than this is reported as "> horizon" (paper: 40 s).
+    #[serde(default = "d_horizon")]
+    pub horizon_s: f64,
+    /// Window of the effort integrals (paper: 15 s).
+    #[serde(default = "d_effort")]
+    pub effort_window_s: f64,
+    /// A loop whose state exceeds this magnitude is diverging (unstable).
+    #[serde(default = "d_divergence")]
+    pub divergence_limit: f64,
+}
+
+fn d_y_band() -> f64 {
+    0.1
+}
+fn d_l_band() -> f64 {
+    0.05
+}
+fn d_horizon() -> f64 {
+    40.0
+}
+fn d_effort() -> f64 {
+    15.0
+}
+fn d_divergence() -> f64 {
+    1e3
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        Self {
+            y_band_m: d_y_band(),
+            spring_band_m: d_l_band(),
+            horizon_s: d_horizon(),
+            effort_window_s: d_effort(),
+            divergence_limit: d_divergence(),
+        }
+    }
+}
+
+/// A config that cannot be used: one line naming the file, the field and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {field}: {message}")]
+pub struct ConfigError {
+    /// The file.
+    pub file: String,
+    /// The field (dotted path), or `line N` for a syntax error.
+    pub field: String,
+    /// What was expected.
+    pub message: String,
+}
+
+impl RunConfig {
+    /// Reads, parses and validates a config file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: file.clone(),
+            field: "(file)".into(),
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::parse(&text, &file)
+    }
+
+    /// Parses and validates config text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let line_of =
+            |span: Option<std::ops::Range<usize>>| span.map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+        let de = toml::Deserializer::parse(text).map_err(|e| ConfigError {
+            file: file.into(),
+            field: line_of(e.span()).map_or("(syntax)".into(), |l| format!("line {l}")),
+            message: one_line(e.message()),
+        })?;
+        let config: RunConfig = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            let field = if path == "." || path.is_empty() {
+                "(top level)".to_string()
+            } else {
+                path
+            };
+            let at = line_of(inner.span())
+                .map(|l| format!(" (line {l})"))
+                .unwrap_or_default();
+            ConfigError {
+                file: file.into(),
+                field: format!("{field}{at}"),
+                message: one_line(inner.message()),
+            }
+        })?;
+        config.validate().map_err(|(field, message)| ConfigError {
+            file: file.into(),
+            field,
+            message,
+        })?;
+        Ok(config)
+    }
+
+    /// Checks the values serde cannot: ranges, multiples, and that every part builds.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((field.to_string(), format!("expected a finite number > 0, got {v}")))
+            }
+        };
+        positive("run.duration_s", self.run.duration_s)?;
+        positive("run.plant_step_s", self.run.plant_step_s)?;
+        positive("run.controller_period_s", self.run.controller_period_s)?;
+        self.steps_per_control()
+            .map_err(|m| ("run.controller_period_s".to_string(), m))?;
+        positive("metrics.y_band_m", self.metrics.y_band_m)?;
+        positive("metrics.spring_band_m", self.metrics.spring_band_m)?;
+        positive("metrics.horizon_s", self.metrics.horizon_s)?;
+        positive("metrics.effort_window_s", self.metrics.effort_window_s)?;
+        positive("metrics.divergence_limit", self.metrics.divergence_limit)?;
+        match self.scenario {
+            Scenario::ImpulseOnM2 { impulse_n_s } if !impulse_n_s.is_finite() => {
+                return Err(("scenario.impulse_n_s".into(), "expected a finite number".into()));
+            }
+            Scenario::ReferenceStep { reference_m } if !reference_m.is_finite() => {
+                return Err(("scenario.reference_m".into(), "expected a finite number".into()));
+            }
+            _ => {}
+        }
+        crate::closed_loop::ClosedLoop::new(self)
+            .map(|_| ())
+            .map_err(|e| (e.field, e.message))
+    }
+
+    /// Plant steps per controller period (the period must be a whole multiple of the step).
+    pub fn steps_per_control(&self) -> Result<u64, String> {
+        let ratio = self.run.controller_period_s / self.run.plant_step_s;
+        let n = ratio.round();
+        if n < 1.0 || (ratio - n).abs() > 1e-9 * ratio {
+            return Err(format!(
+                "expected a whole multiple of run.plant_step_s = {} s, got {} s",
+                self.run.plant_step_s, self.run.controller_period_s
+            ));
+        }
+        Ok(n as u64)
+    }
+
+    /// A display name: `[run].name` or the scenario and controller kind.
+    pub fn display_name(&self) -> String {
+        self.run
+            .name
+            .clone()
+            .unwrap_or_else(|| self.scenario.paper_name().to_string())
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}

@@ -1,0 +1,175 @@
+//! `testbench`: one CLI for the ACC benchmark testbench.
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use std::io::Write;
+use std::path::PathBuf;
+use testbench::closed_loop::ClosedLoop;
+use testbench::config::RunConfig;
+
+/// Hardware-in-the-loop testbench for the 1992 ACC robust control benchmark.
+///
+/// Every command takes a run config (TOML, see configs/). Start with:
+///
+///   testbench simulate configs/scenario1_comp1.toml --out runs/comp1
+///
+///   testbench stability configs/scenario1_comp1.toml
+#[derive(Parser)]
+#[command(name = "testbench", version, about, long_about, verbatim_doc_comment)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the closed loop in-process, lockstep, as fast as the machine allows.
+    ///
+    /// Prints the paper's metrics. With --out, writes DIR/summary.json (metrics, config,
+    /// counts) and DIR/timeseries.csv (one row per controller sample, SI units). The same
+    /// config and seed give the same files, bit for bit.
+    Simulate {
+        /// Run config (TOML).
+        config: PathBuf,
+        /// Output folder for summary.json and timeseries.csv.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override the noise seed of the config.
+        #[arg(long)]
+        seed: Option<u64>,
+    },
+    /// Closed-loop poles and the stable ranges of k, m1 and m2 of a linear controller.
+    ///
+    /// The sampled loop is analysed as it is simulated (plant discretized exactly at the
+    /// controller period, actuator lag included, saturation left out). Edges are bisected
+    /// to 3 significant digits; k is scanned over [0.01, 1000], masses over [0.01, 100].
+    Stability {
+        /// Run config (TOML).
+        config: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Simulate { config, out, seed } => simulate(config, out, seed),
+        Command::Stability { config, json } => stability(config, json),
+    }
+}
+
+fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>) -> anyhow::Result<()> {
+    let mut config = RunConfig::load(&path)?;
+    if let Some(s) = seed {
+        config.run.seed = s;
+    }
+    let lp = ClosedLoop::new(&config).map_err(|e| anyhow::anyhow!("{}: {}: {}", path.display(), e.field, e.message))?;
+    let started = std::time::Instant::now();
+    let mut writer = match &out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            let f = std::fs::File::create(dir.join("timeseries.csv")).context("creating timeseries.csv")?;
+            let mut w = std::io::BufWriter::new(f);
+            writeln!(w, "{}", testbench::timeseries::CSV_HEADER)?;
+            Some(w)
+        }
+        None => None,
+    };
+    let mut write_error = None;
+    let outcome = lp.run(|s| {
+        if let Some(w) = writer.as_mut()
+            && write_error.is_none()
+            && let Err(e) = testbench::timeseries::write_row(w, s)
+        {
+            write_error = Some(e);
+        }
+    });
+    if let Some(e) = write_error {
+        return Err(e).context("writing timeseries.csv");
+    }
+    let elapsed = started.elapsed();
+    let m = &outcome.metrics;
+    println!("{} ({})", config.display_name(), path.display());
+    println!(
+        "  t_y = {} s   t_L = {} s   y_max = {:.3} m   effort |u| = {:.3} N s   effort u = {:.3} N s{}",
+        m.t_y,
+        m.t_l,
+        m.y_max_m,
+        m.effort_abs_n_s,
+        m.effort_signed_n_s,
+        m.overshoot_percent
+            .map(|o| format!("   overshoot = {o:.1} %"))
+            .unwrap_or_default()
+    );
+    println!(
+        "  {} controller steps, {} plant steps in {:.1} ms{}",
+        outcome.controller_steps,
+        outcome.plant_steps,
+        elapsed.as_secs_f64() * 1e3,
+        if outcome.non_finite_commands > 0 {
+            format!(", {} non-finite commands held", outcome.non_finite_commands)
+        } else {
+            String::new()
+        }
+    );
+    if let Some(dir) = out {
+        if let Some(mut w) = writer {
+            w.flush().context("writing timeseries.csv")?;
+        }
+        let summary = serde_json::json!({
+            "config_file": path.display().to_string(),
+            "config": config,
+            "outcome": outcome,
+        });
+        std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")
+            .context("writing summary.json")?;
+        println!("  wrote {}/summary.json and timeseries.csv", dir.display());
+    }
+    Ok(())
+}
+
+fn stability(path: PathBuf, json: bool) -> anyhow::Result<()> {
+    let config = RunConfig::load(&path)?;
+    let report = testbench::stability::analyse(&config).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!("{} ({})", config.display_name(), path.display());
+    println!(
+        "  configured plant: {} (spectral radius {:.6})",
+        if report.stable { "stable" } else { "UNSTABLE" },
+        report.spectral_radius
+    );
+    println!("  closed-loop poles (continuous equivalent, 1/s):");
+    for p in &report.poles {
+        println!("    {:>10.4} {:+.4}j", p[0], p[1]);
+    }
+    for r in &report.ranges {
+        let list: Vec<String> = r.intervals.iter().map(|i| i.to_string()).collect();
+        println!(
+            "  stable {:<2} in {} (scanned [{}, {}])",
+            r.parameter.name(),
+            if list.is_empty() {
+                "nowhere".to_string()
+            } else {
+                list.join(" and ")
+            },
+            r.scan[0],
+            r.scan[1]
+        );
+    }
+    Ok(())
+}

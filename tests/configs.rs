@@ -1,0 +1,112 @@
+//! Every config in configs/ loads, validates and runs; bad configs are refused with one line
+//! naming the file, the field and what was expected.
+
+use std::path::{Path, PathBuf};
+use testbench::closed_loop::ClosedLoop;
+use testbench::config::RunConfig;
+
+fn run_configs() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("configs/ exists")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn every_config_loads_and_runs() {
+    let files = run_configs();
+    assert!(
+        files.len() >= 16,
+        "expected one config per paper experiment, found {}",
+        files.len()
+    );
+    for f in files {
+        let mut cfg = RunConfig::load(&f).unwrap_or_else(|e| panic!("{e}"));
+        cfg.run.duration_s = 2.0;
+        let outcome = ClosedLoop::new(&cfg).expect("builds").run(|_| {});
+        assert!(outcome.controller_steps > 0, "{}", f.display());
+    }
+}
+
+fn error_of(text: &str) -> String {
+    match RunConfig::parse(text, "bad.toml") {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+const GOOD: &str = r#"
+[run]
+duration_s = 10.0
+[plant]
+m1_kg = 1.0
+m2_kg = 1.0
+k_n_per_m = 1.0
+[scenario]
+kind = "impulse_on_m2"
+[controller]
+kind = "transfer_function"
+sign = "plus"
+[controller.transfer_function]
+numerator = [5.3697, -1.3702, -0.17375]
+denominator = [1.0, 3.6767, 4.8840]
+"#;
+
+#[test]
+fn the_reference_config_is_good() {
+    RunConfig::parse(GOOD, "good.toml").expect("valid");
+}
+
+#[test]
+fn bad_configs_get_one_line_naming_file_and_field() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("m1_kg = 1.0", "m1_kg = -1.0", "plant.m1_kg"),
+        ("m1_kg = 1.0", "m1_kg = \"heavy\"", "plant.m1_kg"),
+        ("duration_s = 10.0", "duration_s = 10.0\nperiod = 3", "run"),
+        (
+            "duration_s = 10.0",
+            "duration_s = 10.0\nplant_step_s = 0.0",
+            "run.plant_step_s",
+        ),
+        (
+            "duration_s = 10.0",
+            "duration_s = 10.0\ncontroller_period_s = 0.0015",
+            "run.controller_period_s",
+        ),
+        ("kind = \"impulse_on_m2\"", "kind = \"earthquake\"", "scenario"),
+        ("sign = \"plus\"", "sign = \"sideways\"", "controller"),
+        (
+            "denominator = [1.0, 3.6767, 4.8840]",
+            "denominator = [0.0]",
+            "controller.transfer_function",
+        ),
+        (
+            "denominator = [1.0, 3.6767, 4.8840]",
+            "denominator = [1.0]",
+            "controller.transfer_function",
+        ),
+        (
+            "k_n_per_m = 1.0",
+            "k_n_per_m = 1.0\n[plant.actuator]\nsaturation_n = 0.0",
+            "plant.actuator.saturation_n",
+        ),
+        ("[run]", "[run\n", "line"),
+    ];
+    for (from, to, field) in cases {
+        let text = GOOD.replacen(from, to, 1);
+        let msg = error_of(&text);
+        assert!(!msg.contains('\n'), "not one line: {msg}");
+        assert!(msg.starts_with("bad.toml: "), "no file: {msg}");
+        assert!(msg.contains(field), "field {field} not named: {msg}");
+    }
+}
+
+#[test]
+fn a_missing_file_is_named() {
+    let e = RunConfig::load(Path::new("/nonexistent/x.toml")).expect_err("missing");
+    assert!(e.to_string().contains("/nonexistent/x.toml"));
+}
