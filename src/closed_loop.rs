@@ -1,16 +1,13 @@
-//! The in-process closed loop, stepped in lockstep.
+//! The in-process closed loop, stepped in lockstep: a [`SimulatedRig`] and a controller.
 //!
-//! The step protocol is the one the real-time processes follow (docs/architecture.md):
-//! at controller sample `n` (time `t_n = n T`) the plant publishes a sensor reading of its
-//! state at `t_n`; the controller answers with a command; the plant holds that command over
-//! `[t_n, t_{n+1})`, integrating `T / h` plant steps, and publishes reading `n + 1`. The
-//! controller's computation time is hidden in the period (the plant's simulated time runs
-//! one period behind the wall clock), so results do not depend on timing.
+//! The step protocol is the rig's (see `plant_rt::rig`), the same one the real-time
+//! processes follow, so an in-process run and a lockstep IPC run of the same config and
+//! seed produce the same samples bit for bit.
 
 use crate::config::RunConfig;
-use crate::metrics::{Metrics, MetricsAccumulator, StepSignals};
 use controller_rt::Controller;
-use plant_rt::{MeasurementNoise, Plant, SensorReading};
+use plant_rt::SimulatedRig;
+use plant_rt::metrics::Metrics;
 use serde::Serialize;
 
 /// A build error: the config field and what was expected.
@@ -56,58 +53,38 @@ pub struct RunOutcome {
     pub non_finite_commands: u64,
 }
 
-/// Plant, noise and controller of one run.
+/// Rig and controller of one run.
 #[derive(Debug, Clone)]
 pub struct ClosedLoop {
-    config: RunConfig,
-    plant: Plant,
-    noise: MeasurementNoise,
+    rig: SimulatedRig,
     controller: Controller,
-    steps_per_control: u64,
 }
 
 impl ClosedLoop {
     /// Builds every part of a config.
     pub fn new(config: &RunConfig) -> Result<Self, BuildError> {
-        let plant = Plant::new(
-            config.plant.parameters(),
-            config.plant.actuator,
-            config.run.plant_step_s,
+        let rig = SimulatedRig::new(
+            &config.run,
+            &config.plant,
+            config.scenario,
+            &config.noise,
+            config.metrics,
         )
-        .map_err(|e| match e {
-            plant_rt::plant::PlantError::Parameter { field, message } => BuildError {
-                field: field.into(),
-                message,
-            },
+        .map_err(|e| BuildError {
+            field: e.field,
+            message: e.message,
         })?;
-        let noise =
-            MeasurementNoise::new(&config.noise, config.run.plant_step_s, config.run.seed).map_err(|e| match e {
-                plant_rt::noise::NoiseError::Field { field, message } => BuildError {
-                    field: field.into(),
-                    message,
-                },
-            })?;
         let controller =
             Controller::from_config(&config.controller, config.run.controller_period_s).map_err(|e| BuildError {
                 field: e.field,
                 message: e.message,
             })?;
-        let steps_per_control = config.steps_per_control().map_err(|m| BuildError {
-            field: "run.controller_period_s".into(),
-            message: m,
-        })?;
-        Ok(Self {
-            config: config.clone(),
-            plant,
-            noise,
-            controller,
-            steps_per_control,
-        })
+        Ok(Self { rig, controller })
     }
 
     /// The plant (for analysis).
-    pub fn plant(&self) -> &Plant {
-        &self.plant
+    pub fn plant(&self) -> &plant_rt::Plant {
+        self.rig.plant()
     }
 
     /// The controller (for analysis).
@@ -117,31 +94,11 @@ impl ClosedLoop {
 
     /// Runs the whole scenario, calling `record` with every controller sample.
     pub fn run(mut self, mut record: impl FnMut(&Sample)) -> RunOutcome {
-        let cfg = &self.config;
-        let h = cfg.run.plant_step_s;
-        let period = cfg.run.controller_period_s;
-        let controller_steps = (cfg.run.duration_s / period).round() as u64;
-        let limit = cfg.metrics.divergence_limit;
-        let scenario = cfg.scenario;
-        self.plant.apply_impulse_on_m2(scenario.initial_impulse_n_s());
-        let x0 = *self.plant.state();
-        let mut metrics = MetricsAccumulator::new(cfg.metrics, x0[1], x0[1] - x0[0], scenario.reference_m(0.0));
         let mut last_finite = 0.0;
         let mut non_finite = 0;
-        let mut plant_steps = 0u64;
-        let mut done = 0;
-        let lagged = self.plant.actuator().lag_bandwidth_rad_s.is_some();
-        'outer: for n in 0..controller_steps {
-            let t = n as f64 * period;
-            let x = *self.plant.state();
-            let e = self.noise.current();
-            let reading = SensorReading {
-                step: n,
-                time_s: t,
-                y_m: x[1] + e[1],
-                state_measured: [x[0] + e[0], x[1] + e[1], x[2] + e[2], x[3] + e[3]],
-                reference_m: scenario.reference_m(t),
-            };
+        while !self.rig.finished() {
+            let reading = self.rig.reading();
+            let truth = self.rig.true_state();
             let mut u = self.controller.step(&reading);
             if !u.is_finite() {
                 non_finite += 1;
@@ -149,48 +106,21 @@ impl ClosedLoop {
             }
             last_finite = u;
             record(&Sample {
-                step: n,
-                time_s: t,
+                step: reading.step,
+                time_s: reading.time_s,
                 reference_m: reading.reference_m,
                 y_measured_m: reading.y_m,
-                state: [x[0], x[1], x[2], x[3]],
-                spring_length_m: x[1] - x[0],
+                state: truth.state,
+                spring_length_m: truth.spring_length_m,
                 u_command_n: u,
-                u_applied_n: self.plant.applied_force_n(),
+                u_applied_n: truth.u_applied_n,
             });
-            for i in 0..self.steps_per_control {
-                // Force over the step: the lag output moves, an ideal actuator holds the command.
-                let force_start = if lagged {
-                    self.plant.applied_force_n()
-                } else {
-                    self.plant.saturate(u)
-                };
-                self.plant.step(u);
-                self.noise.advance();
-                plant_steps += 1;
-                let xs = self.plant.state();
-                let ts = t + (i + 1) as f64 * h;
-                metrics.update(&StepSignals {
-                    time_s: ts,
-                    y_m: xs[1],
-                    spring_length_m: xs[1] - xs[0],
-                    reference_m: scenario.reference_m(ts),
-                    force_start_n: force_start,
-                    force_end_n: self.plant.applied_force_n(),
-                    step_s: h,
-                });
-                if xs.iter().any(|v| v.is_nan() || v.abs() > limit) {
-                    metrics.diverged(ts);
-                    done = n + 1;
-                    break 'outer;
-                }
-            }
-            done = n + 1;
+            self.rig.advance(u);
         }
         RunOutcome {
-            metrics: metrics.finish(),
-            controller_steps: done,
-            plant_steps,
+            metrics: self.rig.metrics(),
+            controller_steps: self.rig.sample(),
+            plant_steps: self.rig.plant_steps(),
             non_finite_commands: non_finite,
         }
     }

@@ -1,7 +1,7 @@
 //! The run configuration: one TOML file per experiment, unknown fields refused.
 
 use controller_rt::ControllerConfig;
-use plant_rt::{NoiseConfig, PlantConfig, Scenario};
+use plant_rt::{MetricsConfig, NoiseConfig, PlantConfig, RunSection, Scenario};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -23,79 +23,6 @@ pub struct RunConfig {
     pub metrics: MetricsConfig,
     /// `[controller]`: the controller under test.
     pub controller: ControllerConfig,
-}
-
-/// `[run]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RunSection {
-    /// Human-readable name, used in reports.
-    #[serde(default)]
-    pub name: Option<String>,
-    /// Simulated duration, seconds.
-    pub duration_s: f64,
-    /// Plant integration step, seconds (default 1 ms).
-    #[serde(default = "default_step")]
-    pub plant_step_s: f64,
-    /// Controller period, seconds; a whole multiple of the plant step (default 1 ms).
-    #[serde(default = "default_step")]
-    pub controller_period_s: f64,
-    /// Seed of the measurement noise.
-    #[serde(default)]
-    pub seed: u64,
-}
-
-fn default_step() -> f64 {
-    0.001
-}
-
-/// `[metrics]`: defaults are the paper's section V.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MetricsConfig {
-    /// `|y - r| <= y_band_m` is settled (paper: 0.1).
-    #[serde(default = "d_y_band")]
-    pub y_band_m: f64,
-    /// `|L| <= spring_band_m` is settled (paper: 0.05).
-    #[serde(default = "d_l_band")]
-    pub spring_band_m: f64,
-    /// Settling later than this is reported as "> horizon" (paper: 40 s).
-    #[serde(default = "d_horizon")]
-    pub horizon_s: f64,
-    /// Window of the effort integrals (paper: 15 s).
-    #[serde(default = "d_effort")]
-    pub effort_window_s: f64,
-    /// A loop whose state exceeds this magnitude is diverging (unstable).
-    #[serde(default = "d_divergence")]
-    pub divergence_limit: f64,
-}
-
-fn d_y_band() -> f64 {
-    0.1
-}
-fn d_l_band() -> f64 {
-    0.05
-}
-fn d_horizon() -> f64 {
-    40.0
-}
-fn d_effort() -> f64 {
-    15.0
-}
-fn d_divergence() -> f64 {
-    1e3
-}
-
-impl Default for MetricsConfig {
-    fn default() -> Self {
-        Self {
-            y_band_m: d_y_band(),
-            spring_band_m: d_l_band(),
-            horizon_s: d_horizon(),
-            effort_window_s: d_effort(),
-            divergence_limit: d_divergence(),
-        }
-    }
 }
 
 /// A config that cannot be used: one line naming the file, the field and what was expected.
@@ -168,7 +95,8 @@ impl RunConfig {
         positive("run.duration_s", self.run.duration_s)?;
         positive("run.plant_step_s", self.run.plant_step_s)?;
         positive("run.controller_period_s", self.run.controller_period_s)?;
-        self.steps_per_control()
+        self.run
+            .steps_per_control()
             .map_err(|m| ("run.controller_period_s".to_string(), m))?;
         positive("metrics.y_band_m", self.metrics.y_band_m)?;
         positive("metrics.spring_band_m", self.metrics.spring_band_m)?;
@@ -187,19 +115,6 @@ impl RunConfig {
         crate::closed_loop::ClosedLoop::new(self)
             .map(|_| ())
             .map_err(|e| (e.field, e.message))
-    }
-
-    /// Plant steps per controller period (the period must be a whole multiple of the step).
-    pub fn steps_per_control(&self) -> Result<u64, String> {
-        let ratio = self.run.controller_period_s / self.run.plant_step_s;
-        let n = ratio.round();
-        if n < 1.0 || (ratio - n).abs() > 1e-9 * ratio {
-            return Err(format!(
-                "expected a whole multiple of run.plant_step_s = {} s, got {} s",
-                self.run.plant_step_s, self.run.controller_period_s
-            ));
-        }
-        Ok(n as u64)
     }
 
     /// A display name: `[run].name` or the scenario and controller kind.

@@ -5,13 +5,11 @@
 //! - [`config`]: the whole run config (`[run]`, `[plant]`, `[scenario]`, `[noise]`,
 //!   `[metrics]`, `[controller]`), loaded with one-line errors naming file and field.
 //! - [`closed_loop`]: plant, noise and controller stepped in lockstep, deterministic.
-//! - [`metrics`]: settling times, peaks and effort of section V, computed online.
 //! - [`stability`]: closed-loop eigenvalues and stable parameter ranges by bisection.
 //! - [`paper_check`]: the printed compensators checked against the paper's own claims.
 #![warn(missing_docs)]
 
 pub mod closed_loop;
 pub mod config;
-pub mod metrics;
 pub mod stability;
 pub mod timeseries;

@@ -85,6 +85,6 @@ fn unstable_loop_is_reported_unstable() {
     let mut cfg = load("scenario1_comp1_printed.toml");
     cfg.run.duration_s = 200.0;
     let out = ClosedLoop::new(&cfg).expect("builds").run(|_| {});
-    assert_eq!(out.metrics.t_y, testbench::metrics::Settling::Unstable);
+    assert_eq!(out.metrics.t_y, plant_rt::metrics::Settling::Unstable);
     assert!(out.metrics.diverged_at_s.is_some());
 }

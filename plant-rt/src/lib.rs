@@ -9,19 +9,26 @@
 //!   saturation. No IPC, no clock: the processes wrap it.
 //! - [`noise`]: seeded, sample-and-hold Gaussian measurement noise.
 //! - [`scenario`]: the benchmark's Scenario 1 (impulse on m2) and Scenario 4 (unit step).
-//! - [`config`]: the serde types of the `[plant]`, `[scenario]` and `[noise]` sections.
+//! - [`metrics`]: the paper's settling, peak and effort metrics, accumulated online.
+//! - [`rig`]: the simulated rig: plant, noise, scenario and metrics behind the step
+//!   protocol shared by the in-process loop and the plant-rt process.
+//! - [`config`]: the serde types of the `[run]`, `[plant]`, `[scenario]`, `[noise]` and
+//!   `[metrics]` sections.
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod metrics;
 pub mod model;
 pub mod noise;
 pub mod plant;
+pub mod rig;
 pub mod scenario;
 
-pub use config::{ActuatorConfig, NoiseConfig, PlantConfig};
+pub use config::{ActuatorConfig, MetricsConfig, NoiseConfig, PlantConfig, RunSection};
 pub use model::TwoMassSpring;
 pub use noise::MeasurementNoise;
 pub use plant::{PLANT_STATES, Plant};
+pub use rig::SimulatedRig;
 pub use scenario::Scenario;
 
 /// One sensor sample, as the controller sees it.

@@ -1,0 +1,221 @@
+//! The simulated rig: the plant, its sensors (noise), the scenario and the metrics behind
+//! the testbench's step protocol. The in-process loop and the plant-rt process both drive
+//! this one type, which is why a lockstep IPC run reproduces an in-process run bit for bit.
+//!
+//! Protocol, per controller sample `n` at `t_n = n T`:
+//! 1. [`SimulatedRig::reading`] gives sensor sample `n` (state at `t_n` plus noise);
+//! 2. the controller answers with a command;
+//! 3. [`SimulatedRig::advance`] holds that command over `[t_n, t_{n+1})` (`T / h` exact
+//!    plant steps, metrics updated at every plant step) and moves to sample `n + 1`.
+
+use crate::SensorReading;
+use crate::config::{MetricsConfig, NoiseConfig, PlantConfig, RunSection};
+use crate::metrics::{Metrics, MetricsAccumulator, StepSignals};
+use crate::noise::{MeasurementNoise, NoiseError};
+use crate::plant::{Plant, PlantError};
+use crate::scenario::Scenario;
+
+/// A rig that cannot be built: the config field and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct RigError {
+    /// Dotted config path.
+    pub field: String,
+    /// What was expected.
+    pub message: String,
+}
+
+impl From<PlantError> for RigError {
+    fn from(e: PlantError) -> Self {
+        match e {
+            PlantError::Parameter { field, message } => Self {
+                field: field.into(),
+                message,
+            },
+        }
+    }
+}
+
+impl From<NoiseError> for RigError {
+    fn from(e: NoiseError) -> Self {
+        match e {
+            NoiseError::Field { field, message } => Self {
+                field: field.into(),
+                message,
+            },
+        }
+    }
+}
+
+/// The true state at a controller sample, for recording (never shown to a controller).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrueState {
+    /// Sample index.
+    pub step: u64,
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// `[x1, x2, x1_dot, x2_dot]`.
+    pub state: [f64; 4],
+    /// `L = x2 - x1`, m.
+    pub spring_length_m: f64,
+    /// Force acting on m1 now, N.
+    pub u_applied_n: f64,
+    /// Command held over the previous period after saturation, N.
+    pub u_held_n: f64,
+}
+
+/// Plant, noise, scenario and metrics of one run.
+#[derive(Debug, Clone)]
+pub struct SimulatedRig {
+    plant: Plant,
+    noise: MeasurementNoise,
+    scenario: Scenario,
+    metrics: MetricsAccumulator,
+    metrics_config: MetricsConfig,
+    steps_per_control: u64,
+    controller_period_s: f64,
+    total_samples: u64,
+    sample: u64,
+    plant_steps: u64,
+    diverged: bool,
+}
+
+impl SimulatedRig {
+    /// Builds the rig and applies the scenario's initial condition.
+    pub fn new(
+        run: &RunSection,
+        plant: &PlantConfig,
+        scenario: Scenario,
+        noise: &NoiseConfig,
+        metrics: MetricsConfig,
+    ) -> Result<Self, RigError> {
+        let steps_per_control = run.steps_per_control().map_err(|message| RigError {
+            field: "run.controller_period_s".into(),
+            message,
+        })?;
+        let mut p = Plant::new(plant.parameters(), plant.actuator, run.plant_step_s)?;
+        let noise = MeasurementNoise::new(noise, run.plant_step_s, run.seed)?;
+        p.apply_impulse_on_m2(scenario.initial_impulse_n_s());
+        let x0 = *p.state();
+        let acc = MetricsAccumulator::new(metrics, x0[1], x0[1] - x0[0], scenario.reference_m(0.0));
+        Ok(Self {
+            plant: p,
+            noise,
+            scenario,
+            metrics: acc,
+            metrics_config: metrics,
+            steps_per_control,
+            controller_period_s: run.controller_period_s,
+            total_samples: (run.duration_s / run.controller_period_s).round() as u64,
+            sample: 0,
+            plant_steps: 0,
+            diverged: false,
+        })
+    }
+
+    /// The plant (for analysis).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// Index of the current controller sample.
+    pub fn sample(&self) -> u64 {
+        self.sample
+    }
+
+    /// Controller samples in the run.
+    pub fn total_samples(&self) -> u64 {
+        self.total_samples
+    }
+
+    /// Plant steps integrated so far.
+    pub fn plant_steps(&self) -> u64 {
+        self.plant_steps
+    }
+
+    /// True once every sample has been answered or the loop diverged.
+    pub fn finished(&self) -> bool {
+        self.diverged || self.sample >= self.total_samples
+    }
+
+    /// True if the state exceeded the divergence limit.
+    pub fn diverged(&self) -> bool {
+        self.diverged
+    }
+
+    /// Simulated time of the current sample, s.
+    pub fn time_s(&self) -> f64 {
+        self.sample as f64 * self.controller_period_s
+    }
+
+    /// Sensor sample `n`: the state at `t_n` plus the noise of that instant.
+    #[inline]
+    pub fn reading(&self) -> SensorReading {
+        let x = self.plant.state();
+        let e = self.noise.current();
+        let t = self.time_s();
+        SensorReading {
+            step: self.sample,
+            time_s: t,
+            y_m: x[1] + e[1],
+            state_measured: [x[0] + e[0], x[1] + e[1], x[2] + e[2], x[3] + e[3]],
+            reference_m: self.scenario.reference_m(t),
+        }
+    }
+
+    /// The true state at the current sample.
+    pub fn true_state(&self) -> TrueState {
+        let x = self.plant.state();
+        TrueState {
+            step: self.sample,
+            time_s: self.time_s(),
+            state: [x[0], x[1], x[2], x[3]],
+            spring_length_m: x[1] - x[0],
+            u_applied_n: self.plant.applied_force_n(),
+            u_held_n: self.plant.applied_command_n(),
+        }
+    }
+
+    /// Holds `command_n` (must be finite: the caller applies its miss policy first) over
+    /// one controller period and moves to the next sample.
+    #[inline]
+    pub fn advance(&mut self, command_n: f64) {
+        let h = self.plant.step_s();
+        let t = self.time_s();
+        let lagged = self.plant.actuator().lag_bandwidth_rad_s.is_some();
+        let limit = self.metrics_config.divergence_limit;
+        for i in 0..self.steps_per_control {
+            // Force over the step: the lag output moves, an ideal actuator holds the command.
+            let force_start = if lagged {
+                self.plant.applied_force_n()
+            } else {
+                self.plant.saturate(command_n)
+            };
+            self.plant.step(command_n);
+            self.noise.advance();
+            self.plant_steps += 1;
+            let xs = self.plant.state();
+            let ts = t + (i + 1) as f64 * h;
+            self.metrics.update(&StepSignals {
+                time_s: ts,
+                y_m: xs[1],
+                spring_length_m: xs[1] - xs[0],
+                reference_m: self.scenario.reference_m(ts),
+                force_start_n: force_start,
+                force_end_n: self.plant.applied_force_n(),
+                step_s: h,
+            });
+            if xs.iter().any(|v| v.is_nan() || v.abs() > limit) {
+                self.metrics.diverged(ts);
+                self.diverged = true;
+                break;
+            }
+        }
+        self.sample += 1;
+    }
+
+    /// The metrics so far.
+    pub fn metrics(&self) -> Metrics {
+        self.metrics.finish()
+    }
+}

@@ -1,0 +1,219 @@
+//! Payload types. Field order is chosen so that there is no padding anywhere.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Maximum number of fuzzy rules whose firing strengths a telemetry sample carries.
+pub const MAX_RULES: usize = 32;
+/// Bytes of UTF-8 text in an [`Event`] (NUL-padded).
+pub const EVENT_TEXT_BYTES: usize = 112;
+
+/// `SensorSample.flags`: this is the last sample of the run; no answer is expected.
+pub const SENSOR_FLAG_END_OF_RUN: u32 = 1;
+
+/// Plant to controller, once per controller period: what the sensors measured.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_SensorSample")]
+pub struct SensorSample {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// Bit set of `SENSOR_FLAG_*`.
+    pub flags: u32,
+    /// Step sequence number, 0 for the first sample of a run, +1 per controller period.
+    pub sequence: u64,
+    /// Simulated time of the measurement, s.
+    pub sim_time_s: f64,
+    /// CLOCK_MONOTONIC when the sample was published, ns.
+    pub published_monotonic_ns: u64,
+    /// Measured position of m2 (`y = x2` plus noise), m.
+    pub y_measured_m: f64,
+    /// Measured `[x1, x2, x1_dot, x2_dot]` plus noise, m and m/s (for full-state feedback).
+    pub state_measured: [f64; 4],
+    /// Reference for y, m.
+    pub reference_m: f64,
+}
+
+/// Controller to plant: the command answering one sensor sample.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_ActuatorSample")]
+pub struct ActuatorSample {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// Reserved, 0.
+    pub flags: u32,
+    /// `sequence` of the sensor sample this command answers.
+    pub answers_sequence: u64,
+    /// Commanded force on m1, N. Must be finite.
+    pub u_command_n: f64,
+    /// Echo of the answered sample's `published_monotonic_ns`.
+    pub sensor_published_monotonic_ns: u64,
+    /// CLOCK_MONOTONIC when the controller received the sensor sample, ns.
+    pub received_monotonic_ns: u64,
+    /// CLOCK_MONOTONIC when this command was published, ns.
+    pub published_monotonic_ns: u64,
+}
+
+/// Controller to monitor: what the controller believes and why it acted.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_ControllerTelemetry")]
+pub struct ControllerTelemetry {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// Number of valid entries in `rule_firing`.
+    pub rule_count: u32,
+    /// Sequence of the sensor sample this step answered.
+    pub sequence: u64,
+    /// State estimate `[x1, x2, x1_dot, x2_dot]`; NaN where the controller has none.
+    pub estimate: [f64; 4],
+    /// Qualitative spring state `Q_L` in [-1, 1]; NaN for controllers without one.
+    pub q_l: f64,
+    /// Wall time the controller step took, ns.
+    pub execution_ns: u64,
+    /// Firing strength of each rule in [0, 1], in the order of the rule base.
+    pub rule_firing: [f64; MAX_RULES],
+}
+
+/// Plant to monitor: the true state, which no controller may read.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_GroundTruth")]
+pub struct GroundTruth {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// Reserved, 0.
+    pub flags: u32,
+    /// Sequence of the sensor sample published with this state.
+    pub sequence: u64,
+    /// Simulated time, s.
+    pub sim_time_s: f64,
+    /// True `[x1, x2, x1_dot, x2_dot]`, m and m/s.
+    pub state: [f64; 4],
+    /// True spring length `L = x2 - x1`, m.
+    pub spring_length_m: f64,
+    /// The command the plant held over the previous period (after miss policy and
+    /// saturation), N.
+    pub u_held_n: f64,
+    /// Force acting on m1 now (actuator output), N.
+    pub u_applied_n: f64,
+}
+
+/// `StepTiming.answer`: how the answer to the previous sensor sample arrived.
+pub mod answer {
+    /// On time, right sequence, finite, in range.
+    pub const ON_TIME: u32 = 0;
+    /// Arrived after the deadline.
+    pub const LATE: u32 = 1;
+    /// Did not arrive by the time the plant needed it.
+    pub const MISSING: u32 = 2;
+    /// Answered another sensor sample.
+    pub const WRONG_SEQUENCE: u32 = 3;
+    /// The command was NaN or infinite.
+    pub const NOT_FINITE: u32 = 4;
+    /// The command exceeded the configured plausibility limit.
+    pub const OUT_OF_RANGE: u32 = 5;
+    /// The sample's `contract_version` was not ours.
+    pub const BAD_VERSION: u32 = 6;
+}
+
+/// Plant to monitor, once per controller period: timing of the step.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_StepTiming")]
+pub struct StepTiming {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// One of [`answer`]'s codes for the answer to `sequence - 1`.
+    pub answer: u32,
+    /// Sequence of the sensor sample published at this tick.
+    pub sequence: u64,
+    /// The tick's absolute deadline on CLOCK_MONOTONIC, ns.
+    pub tick_monotonic_ns: u64,
+    /// Actual wake-up minus the tick, ns (realtime mode; 0 in lockstep).
+    pub wakeup_error_ns: i64,
+    /// Sensor publish to actuator receipt of the previous step, ns; 0 if no answer.
+    pub round_trip_ns: u64,
+    /// Controller execution time reported in its answer, ns; 0 if unknown.
+    pub controller_execution_ns: u64,
+    /// Misses counted since the start of the run.
+    pub misses_total: u64,
+}
+
+/// `Event.kind` codes.
+pub mod event_kind {
+    /// A deadline miss (the answer code is in `value`).
+    pub const DEADLINE_MISS: u32 = 1;
+    /// A fault was injected.
+    pub const FAULT_INJECTED: u32 = 2;
+    /// A peer process was found dead.
+    pub const PEER_DEAD: u32 = 3;
+    /// A peer (re)joined.
+    pub const PEER_JOINED: u32 = 4;
+    /// The plant stopped safely (policy).
+    pub const SAFE_STOP: u32 = 5;
+    /// A sample was refused (bad version or impossible value).
+    pub const SAMPLE_REFUSED: u32 = 6;
+    /// Run started.
+    pub const RUN_STARTED: u32 = 7;
+    /// Run ended.
+    pub const RUN_ENDED: u32 = 8;
+}
+
+/// Anyone to monitor: something happened at a step.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_Event")]
+pub struct Event {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// One of [`event_kind`]'s codes.
+    pub kind: u32,
+    /// Step sequence the event belongs to.
+    pub sequence: u64,
+    /// CLOCK_MONOTONIC of the event, ns.
+    pub monotonic_ns: u64,
+    /// A number whose meaning depends on `kind`.
+    pub value: f64,
+    /// Human-readable text, UTF-8, NUL-padded.
+    pub text: [u8; EVENT_TEXT_BYTES],
+}
+
+impl Event {
+    /// An event with `text` truncated to fit (on a character boundary).
+    pub fn new(kind: u32, sequence: u64, monotonic_ns: u64, value: f64, text: &str) -> Self {
+        let mut buf = [0u8; EVENT_TEXT_BYTES];
+        let mut end = text.len().min(EVENT_TEXT_BYTES);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        buf[..end].copy_from_slice(&text.as_bytes()[..end]);
+        Self {
+            contract_version: crate::CONTRACT_VERSION,
+            kind,
+            sequence,
+            monotonic_ns,
+            value,
+            text: buf,
+        }
+    }
+
+    /// The text up to the first NUL (invalid UTF-8 is replaced).
+    pub fn text(&self) -> String {
+        let end = self.text.iter().position(|&b| b == 0).unwrap_or(EVENT_TEXT_BYTES);
+        String::from_utf8_lossy(&self.text[..end]).into_owned()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn event_text_is_truncated_on_a_char_boundary() {
+        let long = "é".repeat(100);
+        let e = Event::new(event_kind::PEER_DEAD, 3, 0, 0.0, &long);
+        assert!(e.text().chars().all(|c| c == 'é'));
+        assert_eq!(e.text().len(), 112);
+    }
+}
