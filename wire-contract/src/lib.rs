@@ -11,6 +11,7 @@
 //! `tests/wire_layout.rs` checks that document's offsets against these types.
 #![warn(missing_docs)]
 
+pub mod instance;
 pub mod samples;
 pub mod services;
 
