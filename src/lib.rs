@@ -11,5 +11,6 @@
 
 pub mod closed_loop;
 pub mod config;
+pub mod paper_check;
 pub mod stability;
 pub mod timeseries;

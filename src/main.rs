@@ -50,6 +50,31 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Check the paper's printed linear compensators and gains against the paper itself.
+    ///
+    /// For Ly, Comp1, Comp3, LQR, LQG and PID (configs/scenario1_*.toml): nominal poles,
+    /// stable k/m1/m2 ranges, the k-range where L settles within 15 s, and Scenario 1
+    /// metrics at k = 0.5, 1, 2 beside the published ones; a search of single-coefficient
+    /// corrections for printed values that cannot be right; a random search showing that no
+    /// PID stabilizes the plant. Writes Markdown (the committed docs/linear-references.md is
+    /// this command's output) and, with --json, the raw results.
+    PaperCheck {
+        /// Folder with the scenario1_*.toml configs.
+        #[arg(long, default_value = "configs")]
+        configs: PathBuf,
+        /// The published figures.
+        #[arg(long, default_value = "docs/paper-results.toml")]
+        published: PathBuf,
+        /// Markdown output.
+        #[arg(long, default_value = "docs/linear-references.md")]
+        out: PathBuf,
+        /// Also write the raw results as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Random PID gain sets to try.
+        #[arg(long, default_value_t = 20_000)]
+        pid_samples: usize,
+    },
 }
 
 fn main() -> std::process::ExitCode {
@@ -67,6 +92,13 @@ fn run() -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate { config, out, seed } => simulate(config, out, seed),
         Command::Stability { config, json } => stability(config, json),
+        Command::PaperCheck {
+            configs,
+            published,
+            out,
+            json,
+            pid_samples,
+        } => paper_check(configs, published, out, json, pid_samples),
     }
 }
 
@@ -170,6 +202,32 @@ fn stability(path: PathBuf, json: bool) -> anyhow::Result<()> {
             r.scan[0],
             r.scan[1]
         );
+    }
+    Ok(())
+}
+
+fn paper_check(
+    configs: PathBuf,
+    published: PathBuf,
+    out: PathBuf,
+    json: Option<PathBuf>,
+    pid_samples: usize,
+) -> anyhow::Result<()> {
+    let paper = testbench::paper_check::Published::load(&published)?;
+    let check = testbench::paper_check::run(&configs, pid_samples)?;
+    let command = format!(
+        "testbench paper-check --configs {} --published {} --out {} --pid-samples {pid_samples}",
+        configs.display(),
+        published.display(),
+        out.display()
+    );
+    let text = testbench::paper_check::render(&check, &paper, &command);
+    std::fs::write(&out, &text).with_context(|| format!("writing {}", out.display()))?;
+    println!("wrote {}", out.display());
+    if let Some(j) = json {
+        std::fs::write(&j, serde_json::to_string_pretty(&check)? + "\n")
+            .with_context(|| format!("writing {}", j.display()))?;
+        println!("wrote {}", j.display());
     }
     Ok(())
 }
