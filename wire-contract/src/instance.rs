@@ -5,9 +5,45 @@ use crate::services::{InstanceNameError, validate_instance};
 use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, Path, SemanticString};
 
-/// Shared-memory file prefix of an instance (`/dev/shm/<prefix>...`).
+/// Shared-memory file prefix of an instance (`/dev/shm/<prefix>...`): `acchil_<instance>.`.
+/// The `.` cannot occur in an instance name, so no instance's prefix is a prefix of another's.
 pub fn shm_prefix(instance: &str) -> String {
-    format!("acchil_{instance}_")
+    format!("acchil_{instance}.")
+}
+
+/// Where iceoryx2 keeps shared-memory files on Linux.
+pub const SHM_DIR: &str = "/dev/shm";
+
+/// What [`remove_leftovers`] removed.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Leftovers {
+    /// Shared-memory files removed from [`SHM_DIR`].
+    pub shm_files: usize,
+    /// Whether the root path existed and was removed.
+    pub root_removed: bool,
+}
+
+/// Removes everything an instance left behind: its shared-memory files (iceoryx2 keeps one
+/// small global management segment per prefix even after every node exited cleanly, and a
+/// killed process leaves more) and its root path. Call it only when no process of the
+/// instance runs any more.
+pub fn remove_leftovers(instance: &str) -> Result<Leftovers, InstanceError> {
+    validate_instance(instance)?;
+    let prefix = shm_prefix(instance);
+    let mut out = Leftovers::default();
+    if let Ok(entries) = std::fs::read_dir(SHM_DIR) {
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            if name.to_string_lossy().starts_with(&prefix) && std::fs::remove_file(entry.path()).is_ok() {
+                out.shm_files += 1;
+            }
+        }
+    }
+    let root = root_path(instance);
+    if std::path::Path::new(&root).exists() {
+        out.root_removed = std::fs::remove_dir_all(&root).is_ok();
+    }
+    Ok(out)
 }
 
 /// Root path of an instance's iceoryx2 bookkeeping files.

@@ -8,13 +8,22 @@
 //! field disagrees is refused and counted by the receiver.
 //!
 //! The authoritative description for foreign peers is `docs/wire-contract.md`; the test
-//! `tests/wire_layout.rs` checks that document's offsets against these types.
+//! `wire-contract/tests/doc_layout.rs` checks that document's offsets against these types.
+//!
+//! - [`samples`]: the payloads; [`services`]: stream and service names;
+//! - [`instance`]: the per-instance iceoryx2 config (prefix, root path) and its cleanup;
+//! - [`ports`]: opening services and ports with the contract's QoS, node names, liveness;
+//! - [`realtime`]: the `[realtime]` config section; [`validate`]: checks of received samples.
 #![warn(missing_docs)]
 
 pub mod instance;
+pub mod ports;
+pub mod realtime;
 pub mod samples;
 pub mod services;
+pub mod validate;
 
+pub use realtime::{LoopMode, MissPolicy, RealtimeConfig, WaitStrategy};
 pub use samples::*;
 pub use services::*;
 

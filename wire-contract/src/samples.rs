@@ -2,6 +2,35 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+/// A payload of the contract: its iceoryx2 type name (which carries the contract version)
+/// and its `contract_version` field.
+pub trait WirePayload: ZeroCopySend + Copy + core::fmt::Debug + 'static {
+    /// The iceoryx2 type name, `acc_hil_v<N>_<Type>`.
+    const TYPE_NAME: &'static str;
+    /// The sample's `contract_version` field.
+    fn contract_version(&self) -> u32;
+}
+
+macro_rules! wire_payload {
+    ($($t:ident => $name:literal),* $(,)?) => {
+        $(impl WirePayload for $t {
+            const TYPE_NAME: &'static str = $name;
+            fn contract_version(&self) -> u32 {
+                self.contract_version
+            }
+        })*
+    };
+}
+
+wire_payload!(
+    SensorSample => "acc_hil_v1_SensorSample",
+    ActuatorSample => "acc_hil_v1_ActuatorSample",
+    ControllerTelemetry => "acc_hil_v1_ControllerTelemetry",
+    GroundTruth => "acc_hil_v1_GroundTruth",
+    StepTiming => "acc_hil_v1_StepTiming",
+    Event => "acc_hil_v1_Event",
+);
+
 /// Maximum number of fuzzy rules whose firing strengths a telemetry sample carries.
 pub const MAX_RULES: usize = 32;
 /// Bytes of UTF-8 text in an [`Event`] (NUL-padded).
@@ -117,47 +146,56 @@ pub mod answer {
     pub const BAD_VERSION: u32 = 6;
 }
 
-/// Plant to monitor, once per controller period: timing of the step.
+/// Plant to monitor, once per step, published as soon as the step's answer is settled (at the
+/// next tick in real-time mode, right after the answer in lockstep mode).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("acc_hil_v1_StepTiming")]
 pub struct StepTiming {
     /// [`crate::CONTRACT_VERSION`].
     pub contract_version: u32,
-    /// One of [`answer`]'s codes for the answer to `sequence - 1`.
+    /// One of [`answer`]'s codes for the answer to sensor sample `sequence`.
     pub answer: u32,
-    /// Sequence of the sensor sample published at this tick.
+    /// The step: the sequence of the sensor sample this timing describes.
     pub sequence: u64,
-    /// The tick's absolute deadline on CLOCK_MONOTONIC, ns.
+    /// The step's tick on CLOCK_MONOTONIC, ns (real-time mode: the absolute deadline the
+    /// plant slept to; lockstep: when it published the sensor sample).
     pub tick_monotonic_ns: u64,
-    /// Actual wake-up minus the tick, ns (realtime mode; 0 in lockstep).
+    /// Actual wake-up minus the tick, ns (real-time mode; 0 in lockstep).
     pub wakeup_error_ns: i64,
-    /// Sensor publish to actuator receipt of the previous step, ns; 0 if no answer.
+    /// Sensor publish to the plant's receipt of the answer, ns; 0 if no answer arrived.
     pub round_trip_ns: u64,
-    /// Controller execution time reported in its answer, ns; 0 if unknown.
+    /// Controller execution time from its answer (its publish minus its receipt of the
+    /// sensor sample), ns; 0 if unknown.
     pub controller_execution_ns: u64,
-    /// Misses counted since the start of the run.
+    /// Misses counted since the start of the run, this step included.
     pub misses_total: u64,
 }
 
 /// `Event.kind` codes.
 pub mod event_kind {
-    /// A deadline miss (the answer code is in `value`).
+    /// A miss of step `sequence` (its [`super::answer`] code is in `value`); `monotonic_ns`
+    /// is the step's deadline.
     pub const DEADLINE_MISS: u32 = 1;
     /// A fault was injected.
     pub const FAULT_INJECTED: u32 = 2;
-    /// A peer process was found dead.
+    /// A peer process was found dead (node liveness); `value`: seconds since its last valid
+    /// sample.
     pub const PEER_DEAD: u32 = 3;
-    /// A peer (re)joined.
+    /// A peer (re)joined: its first valid sample after a start or a gap.
     pub const PEER_JOINED: u32 = 4;
     /// The plant stopped safely (policy).
     pub const SAFE_STOP: u32 = 5;
-    /// A sample was refused (bad version or impossible value).
+    /// A sample was refused (bad version or impossible value); `value`: the
+    /// [`super::answer`] code of the reason.
     pub const SAMPLE_REFUSED: u32 = 6;
     /// Run started.
     pub const RUN_STARTED: u32 = 7;
     /// Run ended.
     pub const RUN_ENDED: u32 = 8;
+    /// A peer is alive but silent for longer than the liveness interval (stalled);
+    /// `value`: seconds since its last valid sample.
+    pub const PEER_SILENT: u32 = 9;
 }
 
 /// Anyone to monitor: something happened at a step.
@@ -208,6 +246,27 @@ impl Event {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn iceoryx_name<T: WirePayload>() -> &'static str {
+        // SAFETY: reading the derived type name has no preconditions.
+        unsafe { <T as ZeroCopySend>::type_name() }
+    }
+
+    #[test]
+    fn type_names_carry_the_contract_version() {
+        let prefix = format!("acc_hil_v{}_", crate::CONTRACT_VERSION);
+        for (declared, derived) in [
+            (SensorSample::TYPE_NAME, iceoryx_name::<SensorSample>()),
+            (ActuatorSample::TYPE_NAME, iceoryx_name::<ActuatorSample>()),
+            (ControllerTelemetry::TYPE_NAME, iceoryx_name::<ControllerTelemetry>()),
+            (GroundTruth::TYPE_NAME, iceoryx_name::<GroundTruth>()),
+            (StepTiming::TYPE_NAME, iceoryx_name::<StepTiming>()),
+            (Event::TYPE_NAME, iceoryx_name::<Event>()),
+        ] {
+            assert_eq!(declared, derived);
+            assert!(declared.starts_with(&prefix), "{declared}");
+        }
+    }
 
     #[test]
     fn event_text_is_truncated_on_a_char_boundary() {

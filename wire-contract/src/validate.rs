@@ -1,0 +1,152 @@
+//! Checks of received samples. A receiver applies nothing it has not checked here; every
+//! refusal has a code of [`crate::answer`] and is counted by the receiver.
+
+use crate::samples::{ActuatorSample, SensorSample, answer};
+
+/// What an actuator sample means for the step the plant is waiting on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ActuatorVerdict {
+    /// A valid answer to the expected step: the command, N.
+    Answer(f64),
+    /// An answer to an earlier step (it arrived after that step was settled): discarded.
+    Stale,
+    /// An answer to a step not yet published: impossible, refused.
+    Future,
+    /// `contract_version` is not ours: refused.
+    BadVersion,
+    /// The answer to the expected step, but its command is NaN or infinite: a miss.
+    NotFinite,
+    /// The answer to the expected step, but `|u| > limit`: a miss.
+    OutOfRange,
+}
+
+impl ActuatorVerdict {
+    /// The [`answer`] code of this verdict.
+    pub fn code(self) -> u32 {
+        match self {
+            ActuatorVerdict::Answer(_) => answer::ON_TIME,
+            ActuatorVerdict::Stale => answer::LATE,
+            ActuatorVerdict::Future => answer::WRONG_SEQUENCE,
+            ActuatorVerdict::BadVersion => answer::BAD_VERSION,
+            ActuatorVerdict::NotFinite => answer::NOT_FINITE,
+            ActuatorVerdict::OutOfRange => answer::OUT_OF_RANGE,
+        }
+    }
+}
+
+/// Judges an actuator sample against the step `expected` the plant waits on and the
+/// plausibility limit `|u| <= limit_n`.
+#[inline]
+pub fn check_actuator(s: &ActuatorSample, expected: u64, limit_n: f64) -> ActuatorVerdict {
+    if s.contract_version != crate::CONTRACT_VERSION {
+        return ActuatorVerdict::BadVersion;
+    }
+    if s.answers_sequence < expected {
+        return ActuatorVerdict::Stale;
+    }
+    if s.answers_sequence > expected {
+        return ActuatorVerdict::Future;
+    }
+    let u = s.u_command_n;
+    if !u.is_finite() {
+        ActuatorVerdict::NotFinite
+    } else if u.abs() > limit_n {
+        ActuatorVerdict::OutOfRange
+    } else {
+        ActuatorVerdict::Answer(u)
+    }
+}
+
+/// Why a sensor sample was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SensorRefusal {
+    /// `contract_version` is not ours.
+    BadVersion,
+    /// A measured value, the reference or the time is NaN or infinite.
+    NotFinite,
+}
+
+impl SensorRefusal {
+    /// The [`answer`] code used when the refusal is reported.
+    pub fn code(self) -> u32 {
+        match self {
+            SensorRefusal::BadVersion => answer::BAD_VERSION,
+            SensorRefusal::NotFinite => answer::NOT_FINITE,
+        }
+    }
+}
+
+/// Checks a sensor sample before a controller sees it.
+#[inline]
+pub fn check_sensor(s: &SensorSample) -> Result<(), SensorRefusal> {
+    if s.contract_version != crate::CONTRACT_VERSION {
+        return Err(SensorRefusal::BadVersion);
+    }
+    let finite = s.sim_time_s.is_finite()
+        && s.y_measured_m.is_finite()
+        && s.reference_m.is_finite()
+        && s.state_measured.iter().all(|v| v.is_finite());
+    if finite { Ok(()) } else { Err(SensorRefusal::NotFinite) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn answer_to(seq: u64, u: f64) -> ActuatorSample {
+        ActuatorSample {
+            contract_version: crate::CONTRACT_VERSION,
+            flags: 0,
+            answers_sequence: seq,
+            u_command_n: u,
+            sensor_published_monotonic_ns: 0,
+            received_monotonic_ns: 0,
+            published_monotonic_ns: 0,
+        }
+    }
+
+    #[test]
+    fn every_kind_of_bad_answer_is_told_apart() {
+        assert_eq!(
+            check_actuator(&answer_to(5, 1.5), 5, 10.0),
+            ActuatorVerdict::Answer(1.5)
+        );
+        assert_eq!(check_actuator(&answer_to(4, 1.5), 5, 10.0), ActuatorVerdict::Stale);
+        assert_eq!(check_actuator(&answer_to(6, 1.5), 5, 10.0), ActuatorVerdict::Future);
+        assert_eq!(
+            check_actuator(&answer_to(5, f64::NAN), 5, 10.0),
+            ActuatorVerdict::NotFinite
+        );
+        assert_eq!(
+            check_actuator(&answer_to(5, f64::INFINITY), 5, 10.0),
+            ActuatorVerdict::NotFinite
+        );
+        assert_eq!(
+            check_actuator(&answer_to(5, -11.0), 5, 10.0),
+            ActuatorVerdict::OutOfRange
+        );
+        let mut bad = answer_to(5, 1.0);
+        bad.contract_version = 99;
+        assert_eq!(check_actuator(&bad, 5, 10.0), ActuatorVerdict::BadVersion);
+    }
+
+    #[test]
+    fn sensor_samples_need_our_version_and_finite_values() {
+        let mut s = SensorSample {
+            contract_version: crate::CONTRACT_VERSION,
+            flags: 0,
+            sequence: 0,
+            sim_time_s: 0.0,
+            published_monotonic_ns: 0,
+            y_measured_m: 0.1,
+            state_measured: [0.0; 4],
+            reference_m: 0.0,
+        };
+        assert_eq!(check_sensor(&s), Ok(()));
+        s.state_measured[2] = f64::NAN;
+        assert_eq!(check_sensor(&s), Err(SensorRefusal::NotFinite));
+        s.state_measured[2] = 0.0;
+        s.contract_version = 2;
+        assert_eq!(check_sensor(&s), Err(SensorRefusal::BadVersion));
+    }
+}
