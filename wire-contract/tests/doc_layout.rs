@@ -5,8 +5,11 @@ use std::collections::BTreeMap;
 use std::mem::{offset_of, size_of};
 use wire_contract::*;
 
-/// `type name -> (declared size, [(field, offset, size)])` from the document.
-fn doc_tables() -> BTreeMap<String, (usize, Vec<(String, usize, usize)>)> {
+/// `(field, offset, size)` rows of one payload table.
+type Fields = Vec<(String, usize, usize)>;
+
+/// `type name -> (declared size, fields)` from the document.
+fn doc_tables() -> BTreeMap<String, (usize, Fields)> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/wire-contract.md");
     let text = std::fs::read_to_string(path).expect("docs/wire-contract.md exists");
     let mut out = BTreeMap::new();
