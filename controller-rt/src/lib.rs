@@ -7,10 +7,12 @@
 //! - [`observer`]: observer-based state feedback (LQG): a Kalman filter on the nominal
 //!   plant model and an LQR gain.
 //! - [`design`]: LQR and Kalman gains computed with the project's Riccati solvers.
+//! - [`fuzzy`]: a Mamdani/Sugeno fuzzy inference engine with linguistic rule bases in TOML.
 #![warn(missing_docs)]
 
 pub mod config;
 pub mod design;
+pub mod fuzzy;
 pub mod linear;
 pub mod observer;
 

@@ -1,0 +1,193 @@
+//! Centroid defuzzification of a Mamdani aggregate `mu(y) = max_j min(h_j, mu_j(y))` over the
+//! output universe `[lo, hi]`.
+//!
+//! - [`exact_centroid`]: for piecewise-linear output terms. Between consecutive points of
+//!   {term breakpoints, clip points `mu_j(y) = h_j`} every clipped term is one straight line,
+//!   and the aggregate is the upper envelope of those lines, whose kinks (the intersections of
+//!   two clipped sets) are found by a sweep. Each straight piece is integrated in closed form,
+//!   so the result is exact up to floating-point rounding.
+//! - [`grid_centroid`]: the midpoint rule on `n` equal intervals (the same rule as fuzzylite's
+//!   `Centroid`), for smooth terms; its error is bounded by [`grid_error_bound`].
+//!
+//! Both return `None` when the aggregate has zero area (no rule fired).
+
+use super::membership::MembershipFunction;
+
+/// The largest number of output terms of a Mamdani system (stack buffers in the hot path).
+pub const MAX_OUTPUT_TERMS: usize = 32;
+const MAX_POINTS: usize = 2 + MAX_OUTPUT_TERMS * 6;
+
+/// Area and first moment (about `origin`) of the straight segment from `(s, fs)` to `(t, ft)`.
+#[inline(always)]
+fn segment(s: f64, t: f64, fs: f64, ft: f64, origin: f64, area: &mut f64, moment: &mut f64) {
+    let w = t - s;
+    let us = s - origin;
+    let ut = t - origin;
+    *area += 0.5 * w * (fs + ft);
+    *moment += w / 6.0 * (fs * (2.0 * us + ut) + ft * (us + 2.0 * ut));
+}
+
+/// The clipped term `min(h, mu)` on `[p, q]`, on which it is one straight line: its values at
+/// `p` and `q` (the piece containing the midpoint decides, so vertical edges are exact).
+#[inline(always)]
+fn clipped_line(k: &[f64; 4], h: f64, p: f64, q: f64) -> (f64, f64) {
+    let [a, b, c, d] = *k;
+    let m = 0.5 * (p + q);
+    let (vp, vq) = if m < a || m > d {
+        (0.0, 0.0)
+    } else if m < b {
+        ((p - a) / (b - a), (q - a) / (b - a))
+    } else if m <= c {
+        (1.0, 1.0)
+    } else {
+        ((d - p) / (d - c), (d - q) / (d - c))
+    };
+    if 0.5 * (vp + vq) >= h { (h, h) } else { (vp, vq) }
+}
+
+/// Exact centroid of the clipped, max-aggregated piecewise-linear terms `knots[j] = [a, b, c,
+/// d]` (see [`MembershipFunction::Trapezoid`]) with clip heights `heights[j]` over `[lo, hi]`.
+/// `knots.len() == heights.len() <= MAX_OUTPUT_TERMS`. No allocation.
+pub fn exact_centroid(knots: &[[f64; 4]], heights: &[f64], lo: f64, hi: f64) -> Option<f64> {
+    let mut active = [0usize; MAX_OUTPUT_TERMS];
+    let mut n_active = 0;
+    let mut points = [0.0f64; MAX_POINTS];
+    points[0] = lo;
+    points[1] = hi;
+    let mut n = 2;
+    let mut push = |x: f64, points: &mut [f64; MAX_POINTS]| {
+        if x > lo && x < hi && n < MAX_POINTS {
+            points[n] = x;
+            n += 1;
+        }
+    };
+    for (j, (k, &h)) in knots.iter().zip(heights).take(MAX_OUTPUT_TERMS).enumerate() {
+        if h.is_nan() || h <= 0.0 {
+            continue;
+        }
+        active[n_active] = j;
+        n_active += 1;
+        let [a, b, c, d] = *k;
+        for x in [a, b, c, d] {
+            push(x, &mut points);
+        }
+        if h < 1.0 {
+            if b > a {
+                push(a + h * (b - a), &mut points);
+            }
+            if d > c {
+                push(d - h * (d - c), &mut points);
+            }
+        }
+    }
+    if n_active == 0 {
+        return None;
+    }
+    let points = &mut points[..n];
+    points.sort_unstable_by(f64::total_cmp);
+    let origin = 0.5 * (lo + hi);
+    let mut area = 0.0;
+    let mut moment = 0.0;
+    let mut vp = [0.0f64; MAX_OUTPUT_TERMS];
+    let mut slope = [0.0f64; MAX_OUTPUT_TERMS];
+    for w in points.windows(2) {
+        let (p, q) = (w[0], w[1]);
+        if q <= p {
+            continue;
+        }
+        if n_active == 1 {
+            let j = active[0];
+            let (fp, fq) = clipped_line(&knots[j], heights[j], p, q);
+            segment(p, q, fp, fq, origin, &mut area, &mut moment);
+            continue;
+        }
+        for (i, &j) in active[..n_active].iter().enumerate() {
+            let (fp, fq) = clipped_line(&knots[j], heights[j], p, q);
+            vp[i] = fp;
+            slope[i] = (fq - fp) / (q - p);
+        }
+        // Upper envelope of the lines on [p, q]: start with the highest at p (the steeper one
+        // on a tie), then repeatedly switch to the first steeper line that overtakes it.
+        let line = |i: usize, x: f64| vp[i] + slope[i] * (x - p);
+        let mut cur = 0;
+        for i in 1..n_active {
+            if vp[i] > vp[cur] || (vp[i] == vp[cur] && slope[i] > slope[cur]) {
+                cur = i;
+            }
+        }
+        let mut s = p;
+        loop {
+            let mut next: Option<(usize, f64)> = None;
+            for i in 0..n_active {
+                if slope[i] > slope[cur] {
+                    let t = (s + (line(cur, s) - line(i, s)) / (slope[i] - slope[cur])).max(s);
+                    if t < q && next.is_none_or(|(_, tn)| t < tn) {
+                        next = Some((i, t));
+                    }
+                }
+            }
+            match next {
+                Some((i, t)) => {
+                    segment(s, t, line(cur, s), line(cur, t), origin, &mut area, &mut moment);
+                    cur = i;
+                    s = t;
+                }
+                None => {
+                    segment(s, q, line(cur, s), line(cur, q), origin, &mut area, &mut moment);
+                    break;
+                }
+            }
+        }
+    }
+    if area > 0.0 { Some(origin + moment / area) } else { None }
+}
+
+/// Midpoint-rule centroid on `intervals` equal cells of `[lo, hi]`, and the area it found
+/// (the `D_h` of [`grid_error_bound`]). No allocation.
+pub fn grid_centroid(
+    terms: &[MembershipFunction],
+    heights: &[f64],
+    lo: f64,
+    hi: f64,
+    intervals: usize,
+) -> Option<(f64, f64)> {
+    let h = (hi - lo) / intervals as f64;
+    let origin = 0.5 * (lo + hi);
+    let mut area = 0.0;
+    let mut moment = 0.0;
+    for k in 0..intervals {
+        let y = lo + (k as f64 + 0.5) * h;
+        let mut mu = 0.0f64;
+        for (t, &ht) in terms.iter().zip(heights) {
+            if ht > 0.0 {
+                mu = mu.max(t.degree(y).min(ht));
+            }
+        }
+        area += mu;
+        moment += (y - origin) * mu;
+    }
+    if area > 0.0 {
+        Some((origin + moment / area, area * h))
+    } else {
+        None
+    }
+}
+
+/// A guaranteed bound on `|grid centroid - exact centroid|` for the midpoint rule with
+/// `intervals` cells on `[lo, hi]`, given the largest slope `max_slope` of the output terms,
+/// the number `jumps` of vertical edges among them and the grid's own area `area_h`:
+///
+/// `((hi - lo) h (2 R L + 1) / 4 + J h (2 R + h)) / D_h`, with `h = (hi - lo) / n`,
+/// `R = (hi - lo) / 2`, `L = max_slope`, `J = jumps`, `D_h = area_h`.
+///
+/// Derivation: the aggregate is `L`-Lipschitz away from jumps, so on each cell the midpoint
+/// rule errs by at most `L h^2 / 4` for the area and `(R L + 1) h^2 / 4` for the moment
+/// `(y - centre) mu`; a cell holding a jump errs by at most `h` and `h (R + h)`. With
+/// `c_h - c = (N_h - N) / D_h - c (D_h - D) / D_h` and `|c - centre| <= R` the bound follows.
+/// It is conservative (O(h)); the observed error is O(h^2) (see the tests).
+pub fn grid_error_bound(lo: f64, hi: f64, intervals: usize, max_slope: f64, jumps: usize, area_h: f64) -> f64 {
+    let width = hi - lo;
+    let h = width / intervals as f64;
+    let r = 0.5 * width;
+    (width * h * (2.0 * r * max_slope + 1.0) / 4.0 + jumps as f64 * h * (2.0 * r + h)) / area_h
+}

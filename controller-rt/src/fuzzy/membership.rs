@@ -1,0 +1,295 @@
+//! Membership functions: triangle, trapezoid, open shoulders, Gaussian and generalized bell.
+//!
+//! Every function is validated when it is built (ordered breakpoints, positive widths, finite
+//! numbers) and evaluates in a few floating-point operations without allocation.
+
+use super::FuzzyError;
+use super::config::TermConfig;
+
+/// A membership function `mu(x)` with values in `[0, 1]`.
+///
+/// The four piecewise-linear shapes share one representation, a trapezoid `a <= b <= c <= d`
+/// whose left shoulder has `a = b = -inf` and whose right shoulder has `c = d = +inf`, so a
+/// triangle `[a, b, c]` is the trapezoid `[a, b, b, c]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MembershipFunction {
+    /// Piecewise linear: 0 below `a`, rising to 1 at `b`, 1 up to `c`, falling to 0 at `d`.
+    /// `a == b` (or `c == d`) is a vertical edge: the value there is 1.
+    Trapezoid {
+        /// Start of the rising edge (`-inf` for a left shoulder).
+        a: f64,
+        /// Start of the plateau (`-inf` for a left shoulder).
+        b: f64,
+        /// End of the plateau (`+inf` for a right shoulder).
+        c: f64,
+        /// End of the falling edge (`+inf` for a right shoulder).
+        d: f64,
+    },
+    /// `exp(-(x - mean)^2 / (2 sigma^2))`.
+    Gaussian {
+        /// Centre.
+        mean: f64,
+        /// Standard deviation, > 0.
+        sigma: f64,
+    },
+    /// Generalized bell `1 / (1 + |(x - center) / half_width|^(2 slope))` (Matlab `gbellmf`
+    /// with `a = half_width`, `b = slope`, `c = center`): 0.5 at `center +- half_width`.
+    Bell {
+        /// Centre.
+        center: f64,
+        /// Half width at half height, > 0.
+        half_width: f64,
+        /// Steepness `b`, > 0.
+        slope: f64,
+    },
+}
+
+impl MembershipFunction {
+    /// A triangle with feet `a`, `c` and peak `b`: needs `a <= b <= c`, `a < c`, all finite.
+    pub fn triangle(a: f64, b: f64, c: f64) -> Result<Self, String> {
+        finite(&[a, b, c])?;
+        if !(a <= b && b <= c && a < c) {
+            return Err(format!(
+                "expected [a, b, c] with a <= b <= c and a < c, got [{a}, {b}, {c}]"
+            ));
+        }
+        Ok(Self::Trapezoid { a, b, c: b, d: c })
+    }
+
+    /// A trapezoid with feet `a`, `d` and plateau `[b, c]`: needs `a <= b <= c <= d`, `a < d`.
+    pub fn trapezoid(a: f64, b: f64, c: f64, d: f64) -> Result<Self, String> {
+        finite(&[a, b, c, d])?;
+        if !(a <= b && b <= c && c <= d && a < d) {
+            return Err(format!(
+                "expected [a, b, c, d] with a <= b <= c <= d and a < d, got [{a}, {b}, {c}, {d}]"
+            ));
+        }
+        Ok(Self::Trapezoid { a, b, c, d })
+    }
+
+    /// An open left shoulder: 1 for every `x <= c`, falling to 0 at `d` (`c <= d`).
+    pub fn left_shoulder(c: f64, d: f64) -> Result<Self, String> {
+        finite(&[c, d])?;
+        if c > d {
+            return Err(format!(
+                "expected [c, d] with c <= d (1 up to c, 0 from d), got [{c}, {d}]"
+            ));
+        }
+        Ok(Self::Trapezoid {
+            a: f64::NEG_INFINITY,
+            b: f64::NEG_INFINITY,
+            c,
+            d,
+        })
+    }
+
+    /// An open right shoulder: 0 up to `a`, rising to 1 at `b` and 1 for every `x >= b`.
+    pub fn right_shoulder(a: f64, b: f64) -> Result<Self, String> {
+        finite(&[a, b])?;
+        if a > b {
+            return Err(format!(
+                "expected [a, b] with a <= b (0 up to a, 1 from b), got [{a}, {b}]"
+            ));
+        }
+        Ok(Self::Trapezoid {
+            a,
+            b,
+            c: f64::INFINITY,
+            d: f64::INFINITY,
+        })
+    }
+
+    /// A Gaussian with `sigma > 0`.
+    pub fn gaussian(mean: f64, sigma: f64) -> Result<Self, String> {
+        finite(&[mean, sigma])?;
+        if sigma <= 0.0 {
+            return Err(format!("expected sigma > 0, got {sigma}"));
+        }
+        Ok(Self::Gaussian { mean, sigma })
+    }
+
+    /// A generalized bell with `half_width > 0` and `slope > 0`.
+    pub fn bell(center: f64, half_width: f64, slope: f64) -> Result<Self, String> {
+        finite(&[center, half_width, slope])?;
+        if half_width <= 0.0 {
+            return Err(format!("expected half_width > 0, got {half_width}"));
+        }
+        if slope <= 0.0 {
+            return Err(format!("expected slope > 0, got {slope}"));
+        }
+        Ok(Self::Bell {
+            center,
+            half_width,
+            slope,
+        })
+    }
+
+    /// Builds the function a term of the config describes; `field` is the term's config
+    /// path (e.g. `inputs[0].terms[2]`), used in errors. Exactly one shape must be given.
+    pub fn from_term(term: &TermConfig, field: &str) -> Result<Self, FuzzyError> {
+        let mut found: Option<(&str, Result<Self, String>)> = None;
+        let mut set = |key: &'static str, value: Result<Self, String>| -> Result<(), FuzzyError> {
+            if let Some((first, _)) = &found {
+                return Err(FuzzyError::new(
+                    field,
+                    format!(
+                        "term `{}` gives both `{first}` and `{key}`; give exactly one shape",
+                        term.name
+                    ),
+                ));
+            }
+            found = Some((key, value));
+            Ok(())
+        };
+        if let Some([a, b, c]) = term.triangle {
+            set("triangle", Self::triangle(a, b, c))?;
+        }
+        if let Some([a, b, c, d]) = term.trapezoid {
+            set("trapezoid", Self::trapezoid(a, b, c, d))?;
+        }
+        if let Some([c, d]) = term.left_shoulder {
+            set("left_shoulder", Self::left_shoulder(c, d))?;
+        }
+        if let Some([a, b]) = term.right_shoulder {
+            set("right_shoulder", Self::right_shoulder(a, b))?;
+        }
+        if let Some(g) = term.gaussian {
+            set("gaussian", Self::gaussian(g.mean, g.sigma))?;
+        }
+        if let Some(b) = term.bell {
+            set("bell", Self::bell(b.center, b.half_width, b.slope))?;
+        }
+        match found {
+            Some((_, Ok(mf))) => Ok(mf),
+            Some((key, Err(message))) => Err(FuzzyError::new(format!("{field}.{key}"), message)),
+            None => Err(FuzzyError::new(
+                field,
+                format!(
+                    "term `{}` has no shape; expected one of triangle, trapezoid, left_shoulder, right_shoulder, \
+                     gaussian, bell",
+                    term.name
+                ),
+            )),
+        }
+    }
+
+    /// The membership degree of `x`, in `[0, 1]` (0 for NaN).
+    #[inline]
+    pub fn degree(&self, x: f64) -> f64 {
+        match *self {
+            Self::Trapezoid { a, b, c, d } => trapezoid_degree(a, b, c, d, x),
+            Self::Gaussian { mean, sigma } => {
+                let z = (x - mean) / sigma;
+                let v = (-0.5 * z * z).exp();
+                if v.is_nan() { 0.0 } else { v }
+            }
+            Self::Bell {
+                center,
+                half_width,
+                slope,
+            } => {
+                let u = ((x - center) / half_width).abs();
+                let v = 1.0 / (1.0 + u.powf(2.0 * slope));
+                if v.is_nan() { 0.0 } else { v }
+            }
+        }
+    }
+
+    /// Whether the function is piecewise linear (a trapezoid, triangle or shoulder), so that
+    /// a clipped aggregate of such functions can be integrated exactly.
+    pub fn is_piecewise_linear(&self) -> bool {
+        matches!(self, Self::Trapezoid { .. })
+    }
+
+    /// The largest degree the function takes on `[lo, hi]` (every shape here is unimodal,
+    /// so it is the degree at the point of `[lo, hi]` nearest the peak or plateau).
+    pub fn max_on(&self, lo: f64, hi: f64) -> f64 {
+        let nearest = |p: f64, q: f64| {
+            // the point of [lo, hi] nearest the interval [p, q]
+            if hi < p {
+                hi
+            } else if lo > q {
+                lo
+            } else {
+                lo.max(p)
+            }
+        };
+        match *self {
+            Self::Trapezoid { b, c, .. } => self.degree(nearest(b, c)),
+            Self::Gaussian { mean, .. } => self.degree(nearest(mean, mean)),
+            Self::Bell { center, .. } => self.degree(nearest(center, center)),
+        }
+    }
+
+    /// The largest slope `|mu'(x)|` of the function, used in the grid-centroid error bound.
+    pub fn max_slope(&self) -> f64 {
+        match *self {
+            Self::Trapezoid { a, b, c, d } => {
+                let rise = if b > a && a.is_finite() { 1.0 / (b - a) } else { 0.0 };
+                let fall = if d > c && d.is_finite() { 1.0 / (d - c) } else { 0.0 };
+                // a vertical edge has an unbounded slope, but on a grid it only costs one cell
+                // (see the grid bound); the finite slopes are what the bound multiplies by h.
+                rise.max(fall)
+            }
+            // max of |d/dx exp(-z^2/2)| is at |z| = 1: 1 / (sigma sqrt(e))
+            Self::Gaussian { sigma, .. } => 1.0 / (sigma * std::f64::consts::E.sqrt()),
+            Self::Bell { half_width, slope, .. } => {
+                if slope < 0.5 {
+                    return f64::INFINITY;
+                }
+                // mu = 1/(1+s), s = u^(2b), u = |x-c|/a: |dmu/dx| = (2b/a) s^(1-1/(2b)) / (1+s)^2,
+                // largest at s* = (2b-1)/(2b+1)
+                let s = (2.0 * slope - 1.0) / (2.0 * slope + 1.0);
+                let g = if s > 0.0 {
+                    s.powf(1.0 - 1.0 / (2.0 * slope)) / ((1.0 + s) * (1.0 + s))
+                } else {
+                    1.0 // slope = 0.5: |x - c| kink, slope 1/a at the centre
+                };
+                2.0 * slope / half_width * g
+            }
+        }
+    }
+
+    /// The breakpoints of a piecewise-linear function that are finite (`a, b, c, d`), for
+    /// exact integration; empty for smooth shapes.
+    pub(crate) fn knots(&self) -> [f64; 4] {
+        match *self {
+            Self::Trapezoid { a, b, c, d } => [a, b, c, d],
+            _ => [f64::NAN; 4],
+        }
+    }
+
+    /// Whether `vertical` edges (a == b or c == d, finite) exist: these need no special care
+    /// in the exact integration but count as a jump in the grid bound.
+    pub(crate) fn jump_count(&self) -> usize {
+        match *self {
+            Self::Trapezoid { a, b, c, d } => {
+                usize::from(a == b && a.is_finite()) + usize::from(c == d && d.is_finite())
+            }
+            _ => 0,
+        }
+    }
+}
+
+/// `mu(x)` of the trapezoid `[a, b, c, d]` (shoulders have infinite `a = b` or `c = d`).
+/// Never divides by zero: each ratio is reached only when its denominator is positive.
+#[inline(always)]
+pub(crate) fn trapezoid_degree(a: f64, b: f64, c: f64, d: f64, x: f64) -> f64 {
+    if x < a || x > d || x.is_nan() {
+        0.0
+    } else if x < b {
+        (x - a) / (b - a)
+    } else if x <= c {
+        1.0
+    } else {
+        (d - x) / (d - c)
+    }
+}
+
+fn finite(values: &[f64]) -> Result<(), String> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(format!("expected finite numbers, got {values:?}"))
+    }
+}

@@ -1,0 +1,165 @@
+//! A fuzzy inference engine: Mamdani and Sugeno rule bases written in linguistic form in TOML,
+//! compiled at load and evaluated without allocation.
+//!
+//! - [`config`]: the serde schema ([`FuzzySystemConfig`]).
+//! - [`membership`]: triangle, trapezoid, open shoulders, Gaussian, generalized bell.
+//! - [`centroid`]: exact centroid of piecewise-linear aggregates, grid centroid and its bound.
+//! - [`FuzzySystem`]: the compiled system; [`FuzzySystem::evaluate`] writes every rule's firing
+//!   strength into a caller-provided slice and returns the crisp output.
+//!
+//! ```
+//! use controller_rt::fuzzy::FuzzySystem;
+//! let text = r#"
+//! kind = "mamdani"
+//! default_output = 0.0
+//! rules = ["if e is neg then u is push", "if e is pos then u is pull"]
+//! [[inputs]]
+//! name = "e"
+//! universe = [-1.0, 1.0]
+//! terms = [{ name = "neg", left_shoulder = [-1.0, 1.0] }, { name = "pos", right_shoulder = [-1.0, 1.0] }]
+//! [output]
+//! name = "u"
+//! universe = [-1.0, 1.0]
+//! terms = [{ name = "pull", triangle = [-1.0, -1.0, 0.0] }, { name = "push", triangle = [0.0, 1.0, 1.0] }]
+//! "#;
+//! let system = FuzzySystem::from_toml_str(text, "example.toml").expect("valid");
+//! let mut firing = vec![0.0; system.rule_count()];
+//! let u = system.evaluate(&[-1.0], &mut firing);
+//! assert_eq!(firing, [1.0, 0.0]);
+//! assert!((u - 2.0 / 3.0).abs() < 1e-12); // centroid of the triangle [0, 1, 1]
+//! ```
+//!
+//! Boundary behaviour: inputs with terms are clamped to their universe; a NaN or infinite
+//! input, wrong slice lengths, or no rule firing give the configured `default_output` (see
+//! [`EvaluationStatus`]). Nothing panics on any input value.
+
+pub mod centroid;
+pub mod config;
+pub mod membership;
+mod rule;
+mod system;
+
+use std::path::Path;
+
+pub use config::{AndOperator, FuzzySystemConfig, InferenceKind};
+pub use membership::MembershipFunction;
+pub use system::{Evaluation, EvaluationStatus, FuzzySystem, MAX_GRID_INTERVALS, MAX_INPUT_TERMS};
+
+/// A config error of a fuzzy system: the field (config path) and what was expected.
+/// Displays as `<field>: <what was expected>`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct FuzzyError {
+    /// Dotted config path, e.g. `controller.spring_model.inputs[0].terms[2].triangle`.
+    pub field: String,
+    /// What was expected.
+    pub message: String,
+}
+
+impl FuzzyError {
+    pub(crate) fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl From<FuzzyError> for crate::ControllerError {
+    fn from(e: FuzzyError) -> Self {
+        Self {
+            field: e.field,
+            message: e.message,
+        }
+    }
+}
+
+/// An error loading a standalone fuzzy-system file; one line: `<file>: <field>: <message>`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {field}: {message}")]
+pub struct FuzzyLoadError {
+    /// The file as given.
+    pub file: String,
+    /// The config path, or `line N` for a syntax error.
+    pub field: String,
+    /// What was expected.
+    pub message: String,
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+impl FuzzySystemConfig {
+    /// Parses config text (no semantic validation; [`FuzzySystem::from_config`] does that);
+    /// `file` names it in errors.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, FuzzyLoadError> {
+        // 1-based line of a byte offset: the newlines before it, plus one
+        let line_of = |span: Option<std::ops::Range<usize>>| {
+            span.map(|s| {
+                text.as_bytes()[..s.start.min(text.len())]
+                    .iter()
+                    .filter(|&&b| b == b'\n')
+                    .count()
+                    + 1
+            })
+        };
+        let de = toml::Deserializer::parse(text).map_err(|e| FuzzyLoadError {
+            file: file.into(),
+            field: line_of(e.span()).map_or("(syntax)".into(), |l| format!("line {l}")),
+            message: one_line(e.message()),
+        })?;
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            let field = if path == "." || path.is_empty() {
+                "(top level)".to_string()
+            } else {
+                path
+            };
+            let at = line_of(inner.span())
+                .map(|l| format!(" (line {l})"))
+                .unwrap_or_default();
+            FuzzyLoadError {
+                file: file.into(),
+                field: format!("{field}{at}"),
+                message: one_line(inner.message()),
+            }
+        })
+    }
+
+    /// Reads and parses a config file.
+    pub fn load(path: &Path) -> Result<Self, FuzzyLoadError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| FuzzyLoadError {
+            file: file.clone(),
+            field: "(file)".into(),
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::from_toml_str(&text, &file)
+    }
+}
+
+impl FuzzySystem {
+    /// Parses and compiles a standalone fuzzy-system TOML text; `file` names it in errors.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, FuzzyLoadError> {
+        let config = FuzzySystemConfig::from_toml_str(text, file)?;
+        Self::from_config(&config, "").map_err(|e| FuzzyLoadError {
+            file: file.into(),
+            field: e.field,
+            message: e.message,
+        })
+    }
+
+    /// Reads, parses and compiles a standalone fuzzy-system TOML file, e.g.
+    /// `configs/qrc/spring_model.toml`.
+    pub fn load(path: &Path) -> Result<Self, FuzzyLoadError> {
+        let file = path.display().to_string();
+        let config = FuzzySystemConfig::load(path)?;
+        Self::from_config(&config, "").map_err(|e| FuzzyLoadError {
+            file,
+            field: e.field,
+            message: e.message,
+        })
+    }
+}

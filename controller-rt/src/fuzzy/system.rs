@@ -1,0 +1,763 @@
+//! [`FuzzySystem`]: a validated, compiled rule base and its allocation-free evaluation.
+
+use std::collections::HashSet;
+
+use super::FuzzyError;
+use super::centroid::{self, MAX_OUTPUT_TERMS};
+use super::config::{AndOperator, FuzzySystemConfig, InferenceKind, TermConfig};
+use super::membership::MembershipFunction;
+use super::rule::{is_identifier, parse_rule};
+
+/// The largest total number of input terms of a system (a stack buffer in the hot path).
+pub const MAX_INPUT_TERMS: usize = 64;
+
+/// The largest accepted `centroid_grid_intervals`.
+pub const MAX_GRID_INTERVALS: usize = 1_000_000;
+
+/// What happened in one evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EvaluationStatus {
+    /// At least one rule fired; the output is the defuzzified value.
+    Fired,
+    /// No rule fired (every firing strength is 0): the output is `default_output`.
+    NoRuleFired,
+    /// An input was NaN or infinite: every firing strength is reported as 0 and the output is
+    /// `default_output`.
+    NonFiniteInput,
+    /// `inputs.len() != input_count()` or `firing.len() != rule_count()`: nothing was
+    /// evaluated, `firing` is zeroed and the output is `default_output`.
+    LengthMismatch,
+}
+
+/// The result of [`FuzzySystem::evaluate_with_status`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation {
+    /// The crisp output.
+    pub output: f64,
+    /// Whether it came from the rules or from the fallback.
+    pub status: EvaluationStatus,
+}
+
+#[derive(Debug, Clone)]
+struct Input {
+    name: String,
+    /// `(lo, hi)` for an input with terms; `None` for a crisp input.
+    universe: Option<(f64, f64)>,
+    /// Range of this input's terms in `FuzzySystem::terms`.
+    first_term: usize,
+    term_count: usize,
+}
+
+#[derive(Debug, Clone)]
+struct Rule {
+    /// Range in `FuzzySystem::antecedents`.
+    first: usize,
+    count: usize,
+    /// Index of the output term.
+    consequent: usize,
+    weight: f64,
+}
+
+/// A Sugeno output function `y = constant + sum(c_i input_i)`.
+#[derive(Debug, Clone)]
+struct OutputFunction {
+    constant: f64,
+    /// `(input index, coefficient)`.
+    coefficients: Vec<(usize, f64)>,
+}
+
+#[derive(Debug, Clone)]
+enum OutputModel {
+    Mamdani {
+        lo: f64,
+        hi: f64,
+        terms: Vec<MembershipFunction>,
+        /// `[a, b, c, d]` of each term when all are piecewise linear (exact centroid).
+        knots: Vec<[f64; 4]>,
+        /// `Some(n)`: midpoint grid of `n` cells; `None`: exact.
+        grid_intervals: Option<usize>,
+        /// For the grid error bound.
+        max_slope: f64,
+        jumps: usize,
+    },
+    Sugeno {
+        functions: Vec<OutputFunction>,
+    },
+}
+
+/// A compiled fuzzy inference system (Mamdani or Sugeno) with one output.
+///
+/// Evaluation semantics:
+/// - an input with terms is clamped to its universe before its terms are evaluated (a value
+///   beyond the universe counts as the nearest edge); crisp inputs used in Sugeno output
+///   functions are used as given;
+/// - a rule's strength is the AND (`min` or product) of its antecedent degrees times its weight;
+/// - Mamdani: each output term is clipped at the largest strength of the rules concluding it,
+///   the clipped sets are max-aggregated, the output is the centroid over the output universe
+///   (exact for piecewise-linear terms, midpoint grid otherwise);
+/// - Sugeno: the output is `sum(w_r z_r) / sum(w_r)` with `z_r` the rule's output function;
+/// - no rule firing, a non-finite input or wrong slice lengths give `default_output`
+///   ([`EvaluationStatus`] tells which).
+#[derive(Debug, Clone)]
+pub struct FuzzySystem {
+    name: String,
+    kind: InferenceKind,
+    and: AndOperator,
+    default_output: f64,
+    inputs: Vec<Input>,
+    terms: Vec<MembershipFunction>,
+    term_names: Vec<String>,
+    /// Flat antecedent list: index into `terms` (each input's terms are contiguous).
+    antecedents: Vec<usize>,
+    rules: Vec<Rule>,
+    rule_texts: Vec<String>,
+    rule_names: Vec<String>,
+    output_name: String,
+    output_term_names: Vec<String>,
+    output: OutputModel,
+}
+
+fn join(prefix: &str, field: &str) -> String {
+    if prefix.is_empty() {
+        field.to_string()
+    } else {
+        format!("{prefix}.{field}")
+    }
+}
+
+fn universe(value: [f64; 2], field: &str, what: &str) -> Result<(f64, f64), FuzzyError> {
+    let [lo, hi] = value;
+    if !(lo.is_finite() && hi.is_finite()) {
+        return Err(FuzzyError::new(
+            field,
+            format!("expected finite [lo, hi] for {what}, got [{lo}, {hi}]"),
+        ));
+    }
+    if lo >= hi {
+        return Err(FuzzyError::new(
+            field,
+            format!("expected a non-empty universe [lo, hi] with lo < hi for {what}, got [{lo}, {hi}]"),
+        ));
+    }
+    Ok((lo, hi))
+}
+
+fn check_name(name: &str, field: &str, what: &str) -> Result<(), FuzzyError> {
+    if is_identifier(name) {
+        Ok(())
+    } else {
+        Err(FuzzyError::new(
+            field,
+            format!("expected {what} to be an identifier ([A-Za-z_][A-Za-z0-9_]*), got `{name}`"),
+        ))
+    }
+}
+
+fn refuse_sugeno_fields(term: &TermConfig, field: &str) -> Result<(), FuzzyError> {
+    if term.constant.is_some() || term.coefficients.is_some() {
+        return Err(FuzzyError::new(
+            field,
+            format!(
+                "term `{}`: `constant` and `coefficients` belong to sugeno output terms only; give a shape",
+                term.name
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn check_terms_unique(terms: &[TermConfig], field: &str) -> Result<(), FuzzyError> {
+    let mut seen = HashSet::new();
+    for (t, term) in terms.iter().enumerate() {
+        let f = format!("{field}[{t}].name");
+        check_name(&term.name, &f, "a term name")?;
+        if !seen.insert(term.name.as_str()) {
+            return Err(FuzzyError::new(f, format!("duplicate term name `{}`", term.name)));
+        }
+    }
+    Ok(())
+}
+
+impl FuzzySystem {
+    /// Validates and compiles a config. `field_prefix` is the config path of the system
+    /// (e.g. `controller.spring_model`, or `""` for a standalone file) and starts every error's
+    /// field.
+    pub fn from_config(config: &FuzzySystemConfig, field_prefix: &str) -> Result<Self, FuzzyError> {
+        let f = |field: &str| join(field_prefix, field);
+        if !config.default_output.is_finite() {
+            return Err(FuzzyError::new(f("default_output"), "expected a finite number"));
+        }
+        if config.inputs.is_empty() {
+            return Err(FuzzyError::new(f("inputs"), "expected at least one input"));
+        }
+        check_name(&config.output.name, &f("output.name"), "the output name")?;
+
+        // inputs and their terms
+        let mut inputs = Vec::with_capacity(config.inputs.len());
+        let mut terms = Vec::new();
+        let mut term_names = Vec::new();
+        for (i, input) in config.inputs.iter().enumerate() {
+            let field = f(&format!("inputs[{i}]"));
+            check_name(&input.name, &format!("{field}.name"), "an input name")?;
+            if input.name == config.output.name || inputs.iter().any(|x: &Input| x.name == input.name) {
+                return Err(FuzzyError::new(
+                    format!("{field}.name"),
+                    format!("duplicate variable name `{}`", input.name),
+                ));
+            }
+            let universe = if input.terms.is_empty() {
+                if config.kind == InferenceKind::Mamdani {
+                    return Err(FuzzyError::new(
+                        format!("{field}.terms"),
+                        format!(
+                            "input `{}` has no terms; a mamdani system reads inputs only through terms",
+                            input.name
+                        ),
+                    ));
+                }
+                if input.universe.is_some() {
+                    return Err(FuzzyError::new(
+                        format!("{field}.universe"),
+                        format!(
+                            "input `{}` has no terms, so it is a crisp input of the output functions and is never \
+                             clamped; remove `universe` or add terms",
+                            input.name
+                        ),
+                    ));
+                }
+                None
+            } else {
+                let Some(u) = input.universe else {
+                    return Err(FuzzyError::new(
+                        format!("{field}.universe"),
+                        format!("expected [lo, hi] for input `{}`, which has terms", input.name),
+                    ));
+                };
+                Some(universe(
+                    u,
+                    &format!("{field}.universe"),
+                    &format!("input `{}`", input.name),
+                )?)
+            };
+            check_terms_unique(&input.terms, &format!("{field}.terms"))?;
+            let first_term = terms.len();
+            for (t, term) in input.terms.iter().enumerate() {
+                let tf = format!("{field}.terms[{t}]");
+                refuse_sugeno_fields(term, &tf)?;
+                let mf = MembershipFunction::from_term(term, &tf)?;
+                if let Some((lo, hi)) = universe
+                    && mf.max_on(lo, hi) <= 0.0
+                {
+                    return Err(FuzzyError::new(
+                        tf,
+                        format!(
+                            "term `{}` is 0 everywhere on the universe [{lo}, {hi}] of `{}`, so a rule using it could \
+                             never fire",
+                            term.name, input.name
+                        ),
+                    ));
+                }
+                terms.push(mf);
+                term_names.push(term.name.clone());
+            }
+            if terms.len() > MAX_INPUT_TERMS {
+                return Err(FuzzyError::new(
+                    format!("{field}.terms"),
+                    format!("at most {MAX_INPUT_TERMS} input terms in all are supported"),
+                ));
+            }
+            inputs.push(Input {
+                name: input.name.clone(),
+                universe,
+                first_term,
+                term_count: input.terms.len(),
+            });
+        }
+
+        // output
+        let out = &config.output;
+        let of = f("output");
+        check_terms_unique(&out.terms, &format!("{of}.terms"))?;
+        if out.terms.is_empty() {
+            return Err(FuzzyError::new(
+                format!("{of}.terms"),
+                "expected at least one output term",
+            ));
+        }
+        let output = match config.kind {
+            InferenceKind::Mamdani => {
+                if out.terms.len() > MAX_OUTPUT_TERMS {
+                    return Err(FuzzyError::new(
+                        format!("{of}.terms"),
+                        format!("at most {MAX_OUTPUT_TERMS} output terms are supported"),
+                    ));
+                }
+                let Some(u) = out.universe else {
+                    return Err(FuzzyError::new(
+                        format!("{of}.universe"),
+                        "expected [lo, hi]: a mamdani output needs a universe for its centroid",
+                    ));
+                };
+                let (lo, hi) = universe(u, &format!("{of}.universe"), &format!("output `{}`", out.name))?;
+                let mut mfs = Vec::with_capacity(out.terms.len());
+                for (t, term) in out.terms.iter().enumerate() {
+                    let tf = format!("{of}.terms[{t}]");
+                    refuse_sugeno_fields(term, &tf)?;
+                    let mf = MembershipFunction::from_term(term, &tf)?;
+                    mfs.push(mf);
+                }
+                let all_linear = mfs.iter().all(MembershipFunction::is_piecewise_linear);
+                let grid_intervals = match config.centroid_grid_intervals {
+                    Some(n) if !(1..=MAX_GRID_INTERVALS).contains(&n) => {
+                        return Err(FuzzyError::new(
+                            f("centroid_grid_intervals"),
+                            format!("expected 1 to {MAX_GRID_INTERVALS}, got {n}"),
+                        ));
+                    }
+                    Some(n) => Some(n),
+                    None if all_linear => None,
+                    None => {
+                        return Err(FuzzyError::new(
+                            f("centroid_grid_intervals"),
+                            "expected a number of grid intervals: an output term is smooth (gaussian or bell), so the \
+                             centroid cannot be computed exactly",
+                        ));
+                    }
+                };
+                let knots: Vec<[f64; 4]> = if all_linear {
+                    mfs.iter().map(MembershipFunction::knots).collect()
+                } else {
+                    Vec::new()
+                };
+                // every output term must have positive area inside the universe, else a rule
+                // concluding it would leave the aggregate empty
+                for (t, mf) in mfs.iter().enumerate() {
+                    let area_ok = if mf.is_piecewise_linear() {
+                        centroid::exact_centroid(&[mf.knots()], &[1.0], lo, hi).is_some()
+                    } else {
+                        centroid::grid_centroid(std::slice::from_ref(mf), &[1.0], lo, hi, 1000).is_some()
+                    };
+                    if !area_ok {
+                        return Err(FuzzyError::new(
+                            format!("{of}.terms[{t}]"),
+                            format!(
+                                "term `{}` has no area inside the output universe [{lo}, {hi}], so a rule concluding \
+                                 it could never move the output",
+                                out.terms[t].name
+                            ),
+                        ));
+                    }
+                }
+                OutputModel::Mamdani {
+                    lo,
+                    hi,
+                    max_slope: mfs.iter().map(MembershipFunction::max_slope).fold(0.0, f64::max),
+                    jumps: mfs.iter().map(MembershipFunction::jump_count).sum(),
+                    terms: mfs,
+                    knots,
+                    grid_intervals,
+                }
+            }
+            InferenceKind::Sugeno => {
+                if out.universe.is_some() {
+                    return Err(FuzzyError::new(
+                        format!("{of}.universe"),
+                        "a sugeno output has no universe (its value is a weighted average of the output functions)",
+                    ));
+                }
+                if config.centroid_grid_intervals.is_some() {
+                    return Err(FuzzyError::new(
+                        f("centroid_grid_intervals"),
+                        "only a mamdani system has a centroid",
+                    ));
+                }
+                let mut functions = Vec::with_capacity(out.terms.len());
+                for (t, term) in out.terms.iter().enumerate() {
+                    let tf = format!("{of}.terms[{t}]");
+                    let shape = [
+                        ("triangle", term.triangle.is_some()),
+                        ("trapezoid", term.trapezoid.is_some()),
+                        ("left_shoulder", term.left_shoulder.is_some()),
+                        ("right_shoulder", term.right_shoulder.is_some()),
+                        ("gaussian", term.gaussian.is_some()),
+                        ("bell", term.bell.is_some()),
+                    ]
+                    .into_iter()
+                    .find(|(_, given)| *given);
+                    if let Some((key, _)) = shape {
+                        return Err(FuzzyError::new(
+                            format!("{tf}.{key}"),
+                            format!(
+                                "term `{}`: a sugeno output term is an output function; expected `constant` and/or \
+                                 `coefficients`, not a shape",
+                                term.name
+                            ),
+                        ));
+                    }
+                    if term.constant.is_none() && term.coefficients.is_none() {
+                        return Err(FuzzyError::new(
+                            tf,
+                            format!(
+                                "term `{}`: expected `constant` and/or `coefficients` (write `constant = 0.0` for a zero \
+                                 output)",
+                                term.name
+                            ),
+                        ));
+                    }
+                    let constant = term.constant.unwrap_or(0.0);
+                    if !constant.is_finite() {
+                        return Err(FuzzyError::new(format!("{tf}.constant"), "expected a finite number"));
+                    }
+                    let mut coefficients = Vec::new();
+                    for (name, &c) in term.coefficients.iter().flatten() {
+                        let cf = format!("{tf}.coefficients.{name}");
+                        let Some(i) = inputs.iter().position(|x| &x.name == name) else {
+                            return Err(FuzzyError::new(
+                                cf,
+                                format!(
+                                    "unknown input `{name}` (inputs: {})",
+                                    inputs.iter().map(|x| x.name.as_str()).collect::<Vec<_>>().join(", ")
+                                ),
+                            ));
+                        };
+                        if !c.is_finite() {
+                            return Err(FuzzyError::new(cf, "expected a finite number"));
+                        }
+                        coefficients.push((i, c));
+                    }
+                    functions.push(OutputFunction { constant, coefficients });
+                }
+                OutputModel::Sugeno { functions }
+            }
+        };
+
+        // rules
+        if config.rules.is_empty() {
+            return Err(FuzzyError::new(f("rules"), "expected at least one rule"));
+        }
+        let width = config.rules.len().to_string().len().max(2);
+        let mut rules = Vec::with_capacity(config.rules.len());
+        let mut antecedents = Vec::new();
+        let mut rule_names = Vec::with_capacity(config.rules.len());
+        for (r, text) in config.rules.iter().enumerate() {
+            let rf = f(&format!("rules[{r}]"));
+            let parsed = parse_rule(text).map_err(|m| FuzzyError::new(&rf, m))?;
+            let first = antecedents.len();
+            let mut used = Vec::new();
+            let mut name = format!("r{:0width$}", r + 1);
+            for (k, clause) in parsed.antecedents.iter().enumerate() {
+                let Some(i) = inputs.iter().position(|x| x.name == clause.variable) else {
+                    let hint = if clause.variable == out.name {
+                        " (it is the output)".to_string()
+                    } else {
+                        format!(
+                            " (inputs: {})",
+                            inputs.iter().map(|x| x.name.as_str()).collect::<Vec<_>>().join(", ")
+                        )
+                    };
+                    return Err(FuzzyError::new(
+                        rf,
+                        format!("unknown input `{}`{hint}", clause.variable),
+                    ));
+                };
+                if used.contains(&i) {
+                    return Err(FuzzyError::new(
+                        rf,
+                        format!("input `{}` appears twice in one rule", clause.variable),
+                    ));
+                }
+                used.push(i);
+                let input = &inputs[i];
+                if input.term_count == 0 {
+                    return Err(FuzzyError::new(
+                        rf,
+                        format!(
+                            "input `{}` has no terms (a crisp input is used only in output functions)",
+                            clause.variable
+                        ),
+                    ));
+                }
+                let own = &term_names[input.first_term..input.first_term + input.term_count];
+                let Some(t) = own.iter().position(|n| n == clause.term) else {
+                    return Err(FuzzyError::new(
+                        rf,
+                        format!(
+                            "unknown term `{}` of input `{}` (terms: {})",
+                            clause.term,
+                            clause.variable,
+                            own.join(", ")
+                        ),
+                    ));
+                };
+                antecedents.push(input.first_term + t);
+                name.push('_');
+                if k > 0 {
+                    name.push_str("and_");
+                }
+                name.push_str(clause.term);
+            }
+            if parsed.consequent.variable != out.name {
+                return Err(FuzzyError::new(
+                    rf,
+                    format!(
+                        "expected the output `{}` after `then`, found `{}`",
+                        out.name, parsed.consequent.variable
+                    ),
+                ));
+            }
+            let Some(consequent) = out.terms.iter().position(|t| t.name == parsed.consequent.term) else {
+                return Err(FuzzyError::new(
+                    rf,
+                    format!(
+                        "unknown term `{}` of output `{}` (terms: {})",
+                        parsed.consequent.term,
+                        out.name,
+                        out.terms.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
+                    ),
+                ));
+            };
+            rules.push(Rule {
+                first,
+                count: parsed.antecedents.len(),
+                consequent,
+                weight: parsed.weight,
+            });
+            rule_names.push(name);
+        }
+
+        Ok(Self {
+            name: config.name.clone().unwrap_or_default(),
+            kind: config.kind,
+            and: config.and,
+            default_output: config.default_output,
+            inputs,
+            terms,
+            term_names,
+            antecedents,
+            rules,
+            rule_texts: config.rules.clone(),
+            rule_names,
+            output_name: out.name.clone(),
+            output_term_names: out.terms.iter().map(|t| t.name.clone()).collect(),
+            output,
+        })
+    }
+
+    /// The config's `name` (empty if none).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Mamdani or Sugeno.
+    pub fn kind(&self) -> InferenceKind {
+        self.kind
+    }
+
+    /// The number of inputs `evaluate` takes.
+    pub fn input_count(&self) -> usize {
+        self.inputs.len()
+    }
+
+    /// The position of an input in the `inputs` slice of `evaluate`.
+    pub fn input_index(&self, name: &str) -> Option<usize> {
+        self.inputs.iter().position(|x| x.name == name)
+    }
+
+    /// The name of input `i`. Panics if `i >= input_count()`.
+    pub fn input_name(&self, i: usize) -> &str {
+        &self.inputs[i].name
+    }
+
+    /// The universe of input `i` (`None` for a crisp input). Panics if `i >= input_count()`.
+    pub fn input_universe(&self, i: usize) -> Option<(f64, f64)> {
+        self.inputs[i].universe
+    }
+
+    /// The names of input `i`'s terms. Panics if `i >= input_count()`.
+    pub fn input_term_names(&self, i: usize) -> &[String] {
+        let x = &self.inputs[i];
+        &self.term_names[x.first_term..x.first_term + x.term_count]
+    }
+
+    /// The output's name.
+    pub fn output_name(&self) -> &str {
+        &self.output_name
+    }
+
+    /// The output's term names (sets or output functions), in config order.
+    pub fn output_term_names(&self) -> &[String] {
+        &self.output_term_names
+    }
+
+    /// The output universe of a Mamdani system.
+    pub fn output_universe(&self) -> Option<(f64, f64)> {
+        match self.output {
+            OutputModel::Mamdani { lo, hi, .. } => Some((lo, hi)),
+            OutputModel::Sugeno { .. } => None,
+        }
+    }
+
+    /// Whether a Mamdani centroid is exact (all output terms piecewise linear, no grid set).
+    pub fn centroid_is_exact(&self) -> bool {
+        matches!(
+            self.output,
+            OutputModel::Mamdani {
+                grid_intervals: None,
+                ..
+            }
+        )
+    }
+
+    /// The fallback output.
+    pub fn default_output(&self) -> f64 {
+        self.default_output
+    }
+
+    /// The number of rules, the length of the `firing` slice.
+    pub fn rule_count(&self) -> usize {
+        self.rules.len()
+    }
+
+    /// Rule `i` as written in the config. Panics if `i >= rule_count()`.
+    pub fn rule_text(&self, i: usize) -> &str {
+        &self.rule_texts[i]
+    }
+
+    /// A short identifier of rule `i`, usable as an entity path: `r<number>_<antecedent
+    /// terms joined by _and_>`, e.g. `r07_zero_and_negative` (numbered from 1, at least two
+    /// digits). Panics if `i >= rule_count()`.
+    pub fn rule_name(&self, i: usize) -> &str {
+        &self.rule_names[i]
+    }
+
+    /// The weight of rule `i` (1 unless the rule says `with w`). Panics if `i >= rule_count()`.
+    pub fn rule_weight(&self, i: usize) -> f64 {
+        self.rules[i].weight
+    }
+
+    /// The index of rule `i`'s consequent in [`Self::output_term_names`].
+    pub fn rule_consequent(&self, i: usize) -> usize {
+        self.rules[i].consequent
+    }
+
+    /// One evaluation: writes each rule's firing strength (AND of its antecedents times its
+    /// weight, in `[0, 1]`) into `firing` and returns the crisp output. No allocation.
+    /// See [`Self::evaluate_with_status`] for the fallback cases.
+    #[inline]
+    pub fn evaluate(&self, inputs: &[f64], firing: &mut [f64]) -> f64 {
+        self.evaluate_with_status(inputs, firing).output
+    }
+
+    /// [`Self::evaluate`], also telling whether the output came from the rules or from
+    /// `default_output`. Never panics: wrong slice lengths and non-finite inputs give the
+    /// fallback (with `firing` zeroed).
+    pub fn evaluate_with_status(&self, inputs: &[f64], firing: &mut [f64]) -> Evaluation {
+        let fallback = |status| Evaluation {
+            output: self.default_output,
+            status,
+        };
+        if inputs.len() != self.inputs.len() || firing.len() != self.rules.len() {
+            firing.fill(0.0);
+            return fallback(EvaluationStatus::LengthMismatch);
+        }
+        if !inputs.iter().all(|x| x.is_finite()) {
+            firing.fill(0.0);
+            return fallback(EvaluationStatus::NonFiniteInput);
+        }
+        let mut degree = [0.0f64; MAX_INPUT_TERMS];
+        for (input, &x) in self.inputs.iter().zip(inputs) {
+            if let Some((lo, hi)) = input.universe {
+                let x = x.clamp(lo, hi);
+                let range = input.first_term..input.first_term + input.term_count;
+                for (d, mf) in degree[range.clone()].iter_mut().zip(&self.terms[range]) {
+                    *d = mf.degree(x);
+                }
+            }
+        }
+        let mut any = false;
+        for (rule, w) in self.rules.iter().zip(firing.iter_mut()) {
+            let ante = &self.antecedents[rule.first..rule.first + rule.count];
+            let strength = match self.and {
+                AndOperator::Min => ante.iter().fold(1.0f64, |acc, &t| acc.min(degree[t])),
+                AndOperator::Product => ante.iter().fold(1.0f64, |acc, &t| acc * degree[t]),
+            };
+            *w = strength * rule.weight;
+            any |= *w > 0.0;
+        }
+        if !any {
+            return fallback(EvaluationStatus::NoRuleFired);
+        }
+        let output = match &self.output {
+            OutputModel::Mamdani {
+                lo,
+                hi,
+                terms,
+                knots,
+                grid_intervals,
+                ..
+            } => {
+                let mut heights = [0.0f64; MAX_OUTPUT_TERMS];
+                for (rule, &w) in self.rules.iter().zip(firing.iter()) {
+                    let h = &mut heights[rule.consequent];
+                    *h = h.max(w);
+                }
+                let heights = &heights[..terms.len()];
+                match grid_intervals {
+                    None => centroid::exact_centroid(knots, heights, *lo, *hi),
+                    Some(n) => centroid::grid_centroid(terms, heights, *lo, *hi, *n).map(|(c, _)| c),
+                }
+            }
+            OutputModel::Sugeno { functions } => {
+                let mut num = 0.0;
+                let mut den = 0.0;
+                for (rule, &w) in self.rules.iter().zip(firing.iter()) {
+                    if w > 0.0 {
+                        let func = &functions[rule.consequent];
+                        let z = func
+                            .coefficients
+                            .iter()
+                            .fold(func.constant, |acc, &(i, c)| acc + c * inputs[i]);
+                        num += w * z;
+                        den += w;
+                    }
+                }
+                if den > 0.0 { Some(num / den) } else { None }
+            }
+        };
+        match output {
+            Some(y) => Evaluation {
+                output: y,
+                status: EvaluationStatus::Fired,
+            },
+            None => fallback(EvaluationStatus::NoRuleFired),
+        }
+    }
+
+    /// Mamdani with a grid centroid only: the guaranteed error bound of the grid centroid for
+    /// `inputs` (see [`centroid::grid_error_bound`]), or `None` (exact centroid, Sugeno, or
+    /// the fallback case). Allocates; meant for tests and reports, not the hot path.
+    pub fn grid_centroid_error_bound(&self, inputs: &[f64]) -> Option<f64> {
+        let OutputModel::Mamdani {
+            lo,
+            hi,
+            terms,
+            grid_intervals: Some(n),
+            max_slope,
+            jumps,
+            ..
+        } = &self.output
+        else {
+            return None;
+        };
+        let mut firing = vec![0.0; self.rules.len()];
+        if self.evaluate_with_status(inputs, &mut firing).status != EvaluationStatus::Fired {
+            return None;
+        }
+        let mut heights = [0.0f64; MAX_OUTPUT_TERMS];
+        for (rule, &w) in self.rules.iter().zip(firing.iter()) {
+            heights[rule.consequent] = heights[rule.consequent].max(w);
+        }
+        let (_, area_h) = centroid::grid_centroid(terms, &heights[..terms.len()], *lo, *hi, *n)?;
+        Some(centroid::grid_error_bound(*lo, *hi, *n, *max_slope, *jumps, area_h))
+    }
+}
