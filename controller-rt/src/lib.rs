@@ -7,6 +7,7 @@
 //! - [`observer`]: observer-based state feedback (LQG): a Kalman filter on the nominal
 //!   plant model and an LQR gain.
 //! - [`design`]: LQR and Kalman gains computed with the project's Riccati solvers.
+//! - [`process`]: the controller-rt process as library code (real-time loop over iceoryx2).
 //! - [`fuzzy`]: a Mamdani/Sugeno fuzzy inference engine with linguistic rule bases in TOML.
 #![warn(missing_docs)]
 
@@ -15,6 +16,7 @@ pub mod design;
 pub mod fuzzy;
 pub mod linear;
 pub mod observer;
+pub mod process;
 
 pub use config::ControllerConfig;
 use lti::DiscreteSystem;

@@ -1,0 +1,73 @@
+//! The config sections controller-rt owns: `[run]` (the controller period), `[controller]`
+//! and `[realtime]`. Every other section is ignored; the launcher validates the whole file.
+
+use crate::{Controller, ControllerConfig};
+use plant_rt::RunSection;
+use plant_rt::process::config::{ConfigFileError, load_sections};
+use serde::Deserialize;
+use std::path::Path;
+use wire_contract::RealtimeConfig;
+
+/// What controller-rt reads of a run config.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct ControllerProcessConfig {
+    /// `[run]`: the controller period (the rest is the plant's).
+    pub run: RunSection,
+    /// `[controller]`: the controller under test.
+    pub controller: ControllerConfig,
+    /// `[realtime]`.
+    #[serde(default)]
+    pub realtime: RealtimeConfig,
+}
+
+impl ControllerProcessConfig {
+    /// Reads and validates the controller's sections of a config file.
+    pub fn load(path: &Path) -> Result<Self, ConfigFileError> {
+        let c: Self = load_sections(path)?;
+        c.validate().map_err(|(field, message)| ConfigFileError {
+            file: path.display().to_string(),
+            field,
+            message,
+        })?;
+        Ok(c)
+    }
+
+    /// Checks `[realtime]` against the period and that the controller builds.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        self.realtime
+            .validate(self.run.controller_period_s)
+            .map_err(|e| (e.field, e.message))?;
+        self.controller().map(|_| ()).map_err(|e| (e.field, e.message))
+    }
+
+    /// A fresh controller of this config.
+    pub fn controller(&self) -> Result<Controller, crate::ControllerError> {
+        Controller::from_config(&self.controller, self.run.controller_period_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plant_rt::process::config::parse_sections;
+
+    #[test]
+    fn plant_sections_are_ignored_and_the_controller_is_built() {
+        let text = r#"
+[run]
+duration_s = 1.0
+[plant]
+anything = "the controller does not read"
+[controller]
+kind = "pid"
+kp = 1.0
+ki = 0.0
+kd = 0.5
+derivative_filter_s = 0.01
+"#;
+        let c: ControllerProcessConfig = parse_sections(text, "t.toml").expect("parses");
+        c.validate().expect("valid");
+        let bad = text.replace("kp = 1.0", "kp = 1.0\nkq = 2.0");
+        assert!(parse_sections::<ControllerProcessConfig>(&bad, "t.toml").is_err());
+    }
+}

@@ -1,0 +1,335 @@
+//! The controller loop: wait for the newest sensor sample, check it, step the controller,
+//! publish the answer (then notify `actuator_ready`) and the telemetry. Nothing in the
+//! per-step path allocates, locks or formats.
+//!
+//! In real-time mode with busy-polling, after each answer the process sleeps until shortly
+//! before the next sample is due (the answered sample's publish time plus one period, minus
+//! `realtime.spin_margin_s`) and spins only then: one core is not burnt for the whole period,
+//! and a SCHED_FIFO controller stays clear of the kernel's real-time throttling.
+
+use super::config::ControllerProcessConfig;
+use crate::Controller;
+use iceoryx2::port::notifier::NotifierNotifyError;
+use plant_rt::SensorReading;
+use plant_rt::process::clock::{CLOCK_SOURCE, monotonic_ns, s_to_ns, sleep_until_ns};
+use plant_rt::process::os::{self, SchedulingReport};
+use plant_rt::process::stats::{LatencyRecorder, LatencySummary};
+use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+use wire_contract::ports::{self, NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
+use wire_contract::validate::check_sensor;
+use wire_contract::{
+    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, LoopMode, MAX_RULES, SENSOR_FLAG_END_OF_RUN,
+    SensorSample, Stream, WaitStrategy, event_kind,
+};
+
+/// Options of one controller run that do not come from the config file.
+#[derive(Debug, Clone)]
+pub struct ControllerOptions {
+    /// Instance name.
+    pub instance: String,
+    /// Ask for SCHED_FIFO and mlockall.
+    pub rt: bool,
+}
+
+/// Why the controller ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerEnd {
+    /// The plant sent its end-of-run sample.
+    EndOfRun,
+    /// The plant's process died (node dead).
+    PlantDead,
+    /// The plant's node disappeared without an end-of-run sample.
+    PlantGone,
+    /// No plant published within the start-up time.
+    NoPlant,
+    /// Stopped by SIGINT or SIGTERM.
+    Interrupted,
+}
+
+impl ControllerEnd {
+    /// Process exit status for this end: 0 for a normal end or a stop by signal, 3 when the
+    /// plant is lost, 4 when no plant appeared.
+    pub fn exit_status(self) -> u8 {
+        match self {
+            ControllerEnd::EndOfRun | ControllerEnd::Interrupted => 0,
+            ControllerEnd::PlantDead | ControllerEnd::PlantGone => 3,
+            ControllerEnd::NoPlant => 4,
+        }
+    }
+}
+
+/// What a controller run produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerReport {
+    /// Instance name.
+    pub instance: String,
+    /// `realtime` or `lockstep`.
+    pub mode: &'static str,
+    /// `busy_poll` or `event`.
+    pub wait: &'static str,
+    /// Why it ended.
+    pub ended: ControllerEnd,
+    /// Sensor samples answered.
+    pub answered: u64,
+    /// Older samples dropped because a newer one was already queued.
+    pub skipped_samples: u64,
+    /// Samples refused (bad version, non-finite values).
+    pub refused_samples: u64,
+    /// Controller resets (the plant's sequence went backwards: a new run).
+    pub resets: u64,
+    /// Notifications on `actuator_ready` that iceoryx2 reported past the service's deadline
+    /// (the controller was silent too long), the first one after creation not counted.
+    pub event_deadline_overruns: u64,
+    /// Failed loans, sends or receives.
+    pub port_errors: u64,
+    /// `CLOCK_MONOTONIC`.
+    pub clock_source: &'static str,
+    /// Scheduling actually in force.
+    pub scheduling: SchedulingReport,
+    /// Wall time of `Controller::step`.
+    pub execution: LatencySummary,
+    /// Sensor sample published (plant) to received (controller).
+    pub sensor_latency: LatencySummary,
+    /// Received to answer published (check, step, loan, write).
+    pub receive_to_publish: LatencySummary,
+}
+
+/// A controller run that could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerRunError {
+    /// A service or port could not be opened.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// The controller could not be built.
+    #[error("{0}")]
+    Controller(String),
+}
+
+/// Runs the controller side of one instance until the plant's end-of-run sample, the loss
+/// of the plant, or `stop`.
+pub fn run(
+    cfg: &ControllerProcessConfig,
+    opts: &ControllerOptions,
+    stop: &AtomicBool,
+) -> Result<ControllerReport, ControllerRunError> {
+    let instance = opts.instance.as_str();
+    let rt = &cfg.realtime;
+    let period_s = cfg.run.controller_period_s;
+    let period_ns = s_to_ns(period_s);
+    let mut controller: Controller = cfg
+        .controller()
+        .map_err(|e| ControllerRunError::Controller(e.to_string()))?;
+    let node = ports::create_node(instance, NODE_CONTROLLER)?;
+    let iox_config = node.config().clone();
+    let ev_deadline = rt.event_service_deadline(period_s);
+    // Order matters: the sensor subscriber (and listener) exist before the actuator
+    // publisher, whose appearance tells the plant that it may start.
+    let sensor_service = ports::open_stream::<SensorSample>(&node, instance, Stream::Sensor)?;
+    let sensor = ports::subscriber(&sensor_service, instance, Stream::Sensor, ports::LOOP_SUBSCRIBER_BUFFER)?;
+    let sensor_ready_service = ports::open_event(&node, instance, Stream::SensorReady, ev_deadline)?;
+    let sensor_ready = match rt.wait {
+        WaitStrategy::Event => Some(ports::listener(&sensor_ready_service, instance, Stream::SensorReady)?),
+        WaitStrategy::BusyPoll => None,
+    };
+    let telemetry_service = ports::open_stream::<ControllerTelemetry>(&node, instance, Stream::Telemetry)?;
+    let telemetry = ports::publisher(&telemetry_service, instance, Stream::Telemetry)?;
+    let events_service = ports::open_stream::<Event>(&node, instance, Stream::Events)?;
+    let events = ports::publisher(&events_service, instance, Stream::Events)?;
+    let actuator_ready_service = ports::open_event(&node, instance, Stream::ActuatorReady, ev_deadline)?;
+    let actuator_ready = ports::notifier(&actuator_ready_service, instance, Stream::ActuatorReady)?;
+    let actuator_service = ports::open_stream::<ActuatorSample>(&node, instance, Stream::Actuator)?;
+    let actuator = ports::publisher(&actuator_service, instance, Stream::Actuator)?;
+
+    let scheduling = os::prepare("controller-rt", opts.rt, rt.rt_priority, rt.controller_cpu);
+    // Silence longer than this makes the controller check the plant's liveness: the event
+    // service's deadline in real-time mode, the liveness interval in lockstep.
+    let silence_ns = ev_deadline.map_or(s_to_ns(rt.liveness_check_interval_s), |d| d.as_nanos() as u64);
+    let liveness_interval_ns = s_to_ns(rt.liveness_check_interval_s);
+    let margin_ns = s_to_ns(rt.spin_margin_s);
+    let predictive_sleep = rt.mode == LoopMode::Realtime && rt.wait == WaitStrategy::BusyPoll;
+    let started = monotonic_ns();
+    let no_plant_after_ns = started + 2 * s_to_ns(rt.startup_timeout_s);
+
+    let mut execution = LatencyRecorder::new();
+    let mut sensor_latency = LatencyRecorder::new();
+    let mut receive_to_publish = LatencyRecorder::new();
+    let mut answered = 0u64;
+    let mut skipped = 0u64;
+    let mut refused = 0u64;
+    let mut resets = 0u64;
+    let mut overruns = 0u64;
+    let mut notify_calls = 0u64;
+    let mut port_errors = 0u64;
+    let mut last_seq: Option<u64> = None;
+    let mut last_rx_ns = started;
+    let mut next_liveness_ns = 0u64;
+    let mut seen_plant = false;
+
+    let publish_event = |kind: u32, seq: u64, value: f64, text: &'static str| -> bool {
+        match events.loan_uninit() {
+            Ok(s) => s
+                .write_payload(Event::new(kind, seq, monotonic_ns(), value, text))
+                .send()
+                .is_ok(),
+            Err(_) => false,
+        }
+    };
+
+    let ended = 'run: loop {
+        // Wait for the newest valid sensor sample.
+        let (sample, received_ns) = loop {
+            let mut newest: Option<SensorSample> = None;
+            loop {
+                match sensor.receive() {
+                    Ok(Some(s)) => {
+                        let s = *s.payload();
+                        if let Err(why) = check_sensor(&s) {
+                            refused += 1;
+                            if !publish_event(
+                                event_kind::SAMPLE_REFUSED,
+                                s.sequence,
+                                f64::from(why.code()),
+                                "sensor sample refused (contract version or non-finite value)",
+                            ) {
+                                port_errors += 1;
+                            }
+                            continue;
+                        }
+                        if newest.is_some() {
+                            skipped += 1;
+                        }
+                        newest = Some(s);
+                    }
+                    Ok(None) => break,
+                    Err(_) => {
+                        port_errors += 1;
+                        break;
+                    }
+                }
+            }
+            let now = monotonic_ns();
+            if let Some(s) = newest {
+                break (s, now);
+            }
+            if stop.load(Ordering::Relaxed) {
+                break 'run ControllerEnd::Interrupted;
+            }
+            if now.saturating_sub(last_rx_ns) > silence_ns && now >= next_liveness_ns {
+                next_liveness_ns = now + liveness_interval_ns;
+                match ports::peer_status(&iox_config, NODE_PLANT) {
+                    Ok(PeerStatus::Dead) => break 'run ControllerEnd::PlantDead,
+                    Ok(PeerStatus::Absent) if seen_plant => break 'run ControllerEnd::PlantGone,
+                    Ok(PeerStatus::Absent) if now > no_plant_after_ns => break 'run ControllerEnd::NoPlant,
+                    Ok(PeerStatus::Alive) => seen_plant = true,
+                    _ => {}
+                }
+            }
+            match &sensor_ready {
+                Some(l) => {
+                    if l.timed_wait(|_| {}, Duration::from_nanos(silence_ns)).is_err() {
+                        port_errors += 1;
+                    }
+                }
+                None => std::hint::spin_loop(),
+            }
+        };
+        seen_plant = true;
+        last_rx_ns = received_ns;
+        sensor_latency.record(received_ns.saturating_sub(sample.published_monotonic_ns));
+        if sample.flags & SENSOR_FLAG_END_OF_RUN != 0 {
+            break 'run ControllerEnd::EndOfRun;
+        }
+        match last_seq {
+            Some(prev) if sample.sequence <= prev => {
+                // The plant started a new run: start the controller afresh.
+                controller.reset();
+                resets += 1;
+            }
+            _ => {}
+        }
+        last_seq = Some(sample.sequence);
+        let reading = SensorReading {
+            step: sample.sequence,
+            time_s: sample.sim_time_s,
+            y_m: sample.y_measured_m,
+            state_measured: sample.state_measured,
+            reference_m: sample.reference_m,
+        };
+        let t_step = monotonic_ns();
+        let u = controller.step(&reading);
+        let t_done = monotonic_ns();
+        match actuator.loan_uninit() {
+            Ok(s) => {
+                let published = monotonic_ns();
+                let answer = ActuatorSample {
+                    contract_version: CONTRACT_VERSION,
+                    flags: 0,
+                    answers_sequence: sample.sequence,
+                    u_command_n: u,
+                    sensor_published_monotonic_ns: sample.published_monotonic_ns,
+                    received_monotonic_ns: received_ns,
+                    published_monotonic_ns: published,
+                };
+                if s.write_payload(answer).send().is_err() {
+                    port_errors += 1;
+                }
+                receive_to_publish.record(published - received_ns);
+            }
+            Err(_) => port_errors += 1,
+        }
+        notify_calls += 1;
+        if let Err(NotifierNotifyError::MissedDeadline) = actuator_ready.notify() {
+            // The deadline clock starts at the service's creation: the first notification
+            // may report a miss that is none.
+            if notify_calls > 1 {
+                overruns += 1;
+            }
+        }
+        execution.record(t_done - t_step);
+        answered += 1;
+        match telemetry.loan_uninit() {
+            Ok(s) => {
+                let t = ControllerTelemetry {
+                    contract_version: CONTRACT_VERSION,
+                    rule_count: 0,
+                    sequence: sample.sequence,
+                    estimate: [f64::NAN; 4],
+                    q_l: f64::NAN,
+                    execution_ns: t_done - t_step,
+                    rule_firing: [0.0; MAX_RULES],
+                };
+                if s.write_payload(t).send().is_err() {
+                    port_errors += 1;
+                }
+            }
+            Err(_) => port_errors += 1,
+        }
+        if predictive_sleep {
+            let due = sample.published_monotonic_ns + period_ns;
+            if due > margin_ns && monotonic_ns() + margin_ns < due {
+                sleep_until_ns(due - margin_ns);
+            }
+        }
+    };
+
+    Ok(ControllerReport {
+        instance: instance.to_string(),
+        mode: rt.mode.name(),
+        wait: rt.wait.name(),
+        ended,
+        answered,
+        skipped_samples: skipped,
+        refused_samples: refused,
+        resets,
+        event_deadline_overruns: overruns,
+        port_errors,
+        clock_source: CLOCK_SOURCE,
+        scheduling,
+        execution: execution.summary(),
+        sensor_latency: sensor_latency.summary(),
+        receive_to_publish: receive_to_publish.summary(),
+    })
+}

@@ -1,0 +1,151 @@
+//! The config sections plant-rt owns: `[run]`, `[plant]`, `[scenario]`, `[noise]`,
+//! `[metrics]` and `[realtime]`. Any other section of the file (the controller's, and those
+//! of later tools) is ignored; the launcher validates the whole file before it starts
+//! anything.
+
+use crate::config::{MetricsConfig, NoiseConfig, PlantConfig, RunSection};
+use crate::rig::SimulatedRig;
+use crate::scenario::Scenario;
+use serde::Deserialize;
+use serde::de::DeserializeOwned;
+use std::path::Path;
+use wire_contract::RealtimeConfig;
+
+/// A config file that cannot be used: one line naming the file, the field and what was
+/// expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: {field}: {message}")]
+pub struct ConfigFileError {
+    /// The file.
+    pub file: String,
+    /// Dotted field path, `line N` for a syntax error, or `(file)`.
+    pub field: String,
+    /// What was expected.
+    pub message: String,
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// Parses the sections a type declares from TOML text; other sections are ignored, unknown
+/// fields inside declared sections are refused (the section types deny them).
+pub fn parse_sections<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigFileError> {
+    let line_of =
+        |span: Option<std::ops::Range<usize>>| span.map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+    let de = toml::Deserializer::parse(text).map_err(|e| ConfigFileError {
+        file: file.into(),
+        field: line_of(e.span()).map_or("(syntax)".into(), |l| format!("line {l}")),
+        message: one_line(e.message()),
+    })?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let field = if path == "." || path.is_empty() {
+            "(top level)".to_string()
+        } else {
+            path
+        };
+        let at = line_of(inner.span())
+            .map(|l| format!(" (line {l})"))
+            .unwrap_or_default();
+        ConfigFileError {
+            file: file.into(),
+            field: format!("{field}{at}"),
+            message: one_line(inner.message()),
+        }
+    })
+}
+
+/// Reads a file and parses the sections of `T`.
+pub fn load_sections<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigFileError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigFileError {
+        file: file.clone(),
+        field: "(file)".into(),
+        message: format!("cannot read: {e}"),
+    })?;
+    parse_sections(&text, &file)
+}
+
+/// What plant-rt reads of a run config.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct PlantProcessConfig {
+    /// `[run]`: rates, duration, seed.
+    pub run: RunSection,
+    /// `[plant]`.
+    pub plant: PlantConfig,
+    /// `[scenario]`.
+    pub scenario: Scenario,
+    /// `[noise]`.
+    #[serde(default)]
+    pub noise: NoiseConfig,
+    /// `[metrics]`.
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+    /// `[realtime]`.
+    #[serde(default)]
+    pub realtime: RealtimeConfig,
+}
+
+impl PlantProcessConfig {
+    /// Reads and validates the plant's sections of a config file.
+    pub fn load(path: &Path) -> Result<Self, ConfigFileError> {
+        let c: Self = load_sections(path)?;
+        let file = path.display().to_string();
+        c.validate()
+            .map_err(|(field, message)| ConfigFileError { file, field, message })?;
+        Ok(c)
+    }
+
+    /// Checks the values: the realtime section against the period, and that the rig builds.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let p = self.run.controller_period_s;
+        self.realtime.validate(p).map_err(|e| (e.field, e.message))?;
+        if !(self.run.duration_s.is_finite() && self.run.duration_s > 0.0) {
+            return Err((
+                "run.duration_s".into(),
+                format!("expected a finite number > 0, got {}", self.run.duration_s),
+            ));
+        }
+        self.rig().map(|_| ()).map_err(|e| (e.field, e.message))
+    }
+
+    /// A fresh rig of this config.
+    pub fn rig(&self) -> Result<SimulatedRig, crate::rig::RigError> {
+        SimulatedRig::new(&self.run, &self.plant, self.scenario, &self.noise, self.metrics)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = r#"
+[run]
+duration_s = 1.0
+[plant]
+m1_kg = 1.0
+m2_kg = 1.0
+k_n_per_m = 1.0
+[scenario]
+kind = "impulse_on_m2"
+[controller]
+kind = "anything the plant does not read"
+[realtime]
+mode = "lockstep"
+"#;
+
+    #[test]
+    fn other_sections_are_ignored_and_own_fields_checked() {
+        let c: PlantProcessConfig = parse_sections(TEXT, "t.toml").expect("parses");
+        assert_eq!(c.realtime.mode, wire_contract::LoopMode::Lockstep);
+        c.validate().expect("valid");
+        let bad = TEXT.replace("m1_kg = 1.0", "m1_kg = 1.0\nm3_kg = 2.0");
+        let e = parse_sections::<PlantProcessConfig>(&bad, "t.toml").expect_err("unknown field");
+        assert!(e.field.starts_with("plant"), "{e}");
+        let bad = TEXT.replace("mode = \"lockstep\"", "deadline_s = 0.5");
+        let c: PlantProcessConfig = parse_sections(&bad, "t.toml").expect("parses");
+        assert_eq!(c.validate().expect_err("deadline > period").0, "realtime.deadline_s");
+    }
+}

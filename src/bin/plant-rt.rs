@@ -1,0 +1,158 @@
+//! `plant-rt`: the plant side of the real-time loop as its own process.
+
+use clap::{Parser, ValueEnum};
+use plant_rt::process::config::PlantProcessConfig;
+use plant_rt::process::run::{EndReason, PlantOptions, PlantReport};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use testbench::closed_loop::Sample;
+use wire_contract::{LoopMode, WaitStrategy};
+
+/// The ACC benchmark plant as a real-time process: steps the plant every controller period
+/// on absolute CLOCK_MONOTONIC deadlines, publishes sensor samples over iceoryx2 and applies
+/// the controller's answers (docs/wire-contract.md).
+///
+/// It reads [run], [plant], [scenario], [noise], [metrics] and [realtime] of the config and
+/// ignores the rest. It waits for a controller (any process publishing on
+/// <instance>/actuator, e.g. controller-rt or a foreign one), runs the scenario, and exits.
+///
+/// Example, two terminals (or use `testbench run`, which does all of this):
+///
+///   plant-rt --instance demo --config configs/scenario1_comp1.toml --out runs/demo
+///
+///   controller-rt --instance demo --config configs/scenario1_comp1.toml
+///
+/// Exit status: 0 the scenario ended (or SIGINT/SIGTERM: 130), 1 error, 3 safe stop after
+/// too many consecutive misses.
+#[derive(Parser)]
+#[command(name = "plant-rt", version, about, long_about, verbatim_doc_comment)]
+struct Args {
+    /// Instance name ([A-Za-z0-9_-], up to 64): selects the iceoryx2 services and shared memory.
+    #[arg(long)]
+    instance: String,
+    /// Run config (TOML).
+    #[arg(long)]
+    config: PathBuf,
+    /// Override [realtime].mode.
+    #[arg(long, value_enum)]
+    mode: Option<Mode>,
+    /// Override [realtime].wait (how the plant waits for answers).
+    #[arg(long, value_enum)]
+    wait: Option<Wait>,
+    /// Write DIR/plant.json (report) and DIR/timeseries.csv (every step, as `testbench simulate`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Ask for SCHED_FIFO ([realtime].rt_priority) and mlockall; falls back with a warning.
+    #[arg(long)]
+    rt: bool,
+    /// Wait at start until a recorder (the monitor) subscribes to <instance>/ground_truth.
+    #[arg(long)]
+    await_recorder: bool,
+}
+
+/// Loop mode.
+#[derive(Clone, Copy, ValueEnum)]
+enum Mode {
+    /// Wall-clock ticks with deadlines.
+    Realtime,
+    /// Wait for each answer (deterministic).
+    Lockstep,
+}
+
+/// Wait strategy.
+#[derive(Clone, Copy, ValueEnum)]
+enum Wait {
+    /// Spin on the subscriber.
+    BusyPoll,
+    /// Block on the iceoryx2 event service.
+    Event,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("plant-rt: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    // Before any iceoryx2 node exists: our own SIGINT/SIGTERM handling.
+    let stop = plant_rt::process::os::stop_flag()?;
+    wire_contract::validate_instance(&args.instance)?;
+    let mut cfg = PlantProcessConfig::load(&args.config)?;
+    if let Some(m) = args.mode {
+        cfg.realtime.mode = match m {
+            Mode::Realtime => LoopMode::Realtime,
+            Mode::Lockstep => LoopMode::Lockstep,
+        };
+    }
+    if let Some(w) = args.wait {
+        cfg.realtime.wait = match w {
+            Wait::BusyPoll => WaitStrategy::BusyPoll,
+            Wait::Event => WaitStrategy::Event,
+        };
+    }
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+    }
+    let opts = PlantOptions {
+        instance: args.instance.clone(),
+        rt: args.rt,
+        await_recorder: args.await_recorder,
+        record_steps: args.out.is_some(),
+    };
+    let report = plant_rt::process::run::run(&cfg, &opts, &stop)?;
+    print_report(&report);
+    if let Some(dir) = &args.out {
+        write_outputs(dir, &report)?;
+    }
+    Ok(match report.ended {
+        EndReason::Completed | EndReason::Diverged => ExitCode::SUCCESS,
+        EndReason::SafeStop => ExitCode::from(3),
+        EndReason::Interrupted => ExitCode::from(130),
+    })
+}
+
+fn print_report(r: &PlantReport) {
+    let t = &r.timing;
+    println!(
+        "plant-rt {}: {:?} after {} of {} steps ({}, {}), {} misses, {} refused samples",
+        r.instance, r.ended, r.steps, r.total_steps, r.mode, r.wait, r.misses.total, r.refused_samples
+    );
+    if let Some(w) = &t.wakeup_error {
+        println!("  wake-up error  {}", w.line_us());
+    }
+    println!("  round trip     {}", t.round_trip.line_us());
+    println!("  controller     {}", t.controller_execution.line_us());
+}
+
+fn write_outputs(dir: &Path, r: &PlantReport) -> anyhow::Result<()> {
+    let json = serde_json::to_string_pretty(r)? + "\n";
+    std::fs::write(dir.join("plant.json"), json).map_err(|e| anyhow::anyhow!("writing plant.json: {e}"))?;
+    let f = std::fs::File::create(dir.join("timeseries.csv"))
+        .map_err(|e| anyhow::anyhow!("creating timeseries.csv: {e}"))?;
+    let mut w = std::io::BufWriter::new(f);
+    writeln!(w, "{}", testbench::timeseries::CSV_HEADER)?;
+    for s in &r.recorded {
+        testbench::timeseries::write_row(
+            &mut w,
+            &Sample {
+                step: s.step,
+                time_s: s.time_s,
+                reference_m: s.reference_m,
+                y_measured_m: s.y_measured_m,
+                state: s.state,
+                spring_length_m: s.spring_length_m,
+                u_command_n: s.u_command_n,
+                u_applied_n: s.u_applied_n,
+            },
+        )?;
+    }
+    w.flush()?;
+    Ok(())
+}
