@@ -23,6 +23,9 @@ pub struct RunConfig {
     pub metrics: MetricsConfig,
     /// `[controller]`: the controller under test.
     pub controller: ControllerConfig,
+    /// `[realtime]`: how plant-rt and controller-rt run the loop (unused in-process).
+    #[serde(default)]
+    pub realtime: wire_contract::RealtimeConfig,
 }
 
 /// A config that cannot be used: one line naming the file, the field and what was expected.
@@ -112,6 +115,9 @@ impl RunConfig {
             }
             _ => {}
         }
+        self.realtime
+            .validate(self.run.controller_period_s)
+            .map_err(|e| (e.field, e.message))?;
         crate::closed_loop::ClosedLoop::new(self)
             .map(|_| ())
             .map_err(|e| (e.field, e.message))

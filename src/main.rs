@@ -7,6 +7,8 @@ use std::path::PathBuf;
 use testbench::closed_loop::ClosedLoop;
 use testbench::config::RunConfig;
 
+mod launcher;
+
 /// Hardware-in-the-loop testbench for the 1992 ACC robust control benchmark.
 ///
 /// Every command takes a run config (TOML, see configs/). Start with:
@@ -23,6 +25,44 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the loop for real: plant-rt, controller-rt (and the monitor) as processes over
+    /// iceoryx2 shared memory.
+    ///
+    /// Starts the processes with a fresh instance name, prints a line per second (step,
+    /// misses, p99 round trip), stops everything on Ctrl-C or when the scenario ends, and
+    /// leaves DIR (default runs/<instance>) with config.toml, summary.json (metrics, misses,
+    /// timing), plant.json, controller.json, timeseries.csv, the logs and, with the monitor,
+    /// recording.rrd. Exit status is non-zero if any process failed. See docs/realtime.md.
+    ///
+    ///   testbench run configs/scenario1_comp1.toml --mode lockstep --out runs/lockstep
+    Run {
+        /// Run config (TOML); its [realtime] section sets mode, deadline, wait and miss policy.
+        config: PathBuf,
+        /// Override [realtime].mode: realtime (wall-clock ticks) or lockstep (deterministic).
+        #[arg(long, value_enum)]
+        mode: Option<RunMode>,
+        /// Override [realtime].wait: busy-poll or event.
+        #[arg(long, value_enum)]
+        wait: Option<RunWait>,
+        /// Run folder (default runs/<instance>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// SCHED_FIFO and mlockall for plant-rt and controller-rt (one-line warning if refused).
+        #[arg(long)]
+        rt: bool,
+        /// Instance name (default: run_<pid>_<unix seconds>).
+        #[arg(long)]
+        instance: Option<String>,
+        /// Start no controller-rt: wait for an external controller (node `controller`).
+        #[arg(long)]
+        no_controller: bool,
+        /// Start no plant-rt: an external plant (node `plant`) runs the loop.
+        #[arg(long)]
+        no_plant: bool,
+        /// Do not start the monitor even if its binary is there.
+        #[arg(long)]
+        no_monitor: bool,
+    },
     /// Run the closed loop in-process, lockstep, as fast as the machine allows.
     ///
     /// Prints the paper's metrics. With --out, writes DIR/summary.json (metrics, config,
@@ -87,11 +127,62 @@ fn main() -> std::process::ExitCode {
     }
 }
 
+/// `testbench run --mode`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum RunMode {
+    /// Wall-clock ticks with deadlines.
+    Realtime,
+    /// The plant waits for each answer.
+    Lockstep,
+}
+
+/// `testbench run --wait`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum RunWait {
+    /// Spin on the subscriber.
+    BusyPoll,
+    /// Block on the iceoryx2 event service.
+    Event,
+}
+
 fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate { config, out, seed } => simulate(config, out, seed),
         Command::Stability { config, json } => stability(config, json),
+        Command::Run {
+            config,
+            mode,
+            wait,
+            out,
+            rt,
+            instance,
+            no_controller,
+            no_plant,
+            no_monitor,
+        } => {
+            let code = launcher::run(&launcher::RunOptions {
+                config,
+                mode: mode.map(|m| match m {
+                    RunMode::Realtime => wire_contract::LoopMode::Realtime,
+                    RunMode::Lockstep => wire_contract::LoopMode::Lockstep,
+                }),
+                wait: wait.map(|w| match w {
+                    RunWait::BusyPoll => wire_contract::WaitStrategy::BusyPoll,
+                    RunWait::Event => wire_contract::WaitStrategy::Event,
+                }),
+                out,
+                rt,
+                instance,
+                no_controller,
+                no_plant,
+                no_monitor,
+            })?;
+            if code != 0 {
+                std::process::exit(i32::from(code));
+            }
+            Ok(())
+        }
         Command::PaperCheck {
             configs,
             published,

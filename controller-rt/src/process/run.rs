@@ -24,6 +24,9 @@ use wire_contract::{
     SensorSample, Stream, WaitStrategy, event_kind,
 };
 
+/// Poll interval of a real-time busy-polling controller whose sample is overdue, ns.
+const LATE_POLL_NS: u64 = 20_000;
+
 /// Options of one controller run that do not come from the config file.
 #[derive(Debug, Clone)]
 pub struct ControllerOptions {
@@ -167,6 +170,8 @@ pub fn run(
     let mut last_rx_ns = started;
     let mut next_liveness_ns = 0u64;
     let mut seen_plant = false;
+    let deadline_ns = s_to_ns(rt.deadline_s(period_s));
+    let mut spin_until_ns = u64::MAX;
 
     let publish_event = |kind: u32, seq: u64, value: f64, text: &'static str| -> bool {
         match events.loan_uninit() {
@@ -233,6 +238,10 @@ pub fn run(
                         port_errors += 1;
                     }
                 }
+                // Real time: spin only around the sample's due time; when the plant is late,
+                // poll with short sleeps so that a SCHED_FIFO controller never starves a
+                // plant sharing its CPU.
+                None if predictive_sleep && now > spin_until_ns => sleep_until_ns(now + LATE_POLL_NS),
                 None => std::hint::spin_loop(),
             }
         };
@@ -309,6 +318,7 @@ pub fn run(
         }
         if predictive_sleep {
             let due = sample.published_monotonic_ns + period_ns;
+            spin_until_ns = due + deadline_ns;
             if due > margin_ns && monotonic_ns() + margin_ns < due {
                 sleep_until_ns(due - margin_ns);
             }
