@@ -276,3 +276,132 @@ pub fn peer_status(config: &Config, name: &str) -> Result<PeerStatus, PortError>
         PeerStatus::Absent
     })
 }
+
+/// Liveness of one peer role, cheap enough to ask at every miss: a full iceoryx2 node check
+/// ([`peer_status`], which lists the instance's nodes and allocates) learns the process id of
+/// the live node; later checks only ask the kernel whether that process still runs (not
+/// exited, not a zombie), without allocating, and a full check confirms a death.
+#[derive(Debug, Clone)]
+pub struct PeerWatch {
+    config: Config,
+    name: String,
+    pid: Option<i32>,
+}
+
+impl PeerWatch {
+    /// Watches the nodes named `name` of the instance whose iceoryx2 config is `config`.
+    pub fn new(config: &Config, name: &str) -> Self {
+        Self {
+            config: config.clone(),
+            name: name.to_string(),
+            pid: None,
+        }
+    }
+
+    /// The full iceoryx2 check; remembers the process of a live node (forgets it otherwise).
+    pub fn refresh(&mut self) -> Result<PeerStatus, PortError> {
+        let mut alive_pid = None;
+        let mut dead = false;
+        Node::<Ipc>::list(&self.config, |state| {
+            match &state {
+                NodeState::Alive(view) => {
+                    if let Some(d) = view.details().as_ref()
+                        && d.name().as_str() == self.name
+                    {
+                        alive_pid = Some(d.process_id().value());
+                    }
+                }
+                NodeState::Dead(view) => {
+                    if view.details().as_ref().is_some_and(|d| d.name().as_str() == self.name) {
+                        dead = true;
+                    }
+                }
+                NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| ice("listing nodes for", &self.name, e))?;
+        self.pid = alive_pid;
+        Ok(match (alive_pid, dead) {
+            (Some(_), _) => PeerStatus::Alive,
+            (None, true) => PeerStatus::Dead,
+            (None, false) => PeerStatus::Absent,
+        })
+    }
+
+    /// The cheap check: `None` if no live process is known (call [`Self::refresh`]), else
+    /// whether it still runs.
+    pub fn process_running(&self) -> Option<bool> {
+        self.pid.map(process_running)
+    }
+}
+
+/// Whether process `pid` runs: it exists and is not a zombie. No allocation.
+pub fn process_running(pid: i32) -> bool {
+    // SAFETY: kill with signal 0 only checks for existence and permission.
+    if unsafe { libc::kill(pid, 0) } != 0 {
+        return std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM);
+    }
+    // "/proc/<pid>/stat": the state letter follows the last ')'.
+    let mut path = [0u8; 32];
+    let mut len = 0;
+    for &b in b"/proc/" {
+        path[len] = b;
+        len += 1;
+    }
+    let mut digits = [0u8; 12];
+    let mut d = 0;
+    let mut v = pid.unsigned_abs();
+    loop {
+        digits[d] = b'0' + (v % 10) as u8;
+        d += 1;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    while d > 0 {
+        d -= 1;
+        path[len] = digits[d];
+        len += 1;
+    }
+    for &b in b"/stat" {
+        path[len] = b;
+        len += 1;
+    }
+    // SAFETY: `path` is NUL-terminated (zero-initialized, at most 6 + 10 + 5 bytes written).
+    let fd = unsafe { libc::open(path.as_ptr().cast(), libc::O_RDONLY | libc::O_CLOEXEC) };
+    if fd < 0 {
+        return false;
+    }
+    let mut buf = [0u8; 512];
+    // SAFETY: reading into a stack buffer of the given length from an fd we own.
+    let n = unsafe { libc::read(fd, buf.as_mut_ptr().cast(), buf.len()) };
+    // SAFETY: closing the fd we opened.
+    unsafe { libc::close(fd) };
+    if n <= 0 {
+        return false;
+    }
+    let text = &buf[..n as usize];
+    match text.iter().rposition(|&b| b == b')') {
+        Some(i) if i + 2 < text.len() => !matches!(text[i + 2], b'Z' | b'X' | b'x'),
+        _ => true,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_running_process_runs_and_a_reaped_or_zombie_one_does_not() {
+        assert!(process_running(std::process::id() as i32));
+        let mut child = std::process::Command::new("true").spawn().expect("spawn");
+        let pid = child.id() as i32;
+        // Exited but not yet reaped: a zombie.
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        assert!(!process_running(pid));
+        child.wait().expect("reap");
+        assert!(!process_running(pid));
+    }
+}

@@ -22,7 +22,7 @@ use iceoryx2::prelude::PortFactory;
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-use wire_contract::ports::{self, Ipc, NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
+use wire_contract::ports::{self, Ipc, NODE_CONTROLLER, NODE_PLANT, PeerStatus, PeerWatch, PortError};
 use wire_contract::validate::{ActuatorVerdict, check_actuator};
 use wire_contract::{
     ActuatorSample, CONTRACT_VERSION, Event, GroundTruth, LoopMode, MissPolicy, SENSOR_FLAG_END_OF_RUN, SensorSample,
@@ -148,6 +148,8 @@ pub struct PlantTiming {
     pub round_trip: LatencySummary,
     /// The answers' `published - received` (controller execution).
     pub controller_execution: LatencySummary,
+    /// Duration of the node-liveness checks made at misses.
+    pub liveness_check: LatencySummary,
     /// Notifications on `sensor_ready` that iceoryx2 reported past the event service's
     /// deadline (the plant itself overran), the first one after creation not counted.
     pub event_deadline_overruns: u64,
@@ -246,6 +248,8 @@ enum Peer {
 }
 
 const MAX_EVENT_RECORDS: usize = 4096;
+/// Misses of a streak at each of which the controller's liveness is checked.
+const FAST_LIVENESS_MISSES: u64 = 50;
 
 fn event_text(kind: u32, value: u32) -> &'static str {
     match (kind, value) {
@@ -272,7 +276,7 @@ struct Ports {
 }
 
 struct Loop<'a> {
-    iox_config: iceoryx2::config::Config,
+    watch: PeerWatch,
     ports: Ports,
     stop: &'a AtomicBool,
     mode: LoopMode,
@@ -291,6 +295,8 @@ struct Loop<'a> {
     peer: Peer,
     last_valid_ns: u64,
     next_liveness_ns: u64,
+    consecutive_unanswered: u64,
+    liveness_cost: LatencyRecorder,
     wakeup: LatencyRecorder,
     round_trip: LatencyRecorder,
     execution: LatencyRecorder,
@@ -435,45 +441,62 @@ impl Loop<'_> {
         }
     }
 
-    /// At a miss: node liveness of the controller, at most every liveness interval.
+    /// At a miss: liveness of the controller. While a live controller process is known,
+    /// only the kernel is asked whether it still runs (cheap, no allocation); the iceoryx2
+    /// node check (which lists nodes and allocates) runs when none is known, when that
+    /// process is gone, and for the silence report, at most every liveness interval
+    /// except to confirm a death.
     fn check_peer(&mut self, n: u64) {
         let now = monotonic_ns();
-        if now < self.next_liveness_ns {
+        let due = now >= self.next_liveness_ns;
+        if self.consecutive_unanswered > FAST_LIVENESS_MISSES && !due {
+            return;
+        }
+        let silent_ns = if self.last_valid_ns == 0 {
+            0
+        } else {
+            now - self.last_valid_ns
+        };
+        let full = match self.watch.process_running() {
+            Some(false) => true,
+            Some(true) => due && self.peer == Peer::Connected && silent_ns >= self.liveness_interval_ns,
+            None => due,
+        };
+        if !full {
             return;
         }
         self.next_liveness_ns = now + self.liveness_interval_ns;
-        let since_s = if self.last_valid_ns == 0 {
-            0.0
-        } else {
-            (now - self.last_valid_ns) as f64 * 1e-9
-        };
-        match ports::peer_status(&self.iox_config, NODE_CONTROLLER) {
+        let status = self.watch.refresh();
+        let done = monotonic_ns();
+        self.liveness_cost.record(done - now);
+        let since_s = silent_ns as f64 * 1e-9;
+        match status {
             Ok(PeerStatus::Dead) if self.peer != Peer::Dead => {
                 self.peer = Peer::Dead;
                 self.event(
                     event_kind::PEER_DEAD,
                     n,
-                    now,
+                    done,
                     since_s,
                     "controller process died (node dead)",
                 );
             }
-            Ok(PeerStatus::Absent) if self.peer != Peer::Dead => {
+            Ok(PeerStatus::Absent) if self.peer != Peer::Dead && self.peer != Peer::Unknown => {
                 self.peer = Peer::Dead;
                 self.event(
                     event_kind::PEER_DEAD,
                     n,
-                    now,
+                    done,
                     since_s,
                     "controller gone (no controller node)",
                 );
             }
-            Ok(PeerStatus::Alive) if self.peer == Peer::Connected => {
+            Ok(PeerStatus::Alive) if self.peer == Peer::Connected && silent_ns >= self.liveness_interval_ns => {
                 self.peer = Peer::Silent;
                 self.event(
                     event_kind::PEER_SILENT,
                     n,
-                    now,
+                    done,
                     since_s,
                     "controller alive but not answering",
                 );
@@ -508,6 +531,9 @@ impl Loop<'_> {
                 ActuatorVerdict::BadVersion | ActuatorVerdict::Future => {
                     self.refused += 1;
                     let code = check_actuator(&s, n, self.limit_n).code();
+                    if a.code == answer::MISSING {
+                        a.code = code;
+                    }
                     self.event(
                         event_kind::SAMPLE_REFUSED,
                         n,
@@ -602,7 +628,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
     let scheduling = os::prepare("plant-rt", opts.rt, rt.rt_priority, rt.plant_cpu);
     let mut recorded = Vec::with_capacity(if opts.record_steps { total as usize } else { 0 });
     let mut lp = Loop {
-        iox_config,
+        watch: PeerWatch::new(&iox_config, NODE_CONTROLLER),
         ports: p,
         stop,
         mode: rt.mode,
@@ -620,6 +646,8 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
         peer: Peer::Unknown,
         last_valid_ns: 0,
         next_liveness_ns: 0,
+        consecutive_unanswered: 0,
+        liveness_cost: LatencyRecorder::new(),
         wakeup: LatencyRecorder::new(),
         round_trip: LatencyRecorder::new(),
         execution: LatencyRecorder::new(),
@@ -746,6 +774,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
         if pending.code == answer::ON_TIME {
             lp.last_valid_ns = published + pending.round_trip_ns;
             lp.next_liveness_ns = 0;
+            lp.consecutive_unanswered = 0;
             if lp.peer != Peer::Connected {
                 let first = lp.peer == Peer::Unknown;
                 lp.peer = Peer::Connected;
@@ -762,6 +791,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
                 );
             }
         } else {
+            lp.consecutive_unanswered += 1;
             lp.check_peer(n);
         }
         prev_tick = tick;
@@ -802,6 +832,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
             wakeup_error: realtime.then(|| lp.wakeup.summary()),
             round_trip: lp.round_trip.summary(),
             controller_execution: lp.execution.summary(),
+            liveness_check: lp.liveness_cost.summary(),
             event_deadline_overruns: lp.overruns,
             wall_time_s: (end_ns - t0) as f64 * 1e-9,
         },
