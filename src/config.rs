@@ -61,7 +61,7 @@ impl RunConfig {
             field: line_of(e.span()).map_or("(syntax)".into(), |l| format!("line {l}")),
             message: one_line(e.message()),
         })?;
-        let config: RunConfig = serde_path_to_error::deserialize(de).map_err(|e| {
+        let mut config: RunConfig = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner();
             let field = if path == "." || path.is_empty() {
@@ -78,6 +78,14 @@ impl RunConfig {
                 message: one_line(inner.message()),
             }
         })?;
+        if let ControllerConfig::Qrc(q) = &mut config.controller {
+            let base = Path::new(file).parent().unwrap_or(Path::new("."));
+            q.load_rule_bases(base).map_err(|e| ConfigError {
+                file: file.into(),
+                field: e.field,
+                message: e.message,
+            })?;
+        }
         config.validate().map_err(|(field, message)| ConfigError {
             file: file.into(),
             field,

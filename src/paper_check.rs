@@ -420,7 +420,9 @@ pub fn pid_search(base: &RunConfig, samples: usize, seed: u64, with_actuator_lag
         else {
             continue;
         };
-        let model = controller.linear_model();
+        let Some(model) = controller.linear_model() else {
+            continue;
+        };
         if let Some(r) = stability::spectral_radius(&config, &model, config.plant.parameters()) {
             if r < 1.0 {
                 stabilizing += 1;

@@ -223,7 +223,9 @@ pub fn scan_bounds(p: Parameter) -> [f64; 2] {
 pub fn analyse(config: &RunConfig) -> Result<StabilityReport, String> {
     let controller =
         Controller::from_config(&config.controller, config.run.controller_period_s).map_err(|e| e.to_string())?;
-    let model = controller.linear_model();
+    let model = controller
+        .linear_model()
+        .ok_or("not a linear controller: its stability is judged from simulation (testbench sweep)")?;
     let base = config.plant.parameters();
     let plant = Plant::new(base, config.plant.actuator, config.run.controller_period_s).map_err(|e| e.to_string())?;
     let acl = closed_loop_matrix(&plant, &model, config.run.controller_period_s);

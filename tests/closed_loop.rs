@@ -31,7 +31,7 @@ fn noise_free_run_follows_the_closed_loop_matrix() {
         cfg.noise.enabled = false;
         cfg.run.duration_s = 20.0;
         let lp = ClosedLoop::new(&cfg).expect("builds");
-        let model = lp.controller().linear_model();
+        let model = lp.controller().linear_model().expect("linear controller");
         let acl = closed_loop_matrix(lp.plant(), &model, cfg.run.controller_period_s);
         let run = samples(&cfg);
         let mut x = DVector::zeros(acl.nrows());

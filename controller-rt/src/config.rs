@@ -14,6 +14,9 @@ pub enum ControllerConfig {
     Pid(PidConfig),
     /// `u = -K (x - x_ref)` with `x` measured or estimated.
     StateFeedback(StateFeedbackConfig),
+    /// The paper's Qualitative Robust Control: a fuzzy spring process model feeding a Sugeno
+    /// rule base of stability and tracking behaviors, on measured or estimated states.
+    Qrc(Box<QrcConfig>),
 }
 
 /// Sign between the compensator and the command.
@@ -188,6 +191,105 @@ pub enum EstimatorConfig {
     MeasuredState,
     /// A Kalman filter on the model from the measured output.
     Kalman(KalmanConfig),
+    /// The Proportional Fading-Integral Kalman filter of eq. (10).
+    PfiKalman(PfiKalmanConfig),
+}
+
+impl EstimatorConfig {
+    /// The Kalman part and the PFI part of an estimator, if it has them.
+    pub fn filter(&self) -> Option<(KalmanConfig, Option<PfiConfig>)> {
+        match self {
+            Self::MeasuredState => None,
+            Self::Kalman(k) => Some((k.clone(), None)),
+            Self::PfiKalman(p) => Some((
+                KalmanConfig {
+                    printed_gain: p.printed_gain,
+                    design: p.design.clone(),
+                    discretization: p.discretization,
+                },
+                Some(PfiConfig {
+                    integral_distribution_b_i: p.integral_distribution_b_i,
+                    integral_gain_k_i: p.integral_gain_k_i,
+                    fading_gain_k_f: p.fading_gain_k_f,
+                }),
+            )),
+        }
+    }
+}
+
+/// `kind = "pfi_kalman"`: a Kalman filter plus the fading integral of eq. (10).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PfiKalmanConfig {
+    /// A gain `L` as printed (order `[x1, x2, x1_dot, x2_dot]`).
+    pub printed_gain: Option<[f64; 4]>,
+    /// Noise intensities for a computed gain.
+    pub design: Option<KalmanDesign>,
+    /// Discretization of the continuous filter.
+    #[serde(default)]
+    pub discretization: Discretization,
+    /// `B_I`: where the integral state enters `xhat'` (paper: `[0, 0, -1, 1]`).
+    pub integral_distribution_b_i: [f64; 4],
+    /// `K_I`: gain of the output error into the integral, 1/s (paper: -20).
+    pub integral_gain_k_i: f64,
+    /// `K_F`: fading of the integral, 1/s (< 0 fades; not given in the paper).
+    pub fading_gain_k_f: f64,
+}
+
+/// The PFI part of a filter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PfiConfig {
+    /// `B_I`.
+    pub integral_distribution_b_i: [f64; 4],
+    /// `K_I`, 1/s.
+    pub integral_gain_k_i: f64,
+    /// `K_F`, 1/s.
+    pub fading_gain_k_f: f64,
+}
+
+/// `kind = "qrc"`: the fuzzy controller of section IV.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QrcConfig {
+    /// Which design this is (e.g. "QRC A"), shown in reports.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The Mamdani spring process model (Table 1), a fuzzy system file relative to the run
+    /// config's folder.
+    pub spring_model_file: std::path::PathBuf,
+    /// The Sugeno behavior rule base (Table 4 with eq. (11)-(13)), a fuzzy system file
+    /// relative to the run config's folder.
+    pub behaviors_file: std::path::PathBuf,
+    /// Where the state comes from: measured (full-state feedback), Kalman or PFI Kalman.
+    pub estimator: EstimatorConfig,
+    /// The model the estimator uses (the nominal plant by default).
+    #[serde(default = "nominal_model")]
+    pub model: TwoMassSpring,
+    /// Command limit, newtons; the estimator sees the limited command.
+    #[serde(default)]
+    pub output_limit_n: Option<f64>,
+    /// The spring model, loaded from `spring_model_file` when the run config is loaded.
+    #[serde(default, skip_deserializing)]
+    pub spring_model: Option<crate::fuzzy::FuzzySystemConfig>,
+    /// The behaviors, loaded from `behaviors_file` when the run config is loaded.
+    #[serde(default, skip_deserializing)]
+    pub behaviors: Option<crate::fuzzy::FuzzySystemConfig>,
+}
+
+impl QrcConfig {
+    /// Loads the two fuzzy system files relative to `base`. Errors name the config field.
+    pub fn load_rule_bases(&mut self, base: &std::path::Path) -> Result<(), crate::ControllerError> {
+        let load = |field: &str, file: &std::path::Path| {
+            let path = base.join(file);
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| crate::ControllerError::new(field, format!("cannot read {}: {e}", path.display())))?;
+            crate::fuzzy::FuzzySystemConfig::from_toml_str(&text, &path.display().to_string())
+                .map_err(|e| crate::ControllerError::new(field, e.to_string()))
+        };
+        self.spring_model = Some(load("controller.spring_model_file", &self.spring_model_file)?);
+        self.behaviors = Some(load("controller.behaviors_file", &self.behaviors_file)?);
+        Ok(())
+    }
 }
 
 /// `kind = "kalman"`: `xhat' = A xhat + B u + L (y - C xhat)`.

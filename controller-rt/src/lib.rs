@@ -6,6 +6,8 @@
 //!   feedback, realized and discretized at load.
 //! - [`observer`]: observer-based state feedback (LQG): a Kalman filter on the nominal
 //!   plant model and an LQR gain.
+//! - [`estimator`]: the Kalman and PFI Kalman filters on the nominal plant model.
+//! - [`qrc`]: the paper's Qualitative Robust Control fuzzy controller.
 //! - [`design`]: LQR and Kalman gains computed with the project's Riccati solvers.
 //! - [`process`]: the controller-rt process as library code (real-time loop over iceoryx2).
 //! - [`fuzzy`]: a Mamdani/Sugeno fuzzy inference engine with linguistic rule bases in TOML.
@@ -13,10 +15,12 @@
 
 pub mod config;
 pub mod design;
+pub mod estimator;
 pub mod fuzzy;
 pub mod linear;
 pub mod observer;
 pub mod process;
+pub mod qrc;
 
 pub use config::ControllerConfig;
 use lti::DiscreteSystem;
@@ -67,6 +71,8 @@ pub enum Controller {
     Linear(linear::LinearController),
     /// Observer-based state feedback.
     Observer(observer::ObserverFeedback),
+    /// The QRC fuzzy controller.
+    Qrc(Box<qrc::QrcController>),
 }
 
 impl Controller {
@@ -83,15 +89,21 @@ impl Controller {
                 Ok(Self::Linear(linear::LinearController::transfer_function(c, period_s)?))
             }
             ControllerConfig::Pid(c) => Ok(Self::Linear(linear::LinearController::pid(c, period_s)?)),
+            ControllerConfig::Qrc(c) => Ok(Self::Qrc(Box::new(qrc::QrcController::new(c, period_s)?))),
             ControllerConfig::StateFeedback(c) => {
                 let gain = design::state_feedback_gain(c, period_s)?;
-                match &c.estimator {
-                    config::EstimatorConfig::MeasuredState => Ok(Self::Linear(
-                        linear::LinearController::static_state_feedback(gain, c.output_limit_n)?,
-                    )),
-                    config::EstimatorConfig::Kalman(k) => {
-                        Ok(Self::Observer(observer::ObserverFeedback::new(gain, k, c, period_s)?))
-                    }
+                match c.estimator.filter() {
+                    None => Ok(Self::Linear(linear::LinearController::static_state_feedback(
+                        gain,
+                        c.output_limit_n,
+                    )?)),
+                    Some((k, pfi)) => Ok(Self::Observer(observer::ObserverFeedback::new(
+                        gain,
+                        &k,
+                        pfi.as_ref(),
+                        c,
+                        period_s,
+                    )?)),
                 }
             }
         }
@@ -103,6 +115,7 @@ impl Controller {
         match self {
             Self::Linear(c) => c.step(reading),
             Self::Observer(c) => c.step(reading),
+            Self::Qrc(c) => c.step(reading),
         }
     }
 
@@ -111,15 +124,50 @@ impl Controller {
         match self {
             Self::Linear(c) => c.reset(),
             Self::Observer(c) => c.reset(),
+            Self::Qrc(c) => c.reset(),
         }
     }
 
-    /// The linear model for eigenvalue analysis (every controller here is linear apart from
-    /// its optional output limit, which the model leaves out).
-    pub fn linear_model(&self) -> LinearModel {
+    /// The linear model for eigenvalue analysis (the optional output limit is left out);
+    /// `None` for the fuzzy controller, whose stability is judged from simulation.
+    pub fn linear_model(&self) -> Option<LinearModel> {
         match self {
-            Self::Linear(c) => c.linear_model(),
-            Self::Observer(c) => c.linear_model(),
+            Self::Linear(c) => Some(c.linear_model()),
+            Self::Observer(c) => Some(c.linear_model()),
+            Self::Qrc(_) => None,
+        }
+    }
+
+    /// What the controller did in its last step, for telemetry.
+    pub fn introspection(&self) -> Introspection<'_> {
+        match self {
+            Self::Linear(_) => Introspection::default(),
+            Self::Observer(c) => Introspection {
+                estimate: Some(c.estimate()),
+                ..Default::default()
+            },
+            Self::Qrc(c) => c.introspection(),
+        }
+    }
+}
+
+/// A controller's view of its last step: estimate, spring state, rule activity.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Introspection<'a> {
+    /// State estimate used, `[x1, x2, x1_dot, x2_dot]`.
+    pub estimate: Option<[f64; 4]>,
+    /// The qualitative spring state `Q_L`.
+    pub q_l: Option<f64>,
+    /// Firing strengths of the spring-model rules, then of the behavior rules.
+    pub rule_firing: &'a [f64],
+}
+
+impl Controller {
+    /// Names of the rules whose firing strengths [`Controller::introspection`] reports.
+    pub fn rule_names(&self) -> Vec<String> {
+        match self {
+            Self::Qrc(c) => c.rule_names(),
+            _ => Vec::new(),
         }
     }
 }
