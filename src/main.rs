@@ -77,6 +77,10 @@ enum Command {
         /// Override the noise seed of the config.
         #[arg(long)]
         seed: Option<u64>,
+        /// Also write a Rerun recording of the run to FILE (.rrd; the same entity paths as the
+        /// monitor of a real-time run; open with the rerun-sdk==0.36.3 viewer, docs/monitor.md).
+        #[arg(long, value_name = "FILE")]
+        rrd: Option<PathBuf>,
     },
     /// Closed-loop poles and the stable ranges of k, m1 and m2 of a linear controller.
     ///
@@ -148,7 +152,7 @@ enum RunWait {
 fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Simulate { config, out, seed } => simulate(config, out, seed),
+        Command::Simulate { config, out, seed, rrd } => simulate(config, out, seed, rrd),
         Command::Stability { config, json } => stability(config, json),
         Command::Run {
             config,
@@ -193,12 +197,30 @@ fn run() -> anyhow::Result<()> {
     }
 }
 
-fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>) -> anyhow::Result<()> {
+fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<PathBuf>) -> anyhow::Result<()> {
     let mut config = RunConfig::load(&path)?;
     if let Some(s) = seed {
         config.run.seed = s;
     }
     let lp = ClosedLoop::new(&config).map_err(|e| anyhow::anyhow!("{}: {}: {}", path.display(), e.field, e.message))?;
+    let mut recorder = match &rrd {
+        Some(file) => {
+            let mut info = monitor::RunInfo::new(monitor::Source::InProcess);
+            info.config_file = Some(path.display().to_string());
+            info.config_text =
+                Some(std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?);
+            info.seed = Some(config.run.seed);
+            info.git_revision = monitor::listener::git_revision();
+            info.controller_period_s = Some(config.run.controller_period_s);
+            info.rule_names = lp.controller().rule_names();
+            info.name = Some(config.display_name());
+            let rec = monitor::Recorder::create(file, &info, monitor::RecorderOptions::default())
+                .with_context(|| format!("creating {}", file.display()))?;
+            Some(rec)
+        }
+        None => None,
+    };
+    let mut record_error = None;
     let started = std::time::Instant::now();
     let mut writer = match &out {
         Some(dir) => {
@@ -218,9 +240,21 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>) -> anyhow::R
         {
             write_error = Some(e);
         }
+        if let Some(r) = recorder.as_mut()
+            && record_error.is_none()
+            && let Err(e) = record_in_process(r, s)
+        {
+            record_error = Some(e);
+        }
     });
     if let Some(e) = write_error {
         return Err(e).context("writing timeseries.csv");
+    }
+    if let Some(e) = record_error {
+        return Err(e).context("writing the recording");
+    }
+    if let (Some(r), Some(file)) = (recorder, &rrd) {
+        r.finish().with_context(|| format!("writing {}", file.display()))?;
     }
     let elapsed = started.elapsed();
     let m = &outcome.metrics;
@@ -260,7 +294,48 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>) -> anyhow::R
             .context("writing summary.json")?;
         println!("  wrote {}/summary.json and timeseries.csv", dir.display());
     }
+    if let Some(file) = &rrd {
+        println!("  wrote {} (open with: rerun {})", file.display(), file.display());
+    }
     Ok(())
+}
+
+/// One in-process sample as the wire samples a monitor would receive for that step (what
+/// the in-process loop does not know is left out by the recorder for `Source::InProcess`).
+fn record_in_process(
+    r: &mut monitor::Recorder,
+    s: &testbench::closed_loop::Sample,
+) -> Result<(), monitor::RecorderError> {
+    use wire_contract::{ActuatorSample, CONTRACT_VERSION, GroundTruth, SensorSample};
+    r.sensor(&SensorSample {
+        contract_version: CONTRACT_VERSION,
+        flags: 0,
+        sequence: s.step,
+        sim_time_s: s.time_s,
+        published_monotonic_ns: 0,
+        y_measured_m: s.y_measured_m,
+        state_measured: [f64::NAN; 4],
+        reference_m: s.reference_m,
+    })?;
+    r.ground_truth(&GroundTruth {
+        contract_version: CONTRACT_VERSION,
+        flags: 0,
+        sequence: s.step,
+        sim_time_s: s.time_s,
+        state: s.state,
+        spring_length_m: s.spring_length_m,
+        u_held_n: f64::NAN,
+        u_applied_n: s.u_applied_n,
+    })?;
+    r.actuator(&ActuatorSample {
+        contract_version: CONTRACT_VERSION,
+        flags: 0,
+        answers_sequence: s.step,
+        u_command_n: s.u_command_n,
+        sensor_published_monotonic_ns: 0,
+        received_monotonic_ns: 0,
+        published_monotonic_ns: 0,
+    })
 }
 
 fn stability(path: PathBuf, json: bool) -> anyhow::Result<()> {

@@ -1,0 +1,62 @@
+//! The default layout of a recording: one time-series panel per question an engineer asks.
+
+use crate::paths;
+use rerun::blueprint::{
+    Blueprint, ContainerLike, Horizontal, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
+};
+
+/// Which optional panels a recording gets (the in-process run has no telemetry or timing).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Panels {
+    /// The Q_L and rule activity panel.
+    pub telemetry: bool,
+    /// The timing panel.
+    pub timing: bool,
+}
+
+/// Titles of the panels, in order from the top.
+pub const PANEL_TITLES: [&str; 5] = [
+    "y and reference",
+    "spring length L",
+    "u commanded and applied",
+    "Q_L and rule activity",
+    "timing",
+];
+
+/// The blueprint: y and reference, L, u commanded and applied, Q_L and rule activity,
+/// timing (one panel each, stacked), beside the run info and the events log; the time panel
+/// on `sim_time`.
+pub fn default_blueprint(panels: Panels) -> Blueprint {
+    let mut views: Vec<ContainerLike> = vec![
+        TimeSeriesView::new(PANEL_TITLES[0])
+            .with_contents([paths::Y.path, paths::Y_MEASURED.path, paths::REFERENCE.path])
+            .into(),
+        TimeSeriesView::new(PANEL_TITLES[1])
+            .with_contents([paths::SPRING_LENGTH.path])
+            .into(),
+        TimeSeriesView::new(PANEL_TITLES[2])
+            .with_contents([paths::U_CMD.path, paths::U_APPLIED.path, paths::U_HELD.path])
+            .into(),
+    ];
+    if panels.telemetry {
+        views.push(
+            TimeSeriesView::new(PANEL_TITLES[3])
+                .with_contents([paths::Q_L.path.to_string(), format!("{}/**", paths::RULES_PREFIX)])
+                .into(),
+        );
+    }
+    if panels.timing {
+        views.push(TimeSeriesView::new(PANEL_TITLES[4]).with_contents(["timing/**"]).into());
+    }
+    let side: Vec<ContainerLike> = vec![
+        TextDocumentView::new("run").with_contents([paths::RUN_INFO]).into(),
+        TextLogView::new("events")
+            .with_contents([paths::EVENTS, paths::MONITOR_LOG])
+            .into(),
+    ];
+    let root =
+        Horizontal::new([Vertical::new(views).into(), Vertical::new(side).into()]).with_column_shares([3.0, 1.0]);
+    Blueprint::new(root)
+        .with_time_panel(TimePanel::new().with_timeline(paths::TIMELINE_SIM_TIME))
+        .with_auto_views(false)
+}

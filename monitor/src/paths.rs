@@ -1,0 +1,162 @@
+//! Entity paths, series names and colours of a recording: the one place they are spelled.
+//!
+//! The in-process run (`testbench simulate --rrd`) and the monitor process write through the
+//! same [`crate::Recorder`], so both use these paths.
+
+/// Timeline of simulated time (a duration, seconds in the viewer).
+pub const TIMELINE_SIM_TIME: &str = "sim_time";
+/// Timeline of the step sequence number.
+pub const TIMELINE_STEP: &str = "step";
+/// Timeline of wall-clock time (a timestamp).
+pub const TIMELINE_WALL_TIME: &str = "wall_time";
+
+/// Static: the run config text (TOML).
+pub const RUN_CONFIG: &str = "run/config";
+/// Static: seed, git revision, contract version, source (text document plus named values).
+pub const RUN_INFO: &str = "run/info";
+/// Text log: deadline misses, faults, peer deaths and every other [`wire_contract::Event`].
+pub const EVENTS: &str = "events";
+/// Text log: what the monitor itself has to say (start, falling behind, drops, end).
+pub const MONITOR_LOG: &str = "monitor/log";
+
+/// Prefix of the per-rule firing-strength series (each written when it changes, see
+/// [`crate::recorder`]).
+pub const RULES_PREFIX: &str = "controller/rules";
+
+/// One scalar series: entity path, legend name and colour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Series {
+    /// Entity path.
+    pub path: &'static str,
+    /// Name in the legend, with unit.
+    pub name: &'static str,
+    /// Line colour, RGB.
+    pub rgb: [u8; 3],
+}
+
+/// Several scalar series of one entity (one row holds all of them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Group {
+    /// Entity path.
+    pub path: &'static str,
+    /// Legend names, in value order.
+    pub names: [&'static str; 4],
+    /// Line colours, in value order.
+    pub rgb: [[u8; 3]; 4],
+}
+
+const fn s(path: &'static str, name: &'static str, rgb: [u8; 3]) -> Series {
+    Series { path, name, rgb }
+}
+
+const BLUE: [u8; 3] = [31, 119, 180];
+const ORANGE: [u8; 3] = [255, 127, 14];
+const GREEN: [u8; 3] = [44, 160, 44];
+const RED: [u8; 3] = [214, 39, 40];
+const PURPLE: [u8; 3] = [148, 103, 189];
+const BROWN: [u8; 3] = [140, 86, 75];
+const PINK: [u8; 3] = [227, 119, 194];
+const GREY: [u8; 3] = [127, 127, 127];
+const OLIVE: [u8; 3] = [188, 189, 34];
+const CYAN: [u8; 3] = [23, 190, 207];
+
+/// Sensor stream: measured y.
+pub const Y_MEASURED: Series = s("plant/y_measured", "y measured [m]", GREY);
+/// Sensor stream: reference for y.
+pub const REFERENCE: Series = s("plant/reference", "reference r [m]", RED);
+/// Sensor stream: the measured full state, one entity with four lines (`[x1, x2, x1_dot,
+/// x2_dot]` plus noise), so the four share one set of time columns in the file.
+pub const MEASURED_STATE: Group = Group {
+    path: "plant/measured_state",
+    names: [
+        "x1 measured [m]",
+        "x2 measured [m]",
+        "x1_dot measured [m/s]",
+        "x2_dot measured [m/s]",
+    ],
+    rgb: [BROWN, PINK, OLIVE, CYAN],
+};
+/// Ground truth: true y (`x2`).
+pub const Y: Series = s("plant/y", "y = x2 true [m]", BLUE);
+/// Ground truth: true spring length `L = x2 - x1`.
+pub const SPRING_LENGTH: Series = s("plant/spring_length", "spring length L [m]", PURPLE);
+/// Ground truth: true state, in `[x1, x2, x1_dot, x2_dot]` order.
+pub const STATE: [Series; 4] = [
+    s("plant/x1", "x1 [m]", BROWN),
+    s("plant/x2", "x2 [m]", PINK),
+    s("plant/x1_dot", "x1_dot [m/s]", OLIVE),
+    s("plant/x2_dot", "x2_dot [m/s]", CYAN),
+];
+/// Ground truth: force acting on m1 (actuator output).
+pub const U_APPLIED: Series = s("actuator/u_applied", "u applied [N]", ORANGE);
+/// Ground truth: command the plant held over the previous period.
+pub const U_HELD: Series = s("actuator/u_held", "u held by plant [N]", GREEN);
+/// Actuator stream: the controller's command.
+pub const U_CMD: Series = s("actuator/u_cmd", "u commanded [N]", BLUE);
+/// Telemetry: qualitative spring state.
+pub const Q_L: Series = s("controller/q_l", "Q_L", RED);
+/// Telemetry: state estimate, in `[x1, x2, x1_dot, x2_dot]` order.
+pub const ESTIMATE: [Series; 4] = [
+    s("controller/estimate/x1", "x1 estimate [m]", BROWN),
+    s("controller/estimate/x2", "x2 estimate [m]", PINK),
+    s("controller/estimate/x1_dot", "x1_dot estimate [m/s]", OLIVE),
+    s("controller/estimate/x2_dot", "x2_dot estimate [m/s]", CYAN),
+];
+/// Timing: sensor publish to actuator receipt.
+pub const ROUND_TRIP_US: Series = s("timing/round_trip_us", "round trip [us]", BLUE);
+/// Timing: plant wake-up minus tick.
+pub const WAKEUP_ERROR_US: Series = s("timing/wakeup_error_us", "wake-up error [us]", ORANGE);
+/// Timing: controller execution time.
+pub const CONTROLLER_EXEC_US: Series = s("timing/controller_exec_us", "controller execution [us]", GREEN);
+/// Timing: misses counted since the start of the run (written when it changes).
+pub const MISSES_TOTAL: Series = s("timing/misses_total", "misses since start", RED);
+
+/// Colours cycled over the rule series.
+pub const RULE_COLORS: [[u8; 3]; 10] = [BLUE, ORANGE, GREEN, RED, PURPLE, BROWN, PINK, GREY, OLIVE, CYAN];
+
+/// The fallback name of rule `index` (0-based): `rule_01`, `rule_02`, ...
+pub fn fallback_rule_name(index: usize) -> String {
+    format!("rule_{:02}", index + 1)
+}
+
+/// A rule name made safe as entity-path parts: `/` separates parts (`spring/r01_...`), other
+/// characters than `[A-Za-z0-9_-]` become `_`, empty parts are dropped; an empty name becomes
+/// the fallback.
+pub fn rule_path_part(name: &str, index: usize) -> String {
+    let cleaned: Vec<String> = name
+        .split('/')
+        .map(|part| {
+            part.trim()
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect::<String>()
+        })
+        .filter(|p| !p.is_empty())
+        .collect();
+    let cleaned = cleaned.join("/");
+    if cleaned.is_empty() {
+        fallback_rule_name(index)
+    } else {
+        cleaned
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rule_names_become_single_path_parts() {
+        assert_eq!(rule_path_part("stable & neutral", 0), "stable___neutral");
+        assert_eq!(rule_path_part("spring/r01_negative", 0), "spring/r01_negative");
+        assert_eq!(rule_path_part("/a b//c/", 0), "a_b/c");
+        assert_eq!(rule_path_part("  ", 4), "rule_05");
+        assert_eq!(fallback_rule_name(11), "rule_12");
+    }
+}

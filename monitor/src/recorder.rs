@@ -1,0 +1,911 @@
+//! The recorder: wire-contract samples in, a Rerun `.rrd` file out.
+//!
+//! Samples are appended to per-stream column buffers (no allocation per sample once the
+//! buffers have grown to one window) and sent with `send_columns`, one chunk per entity per
+//! window. A window closes after [`RecorderOptions::batch_rows`] rows of a stream or
+//! [`RecorderOptions::flush_interval`] of wall time, whichever comes first, and every close
+//! also asks the SDK to flush to the file: a writer killed mid-run leaves a readable file that
+//! misses at most the last `flush_interval` plus the SDK's own 200 ms batching tick.
+
+use crate::blueprint::{Panels, default_blueprint};
+use crate::clock;
+use crate::paths::{self, Series};
+use rerun::components::{Color, MediaType, Text, TextLogLevel};
+use rerun::{
+    AnyValues, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TextDocument, TextLog, TimeColumn,
+};
+use std::path::Path;
+use std::time::{Duration, Instant};
+use wire_contract::{
+    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SensorSample, StepTiming,
+    event_kind,
+};
+
+/// Rerun application id of every testbench recording: recordings of the same application
+/// open side by side in one viewer, so a real-time and a lockstep run can be compared.
+pub const APPLICATION_ID: &str = "acc_hil_testbench";
+
+/// Where the samples of a recording come from; decides which streams exist.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Source {
+    /// `testbench simulate`: the in-process lockstep loop. It has sensor, actuator and ground
+    /// truth data but no measured full state, no held command, no controller telemetry and no
+    /// timing.
+    InProcess,
+    /// The monitor process listening to a testbench instance over iceoryx2: every stream.
+    Ipc {
+        /// The instance name.
+        instance: String,
+    },
+}
+
+/// What is known about the run: written as static data, and used to name rules and to give
+/// streams without a simulated time of their own (actuator, telemetry, timing, events) one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunInfo {
+    /// Where the samples come from.
+    pub source: Source,
+    /// Path of the run config, as given.
+    pub config_file: Option<String>,
+    /// The run config text (TOML).
+    pub config_text: Option<String>,
+    /// Noise seed of the run.
+    pub seed: Option<u64>,
+    /// Git revision of the testbench that ran.
+    pub git_revision: Option<String>,
+    /// Controller period, s; if unknown it is learnt from the sensor samples.
+    pub controller_period_s: Option<f64>,
+    /// Names of the rules in telemetry order; missing ones become `rule_NN`.
+    pub rule_names: Vec<String>,
+    /// Display name of the recording (e.g. the config's `run.name`).
+    pub name: Option<String>,
+}
+
+impl RunInfo {
+    /// Info with nothing but the source.
+    pub fn new(source: Source) -> Self {
+        Self {
+            source,
+            config_file: None,
+            config_text: None,
+            seed: None,
+            git_revision: None,
+            controller_period_s: None,
+            rule_names: Vec::new(),
+            name: None,
+        }
+    }
+}
+
+/// Batching of the recorder.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecorderOptions {
+    /// Rows of one stream after which its window is sent.
+    pub batch_rows: usize,
+    /// Wall time after which every window is sent and the file flushed.
+    pub flush_interval: Duration,
+}
+
+impl Default for RecorderOptions {
+    fn default() -> Self {
+        Self {
+            batch_rows: 1000,
+            flush_interval: Duration::from_millis(500),
+        }
+    }
+}
+
+/// Errors of the recorder.
+#[derive(Debug, thiserror::Error)]
+pub enum RecorderError {
+    /// The Rerun SDK refused to create or write the recording.
+    #[error("rerun: {0}")]
+    Rerun(#[from] rerun::RecordingStreamError),
+    /// A batch could not be serialized.
+    #[error("rerun serialization: {0}")]
+    Serialization(#[from] rerun::SerializationError),
+    /// Flushing to the file failed.
+    #[error("flushing the recording: {0}")]
+    Flush(String),
+}
+
+/// Counts of what was recorded.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RecorderStats {
+    /// Sensor samples recorded.
+    pub sensor: u64,
+    /// Actuator samples recorded.
+    pub actuator: u64,
+    /// Ground-truth samples recorded.
+    pub ground_truth: u64,
+    /// Telemetry samples recorded.
+    pub telemetry: u64,
+    /// Timing samples recorded.
+    pub timing: u64,
+    /// Events recorded.
+    pub events: u64,
+    /// Deadline-miss events recorded.
+    pub deadline_misses: u64,
+    /// Chunks sent (one per entity per window).
+    pub chunks: u64,
+}
+
+/// Time columns of a run of rows.
+#[derive(Default)]
+struct Times {
+    step: Vec<i64>,
+    sim_ns: Vec<i64>,
+    wall_ns: Vec<i64>,
+}
+
+/// The three timelines of one row: step, simulated time (ns), wall time (ns since epoch).
+#[derive(Debug, Clone, Copy)]
+struct At {
+    step: u64,
+    sim_ns: i64,
+    wall_ns: i64,
+}
+
+impl Times {
+    fn with_capacity(rows: usize) -> Self {
+        Self {
+            step: Vec::with_capacity(rows),
+            sim_ns: Vec::with_capacity(rows),
+            wall_ns: Vec::with_capacity(rows),
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, at: At) {
+        self.step.push(at.step as i64);
+        self.sim_ns.push(at.sim_ns);
+        self.wall_ns.push(at.wall_ns);
+    }
+
+    fn len(&self) -> usize {
+        self.step.len()
+    }
+
+    fn columns(&self) -> [TimeColumn; 3] {
+        [
+            TimeColumn::new_sequence(paths::TIMELINE_STEP, self.step.iter().copied()),
+            TimeColumn::new_duration_nanos(paths::TIMELINE_SIM_TIME, self.sim_ns.iter().copied()),
+            TimeColumn::new_timestamp_nanos_since_epoch(paths::TIMELINE_WALL_TIME, self.wall_ns.iter().copied()),
+        ]
+    }
+
+    fn clear(&mut self) {
+        self.step.clear();
+        self.sim_ns.clear();
+        self.wall_ns.clear();
+    }
+}
+
+/// How a series is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// One row per sample, `width` values per row, sharing the stream's time columns.
+    Dense { width: usize },
+    /// Written only where the value changes: the first sample, every sample whose value
+    /// differs (bit for bit) from the previous sample's, the sample just before each such
+    /// change, and the last sample. The value at any step is the latest row at or before
+    /// it, and lines drawn between rows are exact. For piecewise-constant signals (rule
+    /// firing strengths are 0 most of the time, the miss counter rarely moves).
+    Sparse,
+}
+
+/// One entity's buffered values.
+struct Column {
+    path: String,
+    kind: Kind,
+    values: Vec<f64>,
+    /// Sparse only: the rows' own times.
+    times: Times,
+    /// Sparse only: the previous sample and whether it was written.
+    last: Option<(At, f64)>,
+    last_written: bool,
+}
+
+impl Column {
+    fn new(path: String, kind: Kind, rows: usize) -> Self {
+        let width = match kind {
+            Kind::Dense { width } => width,
+            Kind::Sparse => 1,
+        };
+        Self {
+            path,
+            kind,
+            values: Vec::with_capacity(rows * width),
+            times: Times::with_capacity(if kind == Kind::Sparse { rows } else { 0 }),
+            last: None,
+            last_written: false,
+        }
+    }
+
+    #[inline]
+    fn push_sparse(&mut self, at: At, v: f64) {
+        match self.last {
+            Some((_, prev_v)) if prev_v.to_bits() == v.to_bits() => {
+                // Keep the newest sample of the constant run as `last`, unwritten.
+                self.last_written = false;
+                self.last = Some((at, v));
+            }
+            Some((prev_at, prev_v)) => {
+                if !self.last_written {
+                    self.times.push(prev_at);
+                    self.values.push(prev_v);
+                }
+                self.times.push(at);
+                self.values.push(v);
+                self.last_written = true;
+                self.last = Some((at, v));
+            }
+            None => {
+                self.times.push(at);
+                self.values.push(v);
+                self.last_written = true;
+                self.last = Some((at, v));
+            }
+        }
+    }
+
+    /// Sparse only: writes the last sample if it was not (end of the recording).
+    fn close_sparse(&mut self) {
+        if let Some((at, v)) = self.last
+            && !self.last_written
+        {
+            self.times.push(at);
+            self.values.push(v);
+            self.last_written = true;
+        }
+    }
+}
+
+/// A stream's rows: shared time columns for its dense columns, and its columns.
+struct StreamBuf {
+    times: Times,
+    columns: Vec<Column>,
+    /// Only the first `active` columns are written (telemetry: the rules in use).
+    active: usize,
+}
+
+impl StreamBuf {
+    fn new(columns: Vec<(String, Kind)>, rows: usize) -> Self {
+        let columns: Vec<Column> = columns.into_iter().map(|(p, k)| Column::new(p, k, rows)).collect();
+        Self {
+            times: Times::with_capacity(rows),
+            active: columns.len(),
+            columns,
+        }
+    }
+
+    /// Rows waiting in the fullest buffer of this stream.
+    fn pending(&self) -> usize {
+        self.columns
+            .iter()
+            .filter(|c| c.kind == Kind::Sparse)
+            .map(|c| c.times.len())
+            .fold(self.times.len(), usize::max)
+    }
+}
+
+/// Recent sensor samples by sequence: simulated time and wall time of a step, for the
+/// streams that do not carry them.
+const RING: usize = 8192;
+
+/// Writes one run into an `.rrd` file.
+pub struct Recorder {
+    rec: RecordingStream,
+    options: RecorderOptions,
+    source: Source,
+    clock: clock::WallClock,
+    period_s: Option<f64>,
+    ring_seq: Box<[u64; RING]>,
+    ring_sim_ns: Box<[i64; RING]>,
+    ring_wall_ns: Box<[i64; RING]>,
+    sensor: StreamBuf,
+    truth: StreamBuf,
+    actuator: StreamBuf,
+    telemetry: StreamBuf,
+    timing: StreamBuf,
+    events: EventBuf,
+    monitor_log: EventBuf,
+    rule_names: Vec<String>,
+    rules_announced: usize,
+    last_flush: Instant,
+    stats: RecorderStats,
+}
+
+struct EventBuf {
+    times: Times,
+    text: Vec<String>,
+    level: Vec<&'static str>,
+}
+
+impl EventBuf {
+    fn new() -> Self {
+        Self {
+            times: Times::default(),
+            text: Vec::new(),
+            level: Vec::new(),
+        }
+    }
+}
+
+const DENSE: Kind = Kind::Dense { width: 1 };
+
+fn has_full_streams(source: &Source) -> bool {
+    matches!(source, Source::Ipc { .. })
+}
+
+fn sensor_series() -> Vec<Series> {
+    vec![paths::Y_MEASURED, paths::REFERENCE]
+}
+
+fn truth_series(source: &Source) -> Vec<Series> {
+    let mut v = vec![paths::Y, paths::SPRING_LENGTH];
+    v.extend(paths::STATE);
+    v.push(paths::U_APPLIED);
+    if has_full_streams(source) {
+        v.push(paths::U_HELD);
+    }
+    v
+}
+
+fn telemetry_series() -> Vec<Series> {
+    let mut v = vec![paths::Q_L];
+    v.extend(paths::ESTIMATE);
+    v
+}
+
+fn timing_series() -> Vec<Series> {
+    vec![
+        paths::ROUND_TRIP_US,
+        paths::WAKEUP_ERROR_US,
+        paths::CONTROLLER_EXEC_US,
+        paths::MISSES_TOTAL,
+    ]
+}
+
+fn dense(series: &[Series]) -> Vec<(String, Kind)> {
+    series.iter().map(|s| (s.path.to_string(), DENSE)).collect()
+}
+
+/// Rule names in telemetry order for all [`MAX_RULES`] slots: the given names, made safe
+/// and unique as path parts, then `rule_NN`.
+pub fn rule_path_parts(names: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::with_capacity(MAX_RULES);
+    for i in 0..MAX_RULES {
+        let mut part = match names.get(i) {
+            Some(n) => paths::rule_path_part(n, i),
+            None => paths::fallback_rule_name(i),
+        };
+        if out.contains(&part) {
+            part = format!("{part}_{:02}", i + 1);
+        }
+        out.push(part);
+    }
+    out
+}
+
+/// Index of the first rule column in the telemetry stream.
+const FIRST_RULE: usize = 5;
+
+impl Recorder {
+    /// Creates `path` and writes the static data and the default blueprint.
+    pub fn create(path: &Path, info: &RunInfo, options: RecorderOptions) -> Result<Self, RecorderError> {
+        let full = has_full_streams(&info.source);
+        let panels = Panels {
+            telemetry: full,
+            timing: full,
+        };
+        let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).with_blueprint(default_blueprint(panels));
+        if let Some(name) = &info.name {
+            builder = builder.recording_name(name.clone());
+        }
+        let rec = builder.save(path)?;
+        let rows = options.batch_rows.max(1);
+
+        let mut sensor_cols = dense(&sensor_series());
+        if full {
+            sensor_cols.push((paths::MEASURED_STATE.path.to_string(), Kind::Dense { width: 4 }));
+        }
+        let mut telemetry_cols = dense(&telemetry_series());
+        telemetry_cols.extend(
+            rule_path_parts(&info.rule_names)
+                .iter()
+                .map(|p| (format!("{}/{p}", paths::RULES_PREFIX), Kind::Sparse)),
+        );
+        let mut timing_cols = dense(&timing_series());
+        if let Some(misses) = timing_cols.last_mut() {
+            misses.1 = Kind::Sparse;
+        }
+
+        let mut me = Self {
+            rec,
+            options: RecorderOptions {
+                batch_rows: rows,
+                ..options
+            },
+            source: info.source.clone(),
+            clock: clock::WallClock::now(),
+            period_s: info.controller_period_s.filter(|p| p.is_finite() && *p > 0.0),
+            ring_seq: Box::new([u64::MAX; RING]),
+            ring_sim_ns: Box::new([0; RING]),
+            ring_wall_ns: Box::new([0; RING]),
+            sensor: StreamBuf::new(sensor_cols, rows),
+            truth: StreamBuf::new(dense(&truth_series(&info.source)), rows),
+            actuator: StreamBuf::new(dense(&[paths::U_CMD]), rows),
+            telemetry: StreamBuf::new(telemetry_cols, rows),
+            timing: StreamBuf::new(timing_cols, rows),
+            events: EventBuf::new(),
+            monitor_log: EventBuf::new(),
+            rule_names: info.rule_names.clone(),
+            rules_announced: 0,
+            last_flush: Instant::now(),
+            stats: RecorderStats::default(),
+        };
+        me.telemetry.active = FIRST_RULE;
+        me.write_static(info)?;
+        Ok(me)
+    }
+
+    fn write_static(&mut self, info: &RunInfo) -> Result<(), RecorderError> {
+        let source = match &info.source {
+            Source::InProcess => "in-process lockstep (testbench simulate)".to_string(),
+            Source::Ipc { instance } => format!("monitor of instance {instance}"),
+        };
+        let unknown = "unknown".to_string();
+        let seed = info.seed.map(|s| s.to_string()).unwrap_or_else(|| unknown.clone());
+        let git = info.git_revision.clone().unwrap_or_else(|| unknown.clone());
+        let file = info.config_file.clone().unwrap_or_else(|| unknown.clone());
+        let contract = CONTRACT_VERSION.to_string();
+        let doc = format!(
+            "# Run\n\n| | |\n|---|---|\n| name | {} |\n| source | {source} |\n| config file | `{file}` |\n\
+             | seed | {seed} |\n| git revision | `{git}` |\n| wire contract version | {contract} |\n\
+             | recorder | monitor {} |\n",
+            info.name.as_deref().unwrap_or("-"),
+            env!("CARGO_PKG_VERSION"),
+        );
+        self.rec.log_static(
+            paths::RUN_INFO,
+            &[
+                &TextDocument::new(doc).with_media_type(MediaType::markdown()) as &dyn rerun::AsComponents,
+                &AnyValues::default()
+                    .with_component::<Text>("source", [source])
+                    .with_component::<Text>("config_file", [file])
+                    .with_component::<Text>("seed", [seed])
+                    .with_component::<Text>("git_revision", [git])
+                    .with_component::<Text>("contract_version", [contract]),
+            ],
+        )?;
+        if let Some(text) = &info.config_text {
+            self.rec.log_static(
+                paths::RUN_CONFIG,
+                &TextDocument::new(text.as_str()).with_media_type(MediaType::plain_text()),
+            )?;
+        }
+        let full = has_full_streams(&info.source);
+        let mut series = sensor_series();
+        series.extend(truth_series(&info.source));
+        series.push(paths::U_CMD);
+        if full {
+            series.extend(telemetry_series());
+            series.extend(timing_series());
+        }
+        for s in &series {
+            self.log_series_style(s.path, &[s.name], &[s.rgb])?;
+        }
+        if full {
+            let g = paths::MEASURED_STATE;
+            self.log_series_style(g.path, &g.names, &g.rgb)?;
+        }
+        Ok(())
+    }
+
+    fn log_series_style(&self, path: &str, names: &[&str], rgb: &[[u8; 3]]) -> Result<(), RecorderError> {
+        self.rec.log_static(
+            path,
+            &SeriesLines::new()
+                .with_names(names.iter().copied())
+                .with_colors(rgb.iter().map(|c| Color::from_rgb(c[0], c[1], c[2]))),
+        )?;
+        Ok(())
+    }
+
+    /// Counts so far.
+    pub fn stats(&self) -> RecorderStats {
+        self.stats
+    }
+
+    /// The source given at creation.
+    pub fn source(&self) -> &Source {
+        &self.source
+    }
+
+    #[inline]
+    fn slot(seq: u64) -> usize {
+        (seq % RING as u64) as usize
+    }
+
+    /// Simulated time of step `seq`, ns: from its sensor sample if still known, else
+    /// `seq * period`.
+    #[inline]
+    fn sim_ns_of(&self, seq: u64) -> i64 {
+        let i = Self::slot(seq);
+        if self.ring_seq[i] == seq {
+            return self.ring_sim_ns[i];
+        }
+        match self.period_s {
+            Some(p) => secs_to_ns(seq as f64 * p),
+            None => 0,
+        }
+    }
+
+    /// Wall time of step `seq`: from its sensor sample if known, else now.
+    #[inline]
+    fn wall_ns_of(&self, seq: u64) -> i64 {
+        let i = Self::slot(seq);
+        if self.ring_seq[i] == seq {
+            self.ring_wall_ns[i]
+        } else {
+            self.clock.now_ns()
+        }
+    }
+
+    /// Wall time of a CLOCK_MONOTONIC stamp; 0 means "not stamped": now.
+    #[inline]
+    fn wall_of_monotonic(&self, monotonic_ns: u64) -> i64 {
+        if monotonic_ns == 0 {
+            self.clock.now_ns()
+        } else {
+            self.clock.wall_of_monotonic_ns(monotonic_ns)
+        }
+    }
+
+    /// Records a sensor sample.
+    #[inline]
+    pub fn sensor(&mut self, s: &SensorSample) -> Result<(), RecorderError> {
+        let sim_ns = secs_to_ns(s.sim_time_s);
+        let wall_ns = self.wall_of_monotonic(s.published_monotonic_ns);
+        let i = Self::slot(s.sequence);
+        self.ring_seq[i] = s.sequence;
+        self.ring_sim_ns[i] = sim_ns;
+        self.ring_wall_ns[i] = wall_ns;
+        if self.period_s.is_none() && s.sequence > 0 && s.sim_time_s > 0.0 {
+            self.period_s = Some(s.sim_time_s / s.sequence as f64);
+        }
+        let b = &mut self.sensor;
+        b.times.push(At {
+            step: s.sequence,
+            sim_ns,
+            wall_ns,
+        });
+        b.columns[0].values.push(s.y_measured_m);
+        b.columns[1].values.push(s.reference_m);
+        if let Some(c) = b.columns.get_mut(2) {
+            c.values.extend_from_slice(&s.state_measured);
+        }
+        self.stats.sensor += 1;
+        self.after_push(StreamId::Sensor)
+    }
+
+    /// Records a ground-truth sample.
+    #[inline]
+    pub fn ground_truth(&mut self, g: &GroundTruth) -> Result<(), RecorderError> {
+        let at = At {
+            step: g.sequence,
+            sim_ns: secs_to_ns(g.sim_time_s),
+            wall_ns: self.wall_ns_of(g.sequence),
+        };
+        let b = &mut self.truth;
+        b.times.push(at);
+        b.columns[0].values.push(g.state[1]);
+        b.columns[1].values.push(g.spring_length_m);
+        for k in 0..4 {
+            b.columns[2 + k].values.push(g.state[k]);
+        }
+        b.columns[6].values.push(g.u_applied_n);
+        if let Some(c) = b.columns.get_mut(7) {
+            c.values.push(g.u_held_n);
+        }
+        self.stats.ground_truth += 1;
+        self.after_push(StreamId::Truth)
+    }
+
+    /// Records an actuator sample (at the step it answers).
+    #[inline]
+    pub fn actuator(&mut self, a: &ActuatorSample) -> Result<(), RecorderError> {
+        let seq = a.answers_sequence;
+        let at = At {
+            step: seq,
+            sim_ns: self.sim_ns_of(seq),
+            wall_ns: self.wall_of_monotonic(a.published_monotonic_ns),
+        };
+        self.actuator.times.push(at);
+        self.actuator.columns[0].values.push(a.u_command_n);
+        self.stats.actuator += 1;
+        self.after_push(StreamId::Actuator)
+    }
+
+    /// Records a telemetry sample: Q_L, the estimate and each rule's firing strength.
+    #[inline]
+    pub fn telemetry(&mut self, t: &ControllerTelemetry) -> Result<(), RecorderError> {
+        let seq = t.sequence;
+        let at = At {
+            step: seq,
+            sim_ns: self.sim_ns_of(seq),
+            wall_ns: self.wall_ns_of(seq),
+        };
+        let rules = (t.rule_count as usize).min(MAX_RULES);
+        if rules > self.rules_announced {
+            self.announce_rules(rules)?;
+        }
+        let b = &mut self.telemetry;
+        b.times.push(at);
+        b.columns[0].values.push(t.q_l);
+        for k in 0..4 {
+            b.columns[1 + k].values.push(t.estimate[k]);
+        }
+        // Rules beyond this sample's count (never, for a controller whose rule base is
+        // fixed) read as NaN.
+        for r in 0..self.rules_announced {
+            let v = if r < rules { t.rule_firing[r] } else { f64::NAN };
+            b.columns[FIRST_RULE + r].push_sparse(at, v);
+        }
+        self.stats.telemetry += 1;
+        self.after_push(StreamId::Telemetry)
+    }
+
+    /// First telemetry with more rules than before: style their series and write them from
+    /// now on. Rare (once per run), so it may allocate.
+    fn announce_rules(&mut self, rules: usize) -> Result<(), RecorderError> {
+        for r in self.rules_announced..rules {
+            let name = self
+                .rule_names
+                .get(r)
+                .cloned()
+                .unwrap_or_else(|| paths::fallback_rule_name(r));
+            let rgb = paths::RULE_COLORS[r % paths::RULE_COLORS.len()];
+            let path = self.telemetry.columns[FIRST_RULE + r].path.clone();
+            self.log_series_style(&path, &[name.as_str()], &[rgb])?;
+        }
+        self.rules_announced = rules;
+        self.telemetry.active = FIRST_RULE + rules;
+        Ok(())
+    }
+
+    /// Records a timing sample.
+    #[inline]
+    pub fn timing(&mut self, t: &StepTiming) -> Result<(), RecorderError> {
+        let seq = t.sequence;
+        let at = At {
+            step: seq,
+            sim_ns: self.sim_ns_of(seq),
+            wall_ns: self.wall_of_monotonic(t.tick_monotonic_ns),
+        };
+        let b = &mut self.timing;
+        b.times.push(at);
+        b.columns[0].values.push(t.round_trip_ns as f64 / 1e3);
+        b.columns[1].values.push(t.wakeup_error_ns as f64 / 1e3);
+        b.columns[2].values.push(t.controller_execution_ns as f64 / 1e3);
+        b.columns[3].push_sparse(at, t.misses_total as f64);
+        self.stats.timing += 1;
+        self.after_push(StreamId::Timing)
+    }
+
+    /// Records an event as a text-log line at its step. Events are rare, so this formats.
+    pub fn event(&mut self, e: &Event) -> Result<(), RecorderError> {
+        let (label, level) = event_label(e.kind);
+        let text = format!("{label}: {} (value {})", e.text(), e.value);
+        let seq = e.sequence;
+        let at = At {
+            step: seq,
+            sim_ns: self.sim_ns_of(seq),
+            wall_ns: self.wall_of_monotonic(e.monotonic_ns),
+        };
+        push_event(&mut self.events, at, text, level);
+        self.stats.events += 1;
+        if e.kind == event_kind::DEADLINE_MISS {
+            self.stats.deadline_misses += 1;
+        }
+        Ok(())
+    }
+
+    /// Records a line of the monitor's own (falling behind, drops, start and end) at a step.
+    pub fn monitor_note(&mut self, sequence: u64, level: NoteLevel, text: &str) -> Result<(), RecorderError> {
+        let at = At {
+            step: sequence,
+            sim_ns: self.sim_ns_of(sequence),
+            wall_ns: self.clock.now_ns(),
+        };
+        push_event(&mut self.monitor_log, at, text.to_string(), level.as_str());
+        Ok(())
+    }
+
+    #[inline]
+    fn after_push(&mut self, id: StreamId) -> Result<(), RecorderError> {
+        if self.stream(id).pending() >= self.options.batch_rows {
+            self.send_stream(id)?;
+        }
+        self.flush_if_due()
+    }
+
+    fn stream(&mut self, id: StreamId) -> &mut StreamBuf {
+        match id {
+            StreamId::Sensor => &mut self.sensor,
+            StreamId::Truth => &mut self.truth,
+            StreamId::Actuator => &mut self.actuator,
+            StreamId::Telemetry => &mut self.telemetry,
+            StreamId::Timing => &mut self.timing,
+        }
+    }
+
+    fn send_stream(&mut self, id: StreamId) -> Result<(), RecorderError> {
+        let rec = self.rec.clone();
+        let b = self.stream(id);
+        let mut chunks = 0;
+        let dense_times = (b.times.len() > 0).then(|| b.times.columns());
+        let rows = b.times.len();
+        for c in b.columns.iter_mut().take(b.active) {
+            match c.kind {
+                Kind::Dense { width } => {
+                    if let Some(times) = &dense_times {
+                        let lengths = std::iter::repeat_n(width, rows);
+                        rec.send_columns(
+                            c.path.as_str(),
+                            times.clone(),
+                            Scalars::new(c.values.iter().copied()).columns(lengths)?,
+                        )?;
+                        chunks += 1;
+                    }
+                }
+                Kind::Sparse => {
+                    if c.times.len() > 0 {
+                        rec.send_columns(
+                            c.path.as_str(),
+                            c.times.columns(),
+                            Scalars::new(c.values.iter().copied()).columns_of_unit_batches()?,
+                        )?;
+                        c.times.clear();
+                        chunks += 1;
+                    }
+                }
+            }
+            c.values.clear();
+        }
+        b.times.clear();
+        self.stats.chunks += chunks;
+        Ok(())
+    }
+
+    fn send_events(rec: &RecordingStream, path: &str, buf: &mut EventBuf) -> Result<u64, RecorderError> {
+        if buf.times.len() == 0 {
+            return Ok(0);
+        }
+        let times = buf.times.columns();
+        buf.times.clear();
+        let levels: Vec<TextLogLevel> = buf.level.drain(..).map(TextLogLevel::from).collect();
+        let texts: Vec<Text> = buf.text.drain(..).map(Text::from).collect();
+        rec.send_columns(
+            path,
+            times,
+            TextLog::update_fields()
+                .with_many_text(texts)
+                .with_many_level(levels)
+                .columns_of_unit_batches()?,
+        )?;
+        Ok(1)
+    }
+
+    /// Sends every window if the flush interval has passed.
+    #[inline]
+    pub fn flush_if_due(&mut self) -> Result<(), RecorderError> {
+        if self.last_flush.elapsed() >= self.options.flush_interval {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Sends every window and asks the SDK to write everything to the file (not waiting).
+    pub fn flush(&mut self) -> Result<(), RecorderError> {
+        for id in StreamId::ALL {
+            self.send_stream(id)?;
+        }
+        let rec = self.rec.clone();
+        self.stats.chunks += Self::send_events(&rec, paths::EVENTS, &mut self.events)?;
+        self.stats.chunks += Self::send_events(&rec, paths::MONITOR_LOG, &mut self.monitor_log)?;
+        self.rec
+            .flush_async()
+            .map_err(|e| RecorderError::Flush(e.to_string()))?;
+        self.last_flush = Instant::now();
+        Ok(())
+    }
+
+    /// Sends everything (the last sample of every sparse series included), waits until it
+    /// is in the file, and closes it with its footer.
+    pub fn finish(mut self) -> Result<RecorderStats, RecorderError> {
+        for id in StreamId::ALL {
+            for c in &mut self.stream(id).columns {
+                if c.kind == Kind::Sparse {
+                    c.close_sparse();
+                }
+            }
+        }
+        self.flush()?;
+        self.rec
+            .flush_with_timeout(Duration::from_secs(30))
+            .map_err(|e| RecorderError::Flush(e.to_string()))?;
+        let stats = self.stats;
+        drop(self.rec);
+        Ok(stats)
+    }
+}
+
+fn push_event(buf: &mut EventBuf, at: At, text: String, level: &'static str) {
+    buf.times.push(at);
+    buf.text.push(text);
+    buf.level.push(level);
+}
+
+/// Level of a monitor note.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoteLevel {
+    /// Informational.
+    Info,
+    /// Something was lost or late.
+    Warn,
+    /// The monitor could not do its job.
+    Error,
+}
+
+impl NoteLevel {
+    fn as_str(self) -> &'static str {
+        match self {
+            NoteLevel::Info => TextLogLevel::INFO,
+            NoteLevel::Warn => TextLogLevel::WARN,
+            NoteLevel::Error => TextLogLevel::ERROR,
+        }
+    }
+}
+
+/// Text label and log level of an event kind.
+pub fn event_label(kind: u32) -> (&'static str, &'static str) {
+    match kind {
+        event_kind::DEADLINE_MISS => ("deadline miss", TextLogLevel::WARN),
+        event_kind::FAULT_INJECTED => ("fault injected", TextLogLevel::WARN),
+        event_kind::PEER_DEAD => ("peer dead", TextLogLevel::ERROR),
+        event_kind::PEER_JOINED => ("peer joined", TextLogLevel::INFO),
+        event_kind::SAFE_STOP => ("safe stop", TextLogLevel::ERROR),
+        event_kind::SAMPLE_REFUSED => ("sample refused", TextLogLevel::WARN),
+        event_kind::RUN_STARTED => ("run started", TextLogLevel::INFO),
+        event_kind::RUN_ENDED => ("run ended", TextLogLevel::INFO),
+        event_kind::PEER_SILENT => ("peer silent", TextLogLevel::WARN),
+        _ => ("unknown event", TextLogLevel::WARN),
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum StreamId {
+    Sensor,
+    Truth,
+    Actuator,
+    Telemetry,
+    Timing,
+}
+
+impl StreamId {
+    const ALL: [StreamId; 5] = [
+        StreamId::Sensor,
+        StreamId::Truth,
+        StreamId::Actuator,
+        StreamId::Telemetry,
+        StreamId::Timing,
+    ];
+}
+
+/// Seconds to integer nanoseconds, as Rerun's duration timelines store them.
+#[inline]
+pub fn secs_to_ns(s: f64) -> i64 {
+    (s * 1e9).round() as i64
+}

@@ -1,0 +1,252 @@
+//! A recording read back by the PyPI rerun-sdk (`read_rrd.py` in the test venv), and the run's
+//! CSV time series, for comparing the two. Include with
+//! `#[path = "support/recording.rs"] mod recording;` next to `support/python.rs`.
+#![allow(dead_code)]
+
+use crate::python;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Rows of one scalar entity, in file order.
+#[derive(Debug, Default, Clone)]
+pub struct Rows {
+    /// `step` timeline.
+    pub step: Vec<i64>,
+    /// `sim_time` timeline, ns.
+    pub sim_time_ns: Vec<i64>,
+    /// `wall_time` timeline, ns since the epoch.
+    pub wall_time_ns: Vec<i64>,
+    /// Values of each row.
+    pub values: Vec<Vec<f64>>,
+}
+
+/// One text-log line.
+#[derive(Debug, Clone)]
+pub struct LogLine {
+    /// `step` timeline.
+    pub step: i64,
+    /// Level (`INFO`, `WARN`, ...).
+    pub level: String,
+    /// Text.
+    pub text: String,
+}
+
+/// A dense series in step order.
+#[derive(Debug, Clone)]
+pub struct Dense {
+    /// One value per step.
+    pub values: Vec<f64>,
+    /// sim_time of each step, ns.
+    pub sim_time_ns: Vec<i64>,
+}
+
+/// What the Python reader found in an .rrd file.
+#[derive(Debug)]
+pub struct Recording {
+    /// Recording stores.
+    pub recordings: u64,
+    /// Blueprint stores.
+    pub blueprints: u64,
+    /// Application id of the first recording.
+    pub application_id: Option<String>,
+    /// Scalar entities.
+    pub scalars: BTreeMap<String, Rows>,
+    /// Text-log entities.
+    pub logs: BTreeMap<String, Vec<LogLine>>,
+    /// Static components by entity.
+    pub statics: BTreeMap<String, serde_json::Value>,
+    /// Names of the blueprint's views (if asked for).
+    pub views: Vec<String>,
+}
+
+fn float(v: &serde_json::Value) -> f64 {
+    f64::from_bits(
+        v.as_u64()
+            .unwrap_or_else(|| panic!("expected the bits of a double, got {v}")),
+    )
+}
+
+fn ints(v: &serde_json::Value) -> Vec<i64> {
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_i64().unwrap_or(i64::MIN))
+        .collect()
+}
+
+/// Bitwise equality, NaN equal to NaN.
+pub fn same(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
+impl Recording {
+    /// Reads `path` with the Python reader; `blueprint` also lists the blueprint's views.
+    pub fn read(path: &Path, blueprint: bool) -> Self {
+        let mut args = vec![path.as_os_str()];
+        if blueprint {
+            args.push(std::ffi::OsStr::new("--blueprint"));
+        }
+        let text = python::run_script(include_str!("read_rrd.py"), &args);
+        let v: serde_json::Value = serde_json::from_str(&text).expect("read_rrd.py prints JSON");
+        let mut scalars = BTreeMap::new();
+        for (path, s) in v["scalars"].as_object().expect("scalars") {
+            let values = s["bits"]
+                .as_array()
+                .expect("bits")
+                .iter()
+                .map(|row| row.as_array().expect("a row").iter().map(float).collect())
+                .collect();
+            scalars.insert(
+                path.clone(),
+                Rows {
+                    step: ints(&s["step"]),
+                    sim_time_ns: ints(&s["sim_time_ns"]),
+                    wall_time_ns: ints(&s["wall_time_ns"]),
+                    values,
+                },
+            );
+        }
+        let mut logs = BTreeMap::new();
+        for (path, lines) in v["logs"].as_object().expect("logs") {
+            let lines = lines
+                .as_array()
+                .expect("lines")
+                .iter()
+                .map(|l| LogLine {
+                    step: l["step"].as_i64().expect("step"),
+                    level: l["level"].as_str().unwrap_or("").to_string(),
+                    text: l["text"].as_str().unwrap_or("").to_string(),
+                })
+                .collect();
+            logs.insert(path.clone(), lines);
+        }
+        let statics = v["static"]
+            .as_object()
+            .expect("static")
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        let views = v["views"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
+            .unwrap_or_default();
+        Recording {
+            recordings: v["recordings"].as_u64().expect("recordings"),
+            blueprints: v["blueprints"].as_u64().expect("blueprints"),
+            application_id: v["application_id"].as_str().map(str::to_string),
+            scalars,
+            logs,
+            statics,
+            views,
+        }
+    }
+
+    /// The rows of `path`; panics if it was not recorded.
+    pub fn rows(&self, path: &str) -> &Rows {
+        self.scalars.get(path).unwrap_or_else(|| {
+            panic!(
+                "{path} not recorded; recorded: {:?}",
+                self.scalars.keys().collect::<Vec<_>>()
+            )
+        })
+    }
+
+    /// A series that must have exactly one row for each step `first..first + steps`, one
+    /// value per row; returned in step order.
+    pub fn dense_steps(&self, path: &str, first: i64, steps: u64) -> Dense {
+        let rows = self.rows(path);
+        let mut order: Vec<usize> = (0..rows.step.len()).collect();
+        order.sort_by_key(|&i| rows.step[i]);
+        let sorted: Vec<i64> = order.iter().map(|&i| rows.step[i]).collect();
+        let expected: Vec<i64> = (first..first + steps as i64).collect();
+        if sorted != expected {
+            let dups = sorted.windows(2).filter(|w| w[0] == w[1]).count();
+            panic!(
+                "{path}: expected one row per step {first}..{}, got {} rows ({dups} duplicates, first {:?}, last {:?})",
+                first + steps as i64,
+                sorted.len(),
+                sorted.first(),
+                sorted.last()
+            );
+        }
+        let values = order
+            .iter()
+            .map(|&i| {
+                let row = &rows.values[i];
+                assert_eq!(row.len(), 1, "{path}: row {i} has {} values", row.len());
+                row[0]
+            })
+            .collect();
+        let sim_time_ns = order.iter().map(|&i| rows.sim_time_ns[i]).collect();
+        Dense { values, sim_time_ns }
+    }
+
+    /// [`Self::dense_steps`] from step 0.
+    pub fn dense_series(&self, path: &str, steps: u64) -> Dense {
+        self.dense_steps(path, 0, steps)
+    }
+
+    /// A series written only where it changes: the value of each step `0..steps` as the
+    /// latest row at or before it (the viewer's reading). Panics if step 0 has no row.
+    pub fn sparse_series(&self, path: &str, steps: u64) -> Vec<f64> {
+        let rows = self.rows(path);
+        let mut order: Vec<usize> = (0..rows.step.len()).collect();
+        order.sort_by_key(|&i| rows.step[i]);
+        let mut out = Vec::with_capacity(steps as usize);
+        let mut k = 0;
+        let mut current = None;
+        for step in 0..steps as i64 {
+            while k < order.len() && rows.step[order[k]] <= step {
+                current = Some(rows.values[order[k]][0]);
+                k += 1;
+            }
+            out.push(current.unwrap_or_else(|| panic!("{path}: no row at or before step {step}")));
+        }
+        out
+    }
+
+    /// Lines of `/events` that are deadline misses.
+    pub fn deadline_miss_events(&self) -> usize {
+        self.logs
+            .get("/events")
+            .map_or(0, |l| l.iter().filter(|l| l.text.starts_with("deadline miss")).count())
+    }
+}
+
+/// A CSV written by the testbench (header line, then rows of numbers).
+pub struct Csv {
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Csv {
+    /// Reads `path`.
+    pub fn read(path: &Path) -> Self {
+        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut lines = text.lines();
+        let header = lines.next().expect("a header").split(',').map(str::to_string).collect();
+        let rows = lines
+            .map(|l| {
+                l.split(',')
+                    .map(|x| x.parse::<f64>().unwrap_or_else(|e| panic!("{x:?}: {e}")))
+                    .collect()
+            })
+            .collect();
+        Csv { header, rows }
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// One column by name.
+    pub fn column(&self, name: &str) -> Vec<f64> {
+        let i = self
+            .header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header));
+        self.rows.iter().map(|r| r[i]).collect()
+    }
+}
