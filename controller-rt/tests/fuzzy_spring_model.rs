@@ -181,23 +181,42 @@ fn the_surface_is_antisymmetric() {
 }
 
 #[test]
-fn at_neutral_q_l_follows_the_sign_of_the_rate() {
-    // along L = 0: Q_L(0) = 0, sign(Q_L) = sign(L_dot), and inside the L_dot zero band Q_L
-    // rises steadily from neutral to stretching fast. (Beyond the band Q_L is not monotone:
-    // where `sm_pos` hands over to `positive` both clip the same set at 0.5, and the centroid
-    // of a lower-clipped trapezoid lies nearer the centre; it stays above 0.75.)
+fn at_neutral_q_l_follows_the_sign_of_the_rate_outside_a_dead_band() {
+    // along L = 0: Q_L = 0 inside the flat core of L_dot `zero` (|L_dot| <= 0.05 m/s, the
+    // noise dead band), sign(Q_L) = sign(L_dot) beyond it, rising steadily to stretching fast
+    // across the `zero` -> `sm_pos` edge (0.05 .. 0.1 m/s) and staying above 0.75 after.
+    // (Beyond 0.1 m/s Q_L is not monotone: where `sm_pos` hands over to `positive` both clip
+    // the same set at 0.5, and the centroid of a lower-clipped trapezoid lies nearer the centre.)
     let m = model();
-    assert!(q(&m, 0.0, 0.0).abs() < 1e-12);
     let mut previous = 0.0;
-    for j in 1..=300 {
+    for j in 0..=300 {
         let l_dot = 1.5 * j as f64 / 300.0;
         let up = q(&m, 0.0, l_dot);
-        assert!(up > 0.0 && q(&m, 0.0, -l_dot) < 0.0, "L_dot {l_dot}");
-        if l_dot <= 0.1 {
-            assert!(up > previous, "L_dot {l_dot}: {up} <= {previous}");
+        let down = q(&m, 0.0, -l_dot);
+        if l_dot <= 0.05 {
+            assert!(up.abs() < 1e-12 && down.abs() < 1e-12, "L_dot {l_dot}: {up} {down}");
         } else {
+            assert!(up > 0.0 && down < 0.0, "L_dot {l_dot}");
+        }
+        if (0.05..=0.1).contains(&l_dot) && j > 0 {
+            assert!(up > previous || l_dot == 0.05, "L_dot {l_dot}: {up} <= {previous}");
+        } else if l_dot > 0.1 {
             assert!(up > 0.75, "L_dot {l_dot}: {up}");
         }
         previous = up;
+    }
+}
+
+#[test]
+fn measurement_noise_at_rest_reads_neutral() {
+    // a spring at rest seen through noise of 0.028 std on L and L_dot (two 0.02-std readings
+    // differenced): within +-1.5 std on both, Q_L is exactly neutral
+    let m = model();
+    for i in -10..=10 {
+        for j in -10..=10 {
+            let l = 0.042 * i as f64 / 10.0;
+            let l_dot = 0.042 * j as f64 / 10.0;
+            assert!(q(&m, l, l_dot).abs() < 1e-12, "L {l} L_dot {l_dot}");
+        }
     }
 }

@@ -579,6 +579,13 @@ impl FuzzySystem {
         &self.term_names[x.first_term..x.first_term + x.term_count]
     }
 
+    /// The membership functions of input `i`'s terms, in the order of
+    /// [`Self::input_term_names`]. Panics if `i >= input_count()`.
+    pub fn input_terms(&self, i: usize) -> &[MembershipFunction] {
+        let x = &self.inputs[i];
+        &self.terms[x.first_term..x.first_term + x.term_count]
+    }
+
     /// The output's name.
     pub fn output_name(&self) -> &str {
         &self.output_name
