@@ -438,7 +438,9 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
             next_liveness = Instant::now() + opts.liveness_interval;
             match ports::peer_status(&iox_config, ports::NODE_PLANT) {
                 Ok(PeerStatus::Alive) => plant_seen = true,
-                Ok(PeerStatus::Dead | PeerStatus::Absent) if plant_seen || (any_sample && end_seen.is_none()) => {
+                // The plant exits right after its last sample: the end of the run.
+                Ok(PeerStatus::Dead | PeerStatus::Absent) if end_seen.is_some() => break EndReason::RunEnded,
+                Ok(PeerStatus::Dead | PeerStatus::Absent) if plant_seen || any_sample => {
                     // One last drain happens below, after the loop.
                     break EndReason::PlantGone;
                 }

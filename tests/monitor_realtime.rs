@@ -1,0 +1,513 @@
+//! The monitor process on real iceoryx2 services: recordings of real runs read back with the
+//! PyPI rerun-sdk and compared with what the plant wrote, misses included; and a monitor
+//! killed with SIGKILL mid-run leaves a readable partial file.
+
+#[path = "support/python.rs"]
+mod python;
+#[path = "support/recording.rs"]
+mod recording;
+
+use recording::{Csv, Recording, same};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use wire_contract::ports::{self, NODE_CONTROLLER};
+use wire_contract::{
+    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, MAX_RULES, SENSOR_FLAG_END_OF_RUN, SensorSample, Stream,
+    event_kind,
+};
+
+/// Real-time tests share two cores: one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn repo(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+fn scratch(test: &str) -> PathBuf {
+    let dir = python::target_dir().join("test-output").join(format!("monitor_{test}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+fn instance(test: &str) -> String {
+    format!("m_{test}_{}", std::process::id())
+}
+
+/// A copy of a config with some lines replaced and text appended.
+fn config_variant(base: &str, dir: &Path, replace: &[(&str, &str)], append: &str) -> PathBuf {
+    let mut text = std::fs::read_to_string(repo(base)).expect("config");
+    for (a, b) in replace {
+        assert!(text.contains(a), "{a} in {base}");
+        text = text.replace(a, b);
+    }
+    text.push_str(append);
+    let p = dir.join("config.toml");
+    std::fs::write(&p, text).expect("write config");
+    p
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .expect("valid json")
+}
+
+fn monotonic_ns() -> u64 {
+    monitor::clock::monotonic_ns()
+}
+
+fn spawn_monitor(inst: &str, dir: &Path, config: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_monitor"))
+        .args(["--instance", inst, "--startup-timeout-s", "60"])
+        .arg("--out")
+        .arg(dir.join("recording.rrd"))
+        .arg("--config")
+        .arg(config)
+        .arg("--report")
+        .arg(dir.join("monitor.json"))
+        .stdout(std::fs::File::create(dir.join("monitor.log")).expect("log"))
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("starting monitor")
+}
+
+fn spawn_plant(inst: &str, dir: &Path, config: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_plant-rt"))
+        .args(["--instance", inst, "--await-recorder", "--out"])
+        .arg(dir)
+        .arg("--config")
+        .arg(config)
+        .stdout(Stdio::null())
+        .spawn()
+        .expect("starting plant-rt")
+}
+
+/// The command the test controller answers step `seq` with (bounded, deterministic).
+fn command_of(seq: u64) -> f64 {
+    0.2 * ((seq % 200) as f64 / 200.0 - 0.5)
+}
+
+/// Rule firing strengths the test controller reports for step `seq`: a square wave, a
+/// sawtooth that changes every step, a constant.
+fn rules_of(seq: u64) -> [f64; 3] {
+    [
+        if (seq / 100) % 2 == 0 { 0.0 } else { 1.0 },
+        (seq % 10) as f64 / 10.0,
+        0.25,
+    ]
+}
+
+fn q_l_of(seq: u64) -> f64 {
+    (seq % 40) as f64 / 20.0 - 1.0
+}
+
+/// A controller in a thread: busy-polls the sensor stream, answers every step for which
+/// `skip` is false with [`command_of`] and publishes telemetry with three rules; ends at the
+/// end-of-run sample. Returns the steps it answered.
+fn spawn_controller(inst: &str, stop: Arc<AtomicBool>, skip: fn(u64) -> bool) -> std::thread::JoinHandle<Vec<u64>> {
+    let inst = inst.to_string();
+    std::thread::spawn(move || {
+        let node = ports::create_node(&inst, NODE_CONTROLLER).expect("node");
+        let sensor_service = ports::open_stream::<SensorSample>(&node, &inst, Stream::Sensor).expect("sensor");
+        let sensor = ports::subscriber(&sensor_service, &inst, Stream::Sensor, 16).expect("sub");
+        let telemetry_service =
+            ports::open_stream::<ControllerTelemetry>(&node, &inst, Stream::Telemetry).expect("telemetry");
+        let telemetry = ports::publisher(&telemetry_service, &inst, Stream::Telemetry).expect("pub");
+        let actuator_service = ports::open_stream::<ActuatorSample>(&node, &inst, Stream::Actuator).expect("actuator");
+        let actuator = ports::publisher(&actuator_service, &inst, Stream::Actuator).expect("pub");
+        let mut answered = Vec::new();
+        let until = Instant::now() + Duration::from_secs(120);
+        'outer: while Instant::now() < until && !stop.load(Ordering::Relaxed) {
+            while let Some(s) = sensor.receive().expect("receive") {
+                let s = *s.payload();
+                if s.flags & SENSOR_FLAG_END_OF_RUN != 0 {
+                    break 'outer;
+                }
+                if skip(s.sequence) {
+                    continue;
+                }
+                let received = monotonic_ns();
+                actuator
+                    .send_copy(ActuatorSample {
+                        contract_version: CONTRACT_VERSION,
+                        flags: 0,
+                        answers_sequence: s.sequence,
+                        u_command_n: command_of(s.sequence),
+                        sensor_published_monotonic_ns: s.published_monotonic_ns,
+                        received_monotonic_ns: received,
+                        published_monotonic_ns: monotonic_ns(),
+                    })
+                    .expect("send");
+                let mut firing = [0.0; MAX_RULES];
+                firing[..3].copy_from_slice(&rules_of(s.sequence));
+                telemetry
+                    .send_copy(ControllerTelemetry {
+                        contract_version: CONTRACT_VERSION,
+                        rule_count: 3,
+                        sequence: s.sequence,
+                        estimate: s.state_measured,
+                        q_l: q_l_of(s.sequence),
+                        execution_ns: 1000,
+                        rule_firing: firing,
+                    })
+                    .expect("send");
+                answered.push(s.sequence);
+            }
+            std::hint::spin_loop();
+        }
+        answered
+    })
+}
+
+/// `rerun rrd verify` of the venv's rerun-sdk (with or without the footer check).
+fn rrd_verify(rrd: &Path, footer: bool) {
+    let verify = Command::new(python::python().with_file_name("rerun"))
+        .args([
+            "rrd",
+            "verify",
+            "--check-footers",
+            if footer { "true" } else { "false" },
+        ])
+        .arg(rrd)
+        .output()
+        .expect("rerun rrd verify");
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify {}:\n{}\n{}",
+        rrd.display(),
+        String::from_utf8_lossy(&verify.stdout),
+        String::from_utf8_lossy(&verify.stderr)
+    );
+}
+
+fn wait_exit(child: &mut Child, limit: Duration, what: &str) -> std::process::ExitStatus {
+    let until = Instant::now() + limit;
+    loop {
+        if let Some(st) = child.try_wait().expect("try_wait") {
+            return st;
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            panic!("{what} did not exit within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Plant series against the plant's own time series (timeseries.csv of plant-rt, steps
+/// `0..steps`): bit for bit. The recording has one more sensor and ground-truth row, the
+/// end-of-run sample `steps`.
+fn check_plant_series(rec: &Recording, csv: &Csv, steps: u64) {
+    for (path, column) in [
+        ("/plant/reference", "reference_m"),
+        ("/plant/y_measured", "y_measured_m"),
+        ("/plant/y", "x2_m"),
+        ("/plant/x1", "x1_m"),
+        ("/plant/x2", "x2_m"),
+        ("/plant/x1_dot", "x1_dot_m_per_s"),
+        ("/plant/x2_dot", "x2_dot_m_per_s"),
+        ("/plant/spring_length", "spring_length_m"),
+        ("/actuator/u_applied", "u_applied_n"),
+    ] {
+        let series = rec.dense_series(path, steps + 1);
+        let expected = csv.column(column);
+        assert_eq!(expected.len() as u64, steps);
+        for (k, (got, want)) in series.values.iter().zip(&expected).enumerate() {
+            assert!(
+                same(*got, *want),
+                "{path} at step {k}: recording {got:?}, plant {want:?}"
+            );
+        }
+        let times = csv.column("time_s");
+        for (k, (&got, &t)) in series.sim_time_ns.iter().zip(&times).enumerate() {
+            assert_eq!(got, (t * 1e9).round() as i64, "{path}: sim_time at step {k}");
+        }
+    }
+    // The command the plant held over [t_n, t_n+1) is reported with sample n+1.
+    let held = rec.dense_series("/actuator/u_held", steps + 1);
+    for (k, want) in csv.column("u_command_n").iter().enumerate() {
+        assert!(
+            same(held.values[k + 1], *want),
+            "u_held at step {}: {:?} vs {want:?}",
+            k + 1,
+            held.values[k + 1]
+        );
+    }
+    let measured = rec.rows("/plant/measured_state");
+    assert_eq!(measured.step.len() as u64, steps + 1);
+    assert!(measured.values.iter().all(|r| r.len() == 4));
+}
+
+#[test]
+fn lockstep_run_recording_equals_the_plant_time_series_and_has_every_stream() {
+    let _s = serial();
+    let dir = scratch("lockstep");
+    let cfg = config_variant(
+        "configs/realtime/scenario1_comp1_10s.toml",
+        &dir,
+        &[("duration_s = 10.0", "duration_s = 5.0")],
+        "",
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("run")
+        .arg(&cfg)
+        .args(["--mode", "lockstep", "--instance", &instance("lockstep"), "--out"])
+        .arg(dir.join("run"))
+        .output()
+        .expect("testbench run");
+    let run = dir.join("run");
+    assert!(
+        out.status.success(),
+        "testbench run failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = json(&run.join("summary.json"));
+    assert_eq!(summary["processes"]["monitor"]["ok"], true, "{}", summary["processes"]);
+    let steps = summary["steps"].as_u64().expect("steps");
+    assert_eq!(steps, 5000);
+
+    rrd_verify(&run.join("recording.rrd"), true);
+    let rec = Recording::read(&run.join("recording.rrd"), true);
+    let csv = Csv::read(&run.join("timeseries.csv"));
+    check_plant_series(&rec, &csv, steps);
+    // No misses: the controller's commands are the plant's.
+    let u_cmd = rec.dense_series("/actuator/u_cmd", steps);
+    for (k, want) in csv.column("u_command_n").iter().enumerate() {
+        assert!(same(u_cmd.values[k], *want), "u_cmd at step {k}");
+    }
+    // Telemetry and timing: one row per step (Comp1 has no Q_L, no estimate: NaN).
+    let q_l = rec.dense_series("/controller/q_l", steps);
+    assert!(q_l.values.iter().all(|v| v.is_nan()));
+    rec.dense_series("/controller/estimate/x1", steps);
+    let round_trip = rec.dense_series("/timing/round_trip_us", steps);
+    assert!(round_trip.values.iter().all(|v| *v > 0.0), "every step answered");
+    rec.dense_series("/timing/wakeup_error_us", steps);
+    rec.dense_series("/timing/controller_exec_us", steps);
+    let misses = rec.sparse_series("/timing/misses_total", steps);
+    assert!(misses.iter().all(|m| *m == 0.0));
+    assert_eq!(summary["misses"]["total"], 0);
+    assert_eq!(rec.deadline_miss_events(), 0);
+    let events = &rec.logs["/events"];
+    assert!(events.iter().any(|e| e.text.starts_with("run started")));
+    assert!(
+        events
+            .iter()
+            .any(|e| e.text.starts_with("run ended") && e.step == steps as i64)
+    );
+    assert!(
+        rec.logs["/monitor/log"]
+            .iter()
+            .any(|l| l.text.contains("monitor ended: the run ended"))
+    );
+    for view in ["Q_L and rule activity", "timing", "y and reference"] {
+        assert!(
+            rec.views.iter().any(|v| v == view),
+            "view {view:?} missing: {:?}",
+            rec.views
+        );
+    }
+    assert_eq!(rec.statics["/run/info"]["seed"], "1");
+}
+
+#[test]
+fn realtime_run_with_injected_misses_records_each_miss_at_its_step() {
+    let _s = serial();
+    let dir = scratch("misses");
+    let inst = instance("misses");
+    let cfg = config_variant(
+        "configs/realtime/scenario1_comp1_10s.toml",
+        &dir,
+        &[("duration_s = 10.0", "duration_s = 2.0")],
+        "",
+    );
+    let mut monitor = spawn_monitor(&inst, &dir, &cfg);
+    let stop = Arc::new(AtomicBool::new(false));
+    let controller = spawn_controller(&inst, Arc::clone(&stop), |seq| seq % 50 == 7);
+    let mut plant = spawn_plant(&inst, &dir, &cfg);
+    let plant_status = wait_exit(&mut plant, Duration::from_secs(60), "plant-rt");
+    assert!(plant_status.success(), "plant-rt: {plant_status}");
+    let monitor_status = wait_exit(&mut monitor, Duration::from_secs(20), "monitor");
+    stop.store(true, Ordering::Relaxed);
+    let answered = controller.join().expect("controller thread");
+    assert!(monitor_status.success(), "monitor: {monitor_status}");
+
+    let plant_report = json(&dir.join("plant.json"));
+    let steps = plant_report["steps"].as_u64().expect("steps");
+    assert_eq!(steps, 2000);
+    let misses = plant_report["misses"]["total"].as_u64().expect("misses");
+    assert!(misses >= 40, "every 50th step is skipped: {}", plant_report["misses"]);
+    let report = json(&dir.join("monitor.json"));
+    assert_eq!(report["dropped"]["total"], 0, "{report}");
+    assert_eq!(report["ended"], "RunEnded");
+
+    let rec = Recording::read(&dir.join("recording.rrd"), false);
+    let csv = Csv::read(&dir.join("timeseries.csv"));
+    check_plant_series(&rec, &csv, steps);
+
+    // Each miss is an event at its step, as the plant reported it.
+    let mut plant_miss_steps: Vec<i64> = plant_report["events"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .filter(|e| e["kind"] == event_kind::DEADLINE_MISS)
+        .map(|e| e["step"].as_i64().expect("step"))
+        .collect();
+    plant_miss_steps.sort();
+    let mut recorded: Vec<i64> = rec.logs["/events"]
+        .iter()
+        .filter(|e| e.text.starts_with("deadline miss"))
+        .map(|e| e.step)
+        .collect();
+    recorded.sort();
+    assert_eq!(recorded.len() as u64, misses);
+    assert_eq!(recorded, plant_miss_steps);
+    for skipped in (0..steps).filter(|s| s % 50 == 7) {
+        assert!(
+            recorded.binary_search(&(skipped as i64)).is_ok(),
+            "skipped step {skipped} is a miss"
+        );
+    }
+    assert!(
+        rec.logs["/events"]
+            .iter()
+            .filter(|e| e.text.starts_with("deadline miss"))
+            .all(|e| e.level == "WARN")
+    );
+    // The miss counter, written where it changes, reads as the plant's at every step.
+    let counter = rec.sparse_series("/timing/misses_total", steps);
+    assert_eq!(counter[steps as usize - 1], misses as f64);
+    for (k, m) in counter.iter().enumerate() {
+        let upto = recorded.iter().filter(|&&s| s <= k as i64).count();
+        assert_eq!(*m, upto as f64, "misses_total at step {k}");
+    }
+
+    // The controller's side: one actuator and telemetry row per answered step, exact values.
+    let u = rec.rows("/actuator/u_cmd");
+    let mut rows: Vec<(i64, f64)> = u.step.iter().zip(&u.values).map(|(s, v)| (*s, v[0])).collect();
+    rows.sort_by_key(|r| r.0);
+    let answered_steps: Vec<i64> = answered.iter().map(|s| *s as i64).collect();
+    assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), answered_steps);
+    assert!(rows.iter().all(|(s, v)| same(*v, command_of(*s as u64))));
+    let q = rec.rows("/controller/q_l");
+    assert_eq!(q.step.len(), answered.len());
+    for (s, v) in q.step.iter().zip(&q.values) {
+        assert!(same(v[0], q_l_of(*s as u64)), "q_l at step {s}");
+    }
+    // Rules are named rule_NN without names in the config, written where they change, and
+    // read back exactly at every answered step.
+    for (r, name) in ["rule_01", "rule_02", "rule_03"].iter().enumerate() {
+        let path = format!("/controller/rules/{name}");
+        let rows = rec.rows(&path);
+        let mut pairs: Vec<(i64, f64)> = rows.step.iter().zip(&rows.values).map(|(s, v)| (*s, v[0])).collect();
+        pairs.sort_by_key(|p| p.0);
+        for &s in &answered {
+            let at = pairs.partition_point(|p| p.0 <= s as i64);
+            assert!(at > 0, "{path}: no row at or before step {s}");
+            assert!(same(pairs[at - 1].1, rules_of(s)[r]), "{path} at step {s}");
+        }
+        assert_eq!(rec.statics[&path]["SeriesLines:names"], *name);
+    }
+    let constant = rec.rows("/controller/rules/rule_03");
+    assert!(
+        constant.step.len() <= 2,
+        "a constant rule is two rows, got {}",
+        constant.step.len()
+    );
+}
+
+#[test]
+fn a_monitor_killed_with_sigkill_leaves_a_readable_partial_file() {
+    let _s = serial();
+    let dir = scratch("sigkill");
+    let inst = instance("sigkill");
+    let cfg = config_variant(
+        "configs/realtime/scenario1_comp1_10s.toml",
+        &dir,
+        &[("duration_s = 10.0", "duration_s = 6.0")],
+        "",
+    );
+    let mut monitor = spawn_monitor(&inst, &dir, &cfg);
+    let stop = Arc::new(AtomicBool::new(false));
+    let controller = spawn_controller(&inst, Arc::clone(&stop), |_| false);
+    let mut plant = spawn_plant(&inst, &dir, &cfg);
+
+    // Kill the monitor after about 3 s of the run (the plant starts when the monitor and the
+    // controller are there; the run folder's plant.json comes at the end).
+    let rrd = dir.join("recording.rrd");
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_secs(30) {
+        if std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0) > 400_000 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    let kill_ns = monotonic_ns();
+    monitor.kill().expect("SIGKILL the monitor");
+    let killed_at = Instant::now();
+    let st = monitor.wait().expect("reap");
+    assert_eq!(std::os::unix::process::ExitStatusExt::signal(&st), Some(libc::SIGKILL));
+    let size_at_kill = std::fs::metadata(&rrd).expect("partial file").len();
+
+    // The loop does not notice: the plant finishes its run.
+    let plant_status = wait_exit(&mut plant, Duration::from_secs(60), "plant-rt");
+    stop.store(true, Ordering::Relaxed);
+    controller.join().expect("controller thread");
+    assert!(
+        plant_status.success(),
+        "plant-rt after the monitor died: {plant_status}"
+    );
+    let plant_report = json(&dir.join("plant.json"));
+    assert_eq!(plant_report["steps"], 6000);
+
+    // The partial file is readable by Rerun's own tools and by the reader.
+    // A killed writer cannot write the footer (the chunk manifest): everything else must verify.
+    rrd_verify(&rrd, false);
+    assert_eq!(std::fs::metadata(&rrd).expect("file").len(), size_at_kill);
+    let rec = Recording::read(&rrd, false);
+    let y = rec.rows("/plant/y");
+    let mut steps: Vec<i64> = y.step.clone();
+    steps.sort();
+    let recorded = steps.len() as u64;
+    // Contiguous from step 0: nothing lost but the tail.
+    assert_eq!(steps, (0..recorded as i64).collect::<Vec<_>>());
+    // Steps the plant had published when the monitor was killed (tick n at t0 + n ms): the
+    // file misses at most the last second of them (flush every 0.5 s, SDK tick 0.2 s).
+    let t0 = plant_report["events"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .find(|e| e["kind"] == event_kind::RUN_STARTED)
+        .and_then(|e| e["monotonic_ns"].as_u64())
+        .expect("run start");
+    let published_at_kill = (kill_ns.saturating_sub(t0) / 1_000_000).min(6000);
+    assert!(
+        published_at_kill >= 1500,
+        "killed only {published_at_kill} steps into the run"
+    );
+    assert!(
+        recorded + 1000 >= published_at_kill,
+        "{recorded} steps in the file, {published_at_kill} published when killed: more than 1 s lost"
+    );
+    assert!(
+        recorded < 6000,
+        "the file has the whole run ({recorded} steps): was the monitor killed?"
+    );
+    let csv = Csv::read(&dir.join("timeseries.csv"));
+    let rec_y = rec.dense_series("/plant/y", recorded);
+    for (k, (got, want)) in rec_y.values.iter().zip(csv.column("x2_m")).enumerate() {
+        assert!(same(*got, want), "/plant/y at step {k}");
+    }
+    eprintln!(
+        "partial file: {recorded} of {published_at_kill} published steps, {size_at_kill} bytes, killed {:.2} s after start",
+        (killed_at - started).as_secs_f64()
+    );
+}
