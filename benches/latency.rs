@@ -1,1 +1,277 @@
-fn main() {}
+//! Latency benchmark, in one run:
+//!
+//! 1. a bare iceoryx2 ping-pong between two processes with the wire contract's payloads
+//!    (`SensorSample` out, `ActuatorSample` back, same services and QoS), paced at 1 kHz like
+//!    the loop, the pong spinning (busy-poll) or blocking on the event service;
+//! 2. the testbench's sensor-to-actuator round trip: plant-rt and controller-rt with the
+//!    config's controller, in real-time mode, busy-poll and event;
+//! 3. with `--rt`, a 60 s busy-poll run with SCHED_FIFO: misses and wake-up error.
+//!
+//! `cargo bench --bench latency -- [--seconds N] [--config FILE] [--rt | --rt-only]`; prints a
+//! table and writes `target/latency.json`.
+
+use iceoryx2::prelude::PortFactory;
+use plant_rt::process::clock::{monotonic_ns, wait_until_ns};
+use plant_rt::process::stats::{LatencyRecorder, LatencySummary};
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+use wire_contract::ports::{self, NODE_CONTROLLER, NODE_PLANT};
+use wire_contract::{ActuatorSample, CONTRACT_VERSION, SensorSample, Stream};
+
+const PONG_ENV: &str = "ACC_LATENCY_PONG";
+
+fn pong(instance: &str, event: bool) -> anyhow::Result<()> {
+    let node = ports::create_node(instance, NODE_CONTROLLER)?;
+    let s_svc = ports::open_stream::<SensorSample>(&node, instance, Stream::Sensor)?;
+    let sub = ports::subscriber(&s_svc, instance, Stream::Sensor, ports::LOOP_SUBSCRIBER_BUFFER)?;
+    let sr = ports::open_event(&node, instance, Stream::SensorReady, None)?;
+    let listener = ports::listener(&sr, instance, Stream::SensorReady)?;
+    let ar = ports::open_event(&node, instance, Stream::ActuatorReady, None)?;
+    let notifier = ports::notifier(&ar, instance, Stream::ActuatorReady)?;
+    let a_svc = ports::open_stream::<ActuatorSample>(&node, instance, Stream::Actuator)?;
+    let publisher = ports::publisher(&a_svc, instance, Stream::Actuator)?;
+    loop {
+        let Some(s) = sub.receive()? else {
+            if event {
+                listener.timed_wait(|_| {}, Duration::from_millis(100))?;
+            } else {
+                std::hint::spin_loop();
+            }
+            continue;
+        };
+        let s = *s.payload();
+        if s.flags != 0 {
+            return Ok(());
+        }
+        let now = monotonic_ns();
+        publisher
+            .loan_uninit()?
+            .write_payload(ActuatorSample {
+                contract_version: CONTRACT_VERSION,
+                flags: 0,
+                answers_sequence: s.sequence,
+                u_command_n: s.y_measured_m,
+                sensor_published_monotonic_ns: s.published_monotonic_ns,
+                received_monotonic_ns: now,
+                published_monotonic_ns: now,
+            })
+            .send()?;
+        let _ = notifier.notify();
+    }
+}
+
+fn ping(seconds: f64, event: bool) -> anyhow::Result<LatencySummary> {
+    let instance = format!("bench_pp_{}_{}", std::process::id(), event as u8);
+    let _ = wire_contract::instance::remove_leftovers(&instance);
+    let exe = std::env::current_exe()?;
+    let mut child = Command::new(exe)
+        .env(PONG_ENV, format!("{instance},{}", if event { "event" } else { "busy" }))
+        .stdout(Stdio::null())
+        .spawn()?;
+    let node = ports::create_node(&instance, NODE_PLANT)?;
+    let s_svc = ports::open_stream::<SensorSample>(&node, &instance, Stream::Sensor)?;
+    let publisher = ports::publisher(&s_svc, &instance, Stream::Sensor)?;
+    let a_svc = ports::open_stream::<ActuatorSample>(&node, &instance, Stream::Actuator)?;
+    let sub = ports::subscriber(&a_svc, &instance, Stream::Actuator, ports::LOOP_SUBSCRIBER_BUFFER)?;
+    let sr = ports::open_event(&node, &instance, Stream::SensorReady, None)?;
+    let notifier = ports::notifier(&sr, &instance, Stream::SensorReady)?;
+    let ar = ports::open_event(&node, &instance, Stream::ActuatorReady, None)?;
+    let listener = ports::listener(&ar, &instance, Stream::ActuatorReady)?;
+    while a_svc.dynamic_config().number_of_publishers() == 0 {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    std::thread::sleep(Duration::from_millis(50));
+    let n = (seconds * 1000.0) as u64;
+    let mut rec = LatencyRecorder::new();
+    let t0 = monotonic_ns() + 1_000_000;
+    let sample = |seq: u64, flags: u32| SensorSample {
+        contract_version: CONTRACT_VERSION,
+        flags,
+        sequence: seq,
+        sim_time_s: seq as f64 * 1e-3,
+        published_monotonic_ns: monotonic_ns(),
+        y_measured_m: 0.5,
+        state_measured: [0.0; 4],
+        reference_m: 0.0,
+    };
+    for seq in 0..n {
+        wait_until_ns(t0 + seq * 1_000_000, 150_000);
+        let s = sample(seq, 0);
+        publisher.loan_uninit()?.write_payload(s).send()?;
+        let _ = notifier.notify();
+        let deadline = s.published_monotonic_ns + 500_000;
+        loop {
+            if let Some(a) = sub.receive()?
+                && a.payload().answers_sequence == seq
+            {
+                rec.record(monotonic_ns() - s.published_monotonic_ns);
+                break;
+            }
+            let now = monotonic_ns();
+            if now > deadline {
+                break;
+            }
+            if event {
+                listener.timed_wait(|_| {}, Duration::from_nanos(deadline - now))?;
+            } else {
+                std::hint::spin_loop();
+            }
+        }
+    }
+    publisher.loan_uninit()?.write_payload(sample(n, 1)).send()?;
+    let _ = notifier.notify();
+    child.wait()?;
+    drop((sub, publisher, notifier, listener, s_svc, a_svc, sr, ar, node));
+    let _ = wire_contract::instance::remove_leftovers(&instance);
+    let s = rec.summary();
+    if s.count < n * 99 / 100 {
+        eprintln!(
+            "warning: ping-pong answered only {} of {n} pings within 0.5 ms",
+            s.count
+        );
+    }
+    Ok(s)
+}
+
+fn loop_run(config: &Path, seconds: f64, wait: &str, rt: bool, dir: &Path) -> anyhow::Result<Value> {
+    let instance = format!("bench_loop_{}_{wait}_{}", std::process::id(), rt as u8);
+    let text = std::fs::read_to_string(config)?;
+    let mut out = String::new();
+    for line in text.lines() {
+        if line.trim_start().starts_with("duration_s") {
+            out.push_str(&format!("duration_s = {seconds}\n"));
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    std::fs::create_dir_all(dir)?;
+    let cfg = dir.join("config.toml");
+    std::fs::write(&cfg, out)?;
+    let mut args = vec![
+        "--instance".to_string(),
+        instance.clone(),
+        "--config".into(),
+        cfg.display().to_string(),
+        "--out".into(),
+        dir.display().to_string(),
+        "--mode".into(),
+        "realtime".into(),
+        "--wait".into(),
+        wait.into(),
+    ];
+    if rt {
+        args.push("--rt".into());
+    }
+    // With --rt the two spinning SCHED_FIFO processes get a CPU each (as `testbench run --rt`).
+    let pin = |cpu: &str| {
+        if rt {
+            vec!["--cpu".to_string(), cpu.to_string()]
+        } else {
+            Vec::new()
+        }
+    };
+    let mut controller = Command::new(env!("CARGO_BIN_EXE_controller-rt"))
+        .args(&args)
+        .args(pin("0"))
+        .stdout(Stdio::null())
+        .spawn()?;
+    let st = Command::new(env!("CARGO_BIN_EXE_plant-rt"))
+        .args(&args)
+        .args(pin("1"))
+        .stdout(Stdio::null())
+        .status()?;
+    controller.wait()?;
+    let _ = wire_contract::instance::remove_leftovers(&instance);
+    anyhow::ensure!(st.success(), "plant-rt failed: {st}");
+    Ok(serde_json::from_str(&std::fs::read_to_string(dir.join("plant.json"))?)?)
+}
+
+fn us(ns: u64) -> String {
+    format!("{:.1}", ns as f64 / 1e3)
+}
+
+fn main() -> anyhow::Result<()> {
+    if let Ok(v) = std::env::var(PONG_ENV) {
+        let (instance, mode) = v.split_once(',').ok_or_else(|| anyhow::anyhow!("bad {PONG_ENV}"))?;
+        return pong(instance, mode == "event");
+    }
+    let args: Vec<String> = std::env::args().collect();
+    let arg = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
+    let seconds: f64 = arg("--seconds").map_or(Ok(10.0), |s| s.parse())?;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let config = arg("--config").map_or_else(|| root.join("configs/realtime/scenario1_comp1_10s.toml"), PathBuf::from);
+    let rt = args.iter().any(|a| a == "--rt" || a == "--rt-only");
+    let work = root.join("target/latency-bench");
+    let _ = std::fs::remove_dir_all(&work);
+
+    let mut table = Vec::new();
+    let mut results = serde_json::Map::new();
+    let modes: &[(&str, &str)] = if args.iter().any(|a| a == "--rt-only") {
+        &[]
+    } else {
+        &[("busy-poll", "busy-poll"), ("event", "event")]
+    };
+    for &(mode, wait) in modes {
+        let bare = ping(seconds, mode == "event")?;
+        let plant = loop_run(&config, seconds, wait, false, &work.join(mode))?;
+        let rtt: LatencySummary = serde_json::from_value(plant["timing"]["round_trip"].clone())?;
+        table.push((mode, bare.clone(), rtt.clone(), plant["misses"]["total"].clone()));
+        results.insert(
+            mode.into(),
+            json!({"bare_ping_pong": bare, "testbench_round_trip": rtt, "misses": plant["misses"],
+                   "wakeup_error": plant["timing"]["wakeup_error"], "scheduling": plant["timing"]["scheduling"]}),
+        );
+    }
+    println!(
+        "latency, {seconds} s at 1 kHz each, controller from {}",
+        config.display()
+    );
+    println!(
+        "| wait | bare ping-pong p50 / p99 (us) | testbench round trip p50 / p99 (us) | ratio p50 / p99 | misses |"
+    );
+    println!("|---|---|---|---|---|");
+    for (mode, bare, rtt, misses) in &table {
+        println!(
+            "| {mode} | {} / {} | {} / {} | {:.2} / {:.2} | {misses} |",
+            us(bare.p50_ns),
+            us(bare.p99_ns),
+            us(rtt.p50_ns),
+            us(rtt.p99_ns),
+            rtt.p50_ns as f64 / bare.p50_ns.max(1) as f64,
+            rtt.p99_ns as f64 / bare.p99_ns.max(1) as f64
+        );
+    }
+    if rt {
+        let plant = loop_run(&config, 60.0, "busy-poll", true, &work.join("rt60"))?;
+        let w: LatencySummary = serde_json::from_value(plant["timing"]["wakeup_error"].clone())?;
+        let rtt: LatencySummary = serde_json::from_value(plant["timing"]["round_trip"].clone())?;
+        println!(
+            "--rt 60 s busy-poll: {} misses, scheduling {}, wake-up error p99 {} p99.9 {} max {} us, round trip p50 {} p99 {} p99.9 {} us",
+            plant["misses"]["total"],
+            plant["timing"]["scheduling"]["policy"],
+            us(w.p99_ns),
+            us(w.p999_ns),
+            us(w.max_ns),
+            us(rtt.p50_ns),
+            us(rtt.p99_ns),
+            us(rtt.p999_ns)
+        );
+        results.insert(
+            "rt_60s".into(),
+            json!({"misses": plant["misses"], "wakeup_error": w, "round_trip": rtt, "scheduling": plant["timing"]["scheduling"]}),
+        );
+    }
+    std::fs::write(
+        root.join("target/latency.json"),
+        serde_json::to_string_pretty(&Value::Object(results))?,
+    )?;
+    Ok(())
+}

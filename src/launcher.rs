@@ -206,6 +206,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     if opts.rt {
         common.push("--rt".into());
     }
+    // Two SCHED_FIFO processes that spin must not share a CPU (the one spinning would starve
+    // the other): with --rt and no pinning in the config, plant-rt goes to CPU 1 and
+    // controller-rt to CPU 0.
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let auto_pin = opts.rt && cpus >= 2 && rt_cfg.plant_cpu.is_none() && rt_cfg.controller_cpu.is_none();
     println!(
         "testbench run {} ({}): instance {instance}, {} mode, {}{}, folder {}",
         config.display_name(),
@@ -251,7 +256,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
             rt_cfg.startup_timeout_s
         );
     } else {
-        controller = Some(spawn("controller-rt", &sibling("controller-rt")?, &common, &dir)?);
+        let mut args = common.clone();
+        if auto_pin {
+            args.extend(["--cpu".to_string(), "0".to_string()]);
+        }
+        controller = Some(spawn("controller-rt", &sibling("controller-rt")?, &args, &dir)?);
     }
     let mut plant = None;
     if opts.no_plant {
@@ -260,6 +269,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         let mut args = common.clone();
         if monitor.is_some() {
             args.push("--await-recorder".into());
+        }
+        if auto_pin {
+            args.extend(["--cpu".to_string(), "1".to_string()]);
         }
         plant = Some(spawn("plant-rt", &sibling("plant-rt")?, &args, &dir)?);
     }

@@ -41,6 +41,9 @@ struct Args {
     /// Ask for SCHED_FIFO ([realtime].rt_priority) and mlockall; falls back with a warning.
     #[arg(long)]
     rt: bool,
+    /// Pin to this CPU (overrides [realtime].controller_cpu).
+    #[arg(long)]
+    cpu: Option<usize>,
 }
 
 /// Loop mode.
@@ -87,6 +90,9 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
             Wait::BusyPoll => WaitStrategy::BusyPoll,
             Wait::Event => WaitStrategy::Event,
         };
+    }
+    if let Some(c) = args.cpu {
+        cfg.realtime.controller_cpu = Some(c);
     }
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;

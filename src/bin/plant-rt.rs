@@ -46,6 +46,9 @@ struct Args {
     /// Ask for SCHED_FIFO ([realtime].rt_priority) and mlockall; falls back with a warning.
     #[arg(long)]
     rt: bool,
+    /// Pin to this CPU (overrides [realtime].plant_cpu).
+    #[arg(long)]
+    cpu: Option<usize>,
     /// Wait at start until a recorder (the monitor) subscribes to <instance>/ground_truth.
     #[arg(long)]
     await_recorder: bool,
@@ -96,6 +99,9 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
             Wait::BusyPoll => WaitStrategy::BusyPoll,
             Wait::Event => WaitStrategy::Event,
         };
+    }
+    if let Some(c) = args.cpu {
+        cfg.realtime.plant_cpu = Some(c);
     }
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
