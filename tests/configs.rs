@@ -110,3 +110,11 @@ fn a_missing_file_is_named() {
     let e = RunConfig::load(Path::new("/nonexistent/x.toml")).expect_err("missing");
     assert!(e.to_string().contains("/nonexistent/x.toml"));
 }
+
+#[test]
+fn syntax_errors_name_the_right_line() {
+    let text = GOOD.replacen("duration_s = 10.0", "duration_s = 10.0\nbogus = = 3", 1);
+    let line = text.lines().position(|l| l.starts_with("bogus")).expect("inserted") + 1;
+    let msg = error_of(&text);
+    assert!(msg.contains(&format!("line {line}")), "expected line {line}: {msg}");
+}
