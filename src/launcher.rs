@@ -165,6 +165,10 @@ fn summary_line(label: &str, s: &Value) {
 
 /// Runs one instance; returns the exit status for the CLI (0: every process ended well).
 pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
+    anyhow::ensure!(
+        !(opts.no_plant && opts.no_controller),
+        "--no-plant and --no-controller together leave nothing to run"
+    );
     let stop = plant_rt::process::os::stop_flag()?;
     let config = RunConfig::load(&opts.config)?;
     let mut rt_cfg = config.realtime.clone();

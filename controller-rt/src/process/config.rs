@@ -23,7 +23,16 @@ pub struct ControllerProcessConfig {
 impl ControllerProcessConfig {
     /// Reads and validates the controller's sections of a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigFileError> {
-        let c: Self = load_sections(path)?;
+        let mut c: Self = load_sections(path)?;
+        // A QRC controller's rule bases are files named relative to the config file.
+        if let ControllerConfig::Qrc(q) = &mut c.controller {
+            let base = path.parent().unwrap_or(Path::new("."));
+            q.load_rule_bases(base).map_err(|e| ConfigFileError {
+                file: path.display().to_string(),
+                field: e.field,
+                message: e.message,
+            })?;
+        }
         c.validate().map_err(|(field, message)| ConfigFileError {
             file: path.display().to_string(),
             field,
