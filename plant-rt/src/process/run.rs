@@ -248,6 +248,8 @@ enum Peer {
 }
 
 const MAX_EVENT_RECORDS: usize = 4096;
+/// Time between the peers' arrival and tick 0, ns.
+const STARTUP_SETTLE_NS: u64 = 50_000_000;
 /// Misses of a streak at each of which the controller's liveness is checked.
 const FAST_LIVENESS_MISSES: u64 = 50;
 
@@ -625,6 +627,9 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
         std::thread::sleep(Duration::from_millis(1));
     }
 
+    // Connect to the controller's publisher now (the first receive maps its data segment),
+    // not at the first tick.
+    while let Ok(Some(_)) = p.actuator.receive() {}
     let scheduling = os::prepare("plant-rt", opts.rt, rt.rt_priority, rt.plant_cpu);
     let mut recorded = Vec::with_capacity(if opts.record_steps { total as usize } else { 0 });
     let mut lp = Loop {
@@ -657,7 +662,9 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
     };
     let margin_ns = s_to_ns(rt.spin_margin_s);
     let realtime = lp.mode == LoopMode::Realtime;
-    let t0 = monotonic_ns() + 2 * period_ns;
+    // A settling time before tick 0, so that the controller's subscriber connects to the
+    // sensor publisher (and maps its segment) before the first sample is due.
+    let t0 = monotonic_ns() + (2 * period_ns).max(STARTUP_SETTLE_NS);
     lp.event(event_kind::RUN_STARTED, 0, t0, 0.0, "plant-rt started the run");
 
     let mut ended = EndReason::Completed;
