@@ -50,6 +50,11 @@ pub struct FuzzySystemConfig {
     /// output term is piecewise linear the centroid is computed exactly.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub centroid_grid_intervals: Option<usize>,
+    /// Sugeno only: how the rule outputs combine, `weighted_average` (`sum(w z) / sum(w)`,
+    /// Matlab's `wtaver`, the default) or `weighted_sum` (`sum(w z)`, Matlab's `wtsum`: the
+    /// behaviors add up instead of diluting each other).
+    #[serde(default)]
+    pub sugeno_aggregation: SugenoAggregation,
     /// The rules in linguistic form: `if <input> is <term> [and <input> is <term>]... then
     /// <output> is <term> [with <weight>]`. Keywords are case-insensitive, each clause may be
     /// parenthesized as printed in the paper.
@@ -68,6 +73,17 @@ pub enum InferenceKind {
     Mamdani,
     /// Output functions `y = c0 + sum(c_i input_i)`, weighted average by firing strength.
     Sugeno,
+}
+
+/// `sugeno_aggregation`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SugenoAggregation {
+    /// `sum(w_r z_r) / sum(w_r)`.
+    #[default]
+    WeightedAverage,
+    /// `sum(w_r z_r)`.
+    WeightedSum,
 }
 
 /// `and`.

@@ -4,7 +4,7 @@ use std::collections::HashSet;
 
 use super::FuzzyError;
 use super::centroid::{self, MAX_OUTPUT_TERMS};
-use super::config::{AndOperator, FuzzySystemConfig, InferenceKind, TermConfig};
+use super::config::{AndOperator, FuzzySystemConfig, InferenceKind, SugenoAggregation, TermConfig};
 use super::membership::MembershipFunction;
 use super::rule::{is_identifier, parse_rule};
 
@@ -82,6 +82,7 @@ enum OutputModel {
     },
     Sugeno {
         functions: Vec<OutputFunction>,
+        weighted_sum: bool,
     },
 }
 
@@ -95,7 +96,8 @@ enum OutputModel {
 /// - Mamdani: each output term is clipped at the largest strength of the rules concluding it,
 ///   the clipped sets are max-aggregated, the output is the centroid over the output universe
 ///   (exact for piecewise-linear terms, midpoint grid otherwise);
-/// - Sugeno: the output is `sum(w_r z_r) / sum(w_r)` with `z_r` the rule's output function;
+/// - Sugeno: the output is `sum(w_r z_r) / sum(w_r)` with `z_r` the rule's output function
+///   (or `sum(w_r z_r)` with `sugeno_aggregation = "weighted_sum"`);
 /// - no rule firing, a non-finite input or wrong slice lengths give `default_output`
 ///   ([`EvaluationStatus`] tells which).
 #[derive(Debug, Clone)]
@@ -286,6 +288,12 @@ impl FuzzySystem {
         }
         let output = match config.kind {
             InferenceKind::Mamdani => {
+                if config.sugeno_aggregation != SugenoAggregation::WeightedAverage {
+                    return Err(FuzzyError::new(
+                        f("sugeno_aggregation"),
+                        "only applies to a sugeno system (a mamdani output is a centroid)",
+                    ));
+                }
                 if out.terms.len() > MAX_OUTPUT_TERMS {
                     return Err(FuzzyError::new(
                         format!("{of}.terms"),
@@ -427,7 +435,10 @@ impl FuzzySystem {
                     }
                     functions.push(OutputFunction { constant, coefficients });
                 }
-                OutputModel::Sugeno { functions }
+                OutputModel::Sugeno {
+                    functions,
+                    weighted_sum: config.sugeno_aggregation == SugenoAggregation::WeightedSum,
+                }
             }
         };
 
@@ -714,7 +725,10 @@ impl FuzzySystem {
                     Some(n) => centroid::grid_centroid(terms, heights, *lo, *hi, *n).map(|(c, _)| c),
                 }
             }
-            OutputModel::Sugeno { functions } => {
+            OutputModel::Sugeno {
+                functions,
+                weighted_sum,
+            } => {
                 let mut num = 0.0;
                 let mut den = 0.0;
                 for (rule, &w) in self.rules.iter().zip(firing.iter()) {
@@ -728,7 +742,11 @@ impl FuzzySystem {
                         den += w;
                     }
                 }
-                if den > 0.0 { Some(num / den) } else { None }
+                match (den > 0.0, weighted_sum) {
+                    (false, _) => None,
+                    (true, true) => Some(num),
+                    (true, false) => Some(num / den),
+                }
             }
         };
         match output {
@@ -766,5 +784,75 @@ impl FuzzySystem {
         }
         let (_, area_h) = centroid::grid_centroid(terms, &heights[..terms.len()], *lo, *hi, *n)?;
         Some(centroid::grid_error_bound(*lo, *hi, *n, *max_slope, *jumps, area_h))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two rules whose strengths do not sum to 1: at e = 0.5, `neg` = 0.25 and `pos` = 0.5.
+    fn sugeno(aggregation: &str) -> String {
+        format!(
+            r#"
+kind = "sugeno"
+default_output = 0.0
+sugeno_aggregation = "{aggregation}"
+rules = ["if e is neg then u is f1", "if e is pos then u is f2"]
+[[inputs]]
+name = "e"
+universe = [-1.0, 1.0]
+terms = [{{ name = "neg", left_shoulder = [-1.0, 1.0] }}, {{ name = "pos", right_shoulder = [0.0, 1.0] }}]
+[[inputs]]
+name = "x"
+[output]
+name = "u"
+terms = [{{ name = "f1", constant = 1.0, coefficients = {{ x = 2.0 }} }}, {{ name = "f2", constant = -0.5 }}]
+"#
+        )
+    }
+
+    fn build(text: &str) -> Result<FuzzySystem, FuzzyError> {
+        let config = FuzzySystemConfig::from_toml_str(text, "test.toml").expect("parses");
+        FuzzySystem::from_config(&config, "")
+    }
+
+    #[test]
+    fn weighted_average_and_weighted_sum_hand_computed() {
+        let mut firing = [0.0; 2];
+        // f1 = 1 + 2 * (-0.7) = -0.4, f2 = -0.5; strengths 0.25 and 0.5.
+        let avg = build(&sugeno("weighted_average")).expect("builds");
+        let y = avg.evaluate(&[0.5, -0.7], &mut firing);
+        assert_eq!(firing, [0.25, 0.5]);
+        assert!((y - (0.25 * -0.4 + 0.5 * -0.5) / 0.75).abs() < 1e-15, "{y}");
+        let sum = build(&sugeno("weighted_sum")).expect("builds");
+        let y = sum.evaluate(&[0.5, -0.7], &mut firing);
+        assert!((y - (0.25 * -0.4 + 0.5 * -0.5)).abs() < 1e-15, "{y}");
+        // No rule firing is the fallback for both, not a zero sum.
+        let text = sugeno("weighted_sum").replace("left_shoulder = [-1.0, 1.0]", "left_shoulder = [-1.0, -0.5]");
+        let e = build(&text)
+            .expect("builds")
+            .evaluate_with_status(&[-0.2, 0.0], &mut firing);
+        assert_eq!(e.status, EvaluationStatus::NoRuleFired);
+    }
+
+    #[test]
+    fn weighted_sum_is_refused_on_a_mamdani_system() {
+        let text = r#"
+kind = "mamdani"
+default_output = 0.0
+sugeno_aggregation = "weighted_sum"
+rules = ["if e is a then u is b"]
+[[inputs]]
+name = "e"
+universe = [0.0, 1.0]
+terms = [{ name = "a", triangle = [0.0, 0.5, 1.0] }]
+[output]
+name = "u"
+universe = [0.0, 1.0]
+terms = [{ name = "b", triangle = [0.0, 0.5, 1.0] }]
+"#;
+        let err = build(text).expect_err("refused").to_string();
+        assert!(err.contains("sugeno_aggregation"), "{err}");
     }
 }
