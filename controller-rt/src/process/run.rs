@@ -98,6 +98,9 @@ pub struct ControllerReport {
     pub sensor_latency: LatencySummary,
     /// Received to answer published (check, step, loan, write).
     pub receive_to_publish: LatencySummary,
+    /// Names of the rules whose firing strengths the telemetry carries, in order (the first
+    /// [`MAX_RULES`]; empty for controllers without rules).
+    pub rule_names: Vec<String>,
 }
 
 /// A controller run that could not start.
@@ -125,6 +128,8 @@ pub fn run(
     let mut controller: Controller = cfg
         .controller()
         .map_err(|e| ControllerRunError::Controller(e.to_string()))?;
+    let mut rule_names = controller.rule_names();
+    rule_names.truncate(MAX_RULES);
     let node = ports::create_node(instance, NODE_CONTROLLER)?;
     let iox_config = node.config().clone();
     let ev_deadline = rt.event_service_deadline(period_s);
@@ -301,14 +306,20 @@ pub fn run(
         answered += 1;
         match telemetry.loan_uninit() {
             Ok(s) => {
+                // What the controller did in this step: borrowed, copied into the sample,
+                // nothing allocated.
+                let intro = controller.introspection();
+                let rules = intro.rule_firing.len().min(MAX_RULES);
+                let mut rule_firing = [0.0; MAX_RULES];
+                rule_firing[..rules].copy_from_slice(&intro.rule_firing[..rules]);
                 let t = ControllerTelemetry {
                     contract_version: CONTRACT_VERSION,
-                    rule_count: 0,
+                    rule_count: rules as u32,
                     sequence: sample.sequence,
-                    estimate: [f64::NAN; 4],
-                    q_l: f64::NAN,
+                    estimate: intro.estimate.unwrap_or([f64::NAN; 4]),
+                    q_l: intro.q_l.unwrap_or(f64::NAN),
                     execution_ns: t_done - t_step,
-                    rule_firing: [0.0; MAX_RULES],
+                    rule_firing,
                 };
                 if s.write_payload(t).send().is_err() {
                     port_errors += 1;
@@ -341,5 +352,6 @@ pub fn run(
         execution: execution.summary(),
         sensor_latency: sensor_latency.summary(),
         receive_to_publish: receive_to_publish.summary(),
+        rule_names,
     })
 }

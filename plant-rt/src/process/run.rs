@@ -666,6 +666,10 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
     // sensor publisher (and maps its segment) before the first sample is due.
     let t0 = monotonic_ns() + (2 * period_ns).max(STARTUP_SETTLE_NS);
     lp.event(event_kind::RUN_STARTED, 0, t0, 0.0, "plant-rt started the run");
+    if !realtime {
+        // Lockstep has no ticks, but the same settling time before sample 0.
+        wait_until_ns(t0, margin_ns);
+    }
 
     let mut ended = EndReason::Completed;
     let mut last_cmd = 0.0;
@@ -841,7 +845,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
             controller_execution: lp.execution.summary(),
             liveness_check: lp.liveness_cost.summary(),
             event_deadline_overruns: lp.overruns,
-            wall_time_s: (end_ns - t0) as f64 * 1e-9,
+            wall_time_s: end_ns.saturating_sub(t0) as f64 * 1e-9,
         },
         recorded,
     })
