@@ -31,6 +31,7 @@ from zoh import realize, zoh
 LY_NUMERATOR = [5.3697, -1.3702, -0.17375]  # paper eq. (5), u = +T(s) (y - r)
 LY_DENOMINATOR = [1.0, 3.6767, 4.8840]
 SLEEP_MARGIN_NS = 300_000  # Python's time.sleep oversleeps by tens of microseconds
+LATE_POLL_S = 20e-6  # poll interval once a real-time sample is overdue
 
 
 def compensator(cfg: dict, path: str, period_s: float):
@@ -106,6 +107,8 @@ def main() -> int:
     predictive_sleep = rt.mode == "realtime" and listener is None
     period_ns = int(rt.period_s * 1e9)
     margin_ns = max(int(rt.spin_margin_s * 1e9), SLEEP_MARGIN_NS)
+    deadline_ns = int(rt.deadline_s * 1e9)
+    spin_until_ns = math.inf
     ended = "interrupted"
     while not stop:
         # The newest valid sensor sample (older queued ones are skipped).
@@ -133,6 +136,8 @@ def main() -> int:
                 seen_plant = seen_plant or status == "alive"
             if listener is not None:
                 listener.timed_wait(wait_timeout)
+            elif predictive_sleep and now > spin_until_ns:
+                time.sleep(LATE_POLL_S)  # the sample is overdue: poll gently, leave the CPU to the plant
             continue
         seen_plant = True
         last_rx_ns = now
@@ -165,6 +170,7 @@ def main() -> int:
         tele.execution_ns = t_done - t_step
         telemetry.send_copy(tele)
         if predictive_sleep:  # real time: sleep until shortly before the next sample is due
+            spin_until_ns = newest.published_monotonic_ns + period_ns + deadline_ns
             wake_ns = newest.published_monotonic_ns + period_ns - margin_ns
             if wake_ns > w.monotonic_ns():
                 time.sleep((wake_ns - w.monotonic_ns()) * 1e-9)
