@@ -26,6 +26,12 @@ pub struct RunConfig {
     /// `[realtime]`: how plant-rt and controller-rt run the loop (unused in-process).
     #[serde(default)]
     pub realtime: wire_contract::RealtimeConfig,
+    /// `[[faults]]`: faults `testbench run` injects (docs/faults.md; unused in-process).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<wire_contract::faults::FaultSpec>,
+    /// `[supervision]`: processes `testbench run` restarts when they die (unused in-process).
+    #[serde(default)]
+    pub supervision: wire_contract::faults::SupervisionConfig,
 }
 
 /// A config that cannot be used: one line naming the file, the field and what was expected.
@@ -106,6 +112,7 @@ impl RunConfig {
         positive("run.duration_s", self.run.duration_s)?;
         positive("run.plant_step_s", self.run.plant_step_s)?;
         positive("run.controller_period_s", self.run.controller_period_s)?;
+        plant_rt::process::config::check_run_limits(&self.run)?;
         self.run
             .steps_per_control()
             .map_err(|m| ("run.controller_period_s".to_string(), m))?;
@@ -126,6 +133,11 @@ impl RunConfig {
         self.realtime
             .validate(self.run.controller_period_s)
             .map_err(|e| (e.field, e.message))?;
+        let total_steps = (self.run.duration_s / self.run.controller_period_s).round() as u64;
+        for (i, f) in self.faults.iter().enumerate() {
+            f.validate(i, total_steps).map_err(|e| (e.field, e.message))?;
+        }
+        self.supervision.validate()?;
         crate::closed_loop::ClosedLoop::new(self)
             .map(|_| ())
             .map_err(|e| (e.field, e.message))

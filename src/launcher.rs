@@ -5,8 +5,14 @@
 //! line per second from the plant's `timing` stream, stops everything on Ctrl-C or when the
 //! scenario ends, writes the run folder (config copy, summary.json, the children's reports
 //! and logs, the recording) and removes the instance's shared-memory leftovers.
+//!
+//! It also injects the `kill` faults of the run (SIGKILL to a process once the plant reached
+//! a step), restarts the roles of `[supervision]` / `--restart` when they die, collects every
+//! event of the run from the `events` stream and writes, per injected fault, when it was
+//! injected, detected and recovered from (docs/faults.md).
 
 use anyhow::{Context, anyhow};
+use iceoryx2::port::publisher::Publisher;
 use plant_rt::process::stats::LatencyRecorder;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -14,8 +20,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use testbench::config::RunConfig;
-use wire_contract::ports::{self, NODE_LAUNCHER};
-use wire_contract::{LoopMode, StepTiming, Stream, WaitStrategy};
+use wire_contract::faults::{FaultKind, FaultSpec, FaultTarget, SupervisionConfig};
+use wire_contract::ports::{self, Ipc, NODE_LAUNCHER};
+use wire_contract::{Event, LoopMode, StepTiming, Stream, WaitStrategy, answer, event_kind};
 
 /// What `testbench run` was asked to do.
 #[derive(Debug, Clone)]
@@ -38,6 +45,12 @@ pub struct RunOptions {
     pub no_plant: bool,
     /// Do not start the monitor even if it is there.
     pub no_monitor: bool,
+    /// Faults of the command line (after those of the config's `[[faults]]`).
+    pub faults: Vec<FaultSpec>,
+    /// Roles to restart when they die (added to the config's `[supervision].restart`).
+    pub restart: Vec<FaultTarget>,
+    /// plant-rt keeps no time series (plant.json only): long and soak runs.
+    pub no_timeseries: bool,
 }
 
 struct Proc {
@@ -46,6 +59,10 @@ struct Proc {
     status: Option<ExitStatus>,
     /// We asked it to stop (its exit by signal is then no failure).
     stopped_by_us: bool,
+    /// An injected fault killed it (an expected end, no failure).
+    killed_by_fault: bool,
+    /// When the launcher saw it end, CLOCK_MONOTONIC ns.
+    ended_ns: Option<u64>,
 }
 
 impl Proc {
@@ -54,6 +71,7 @@ impl Proc {
             && let Ok(Some(s)) = self.child.try_wait()
         {
             self.status = Some(s);
+            self.ended_ns = Some(monotonic_ns());
         }
         self.status.is_some()
     }
@@ -68,7 +86,11 @@ impl Proc {
 
     fn ok(&self) -> bool {
         match self.status {
-            Some(s) => s.success() || (self.stopped_by_us && s.code().is_none_or(|c| c == 130)),
+            Some(s) => {
+                s.success()
+                    || (self.stopped_by_us && s.code().is_none_or(|c| c == 130))
+                    || (self.killed_by_fault && s.code().is_none())
+            }
             None => false,
         }
     }
@@ -99,6 +121,7 @@ fn stop_all(procs: &mut [&mut Proc], first: libc::c_int, grace: Duration) {
             p.signal(libc::SIGKILL);
             if let Ok(s) = p.child.wait() {
                 p.status = Some(s);
+                p.ended_ns = Some(monotonic_ns());
             }
         }
     }
@@ -120,20 +143,134 @@ fn sibling(name: &str) -> anyhow::Result<PathBuf> {
 }
 
 fn spawn(name: &'static str, exe: &Path, args: &[String], dir: &Path) -> anyhow::Result<Proc> {
-    let log = std::fs::File::create(dir.join(format!("{name}.log"))).with_context(|| format!("creating {name}.log"))?;
-    let child = Command::new(exe)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(log)
-        .stderr(Stdio::inherit())
-        .spawn()
-        .with_context(|| format!("starting {}", exe.display()))?;
+    use std::os::unix::process::CommandExt;
+    // A restarted process appends to the log of its predecessor.
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join(format!("{name}.log")))
+        .with_context(|| format!("creating {name}.log"))?;
+    let mut cmd = Command::new(exe);
+    cmd.args(args).stdin(Stdio::null()).stdout(log).stderr(Stdio::inherit());
+    // SAFETY: the closure runs in the child between fork and exec and only calls prctl,
+    // which is async-signal-safe. A launcher killed with SIGKILL takes its children along
+    // (they get SIGTERM and end cleanly) instead of leaving them running.
+    unsafe {
+        cmd.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let child = cmd.spawn().with_context(|| format!("starting {}", exe.display()))?;
     Ok(Proc {
         name,
         child,
         status: None,
         stopped_by_us: false,
+        killed_by_fault: false,
+        ended_ns: None,
     })
+}
+
+fn monotonic_ns() -> u64 {
+    plant_rt::process::clock::monotonic_ns()
+}
+
+/// An event of the run as the launcher received it from the `events` stream.
+#[derive(Debug, Clone, serde::Serialize)]
+struct SeenEvent {
+    kind: u32,
+    kind_name: &'static str,
+    step: u64,
+    monotonic_ns: u64,
+    value: f64,
+    text: String,
+}
+
+fn kind_name(kind: u32) -> &'static str {
+    match kind {
+        event_kind::DEADLINE_MISS => "DEADLINE_MISS",
+        event_kind::FAULT_INJECTED => "FAULT_INJECTED",
+        event_kind::PEER_DEAD => "PEER_DEAD",
+        event_kind::PEER_JOINED => "PEER_JOINED",
+        event_kind::SAFE_STOP => "SAFE_STOP",
+        event_kind::SAMPLE_REFUSED => "SAMPLE_REFUSED",
+        event_kind::RUN_STARTED => "RUN_STARTED",
+        event_kind::RUN_ENDED => "RUN_ENDED",
+        event_kind::PEER_SILENT => "PEER_SILENT",
+        event_kind::FAULT_CLEARED => "FAULT_CLEARED",
+        event_kind::PROCESS_RESTARTED => "PROCESS_RESTARTED",
+        _ => "UNKNOWN",
+    }
+}
+
+/// A kill the launcher carried out.
+#[derive(Debug, Clone)]
+struct KillDone {
+    fault: usize,
+    occurrence: u64,
+    target: FaultTarget,
+    step: u64,
+    killed_ns: u64,
+    pid: u32,
+    reaped_ns: Option<u64>,
+}
+
+/// A kill fault waiting for its step.
+#[derive(Debug, Clone)]
+struct KillPlan {
+    fault: usize,
+    spec: FaultSpec,
+    next: u64,
+}
+
+/// Checks the faults and the supervision against what this run starts: one line each.
+fn check_faults(
+    file: &Path,
+    faults: &[FaultSpec],
+    supervision: &SupervisionConfig,
+    opts: &RunOptions,
+    monitor_available: bool,
+) -> anyhow::Result<()> {
+    let f = file.display();
+    for (i, spec) in faults.iter().enumerate() {
+        let what = format!("fault #{i} ({})", spec.to_arg());
+        if spec.kind.in_controller() && opts.no_controller {
+            anyhow::bail!(
+                "{f}: {what}: {} is injected by controller-rt, which --no-controller does not start",
+                spec.kind.name()
+            );
+        }
+        if spec.kind == FaultKind::Kill {
+            let missing = match spec.kill_target() {
+                FaultTarget::Controller if opts.no_controller => Some("--no-controller starts no controller-rt"),
+                FaultTarget::Plant if opts.no_plant => Some("--no-plant starts no plant-rt"),
+                FaultTarget::Monitor if !monitor_available => {
+                    Some("no monitor runs (--no-monitor or no monitor binary)")
+                }
+                _ => None,
+            };
+            if let Some(why) = missing {
+                anyhow::bail!("{f}: {what}: cannot kill {}: {why}", spec.kill_target().name());
+            }
+        }
+    }
+    if supervision.restarts(FaultTarget::Monitor) && !monitor_available {
+        anyhow::bail!("{f}: supervision.restart: monitor: no monitor runs (--no-monitor or no monitor binary)");
+    }
+    if supervision.restarts(FaultTarget::Controller) && opts.no_controller {
+        anyhow::bail!("{f}: supervision.restart: controller: --no-controller starts no controller-rt");
+    }
+    Ok(())
+}
+
+fn publish_event(events: &Publisher<Ipc, Event, ()>, e: &Event) -> bool {
+    match events.loan_uninit() {
+        Ok(s) => s.write_payload(*e).send().is_ok(),
+        Err(_) => false,
+    }
 }
 
 fn read_json(path: &Path) -> Value {
@@ -171,6 +308,27 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     );
     let stop = plant_rt::process::os::stop_flag()?;
     let config = RunConfig::load(&opts.config)?;
+    let total_steps = (config.run.duration_s / config.run.controller_period_s).round() as u64;
+    // The config's faults first, then the command line's: one numbering (#0, #1, ...).
+    let mut faults = config.faults.clone();
+    for (k, f) in opts.faults.iter().enumerate() {
+        let _ = k;
+        f.validate(faults.len(), total_steps)
+            .map_err(|e| anyhow!("--fault {} (fault #{}): {}", f.to_arg(), faults.len(), e.message))?;
+        faults.push(f.clone());
+    }
+    let mut supervision = config.supervision.clone();
+    for r in &opts.restart {
+        if !supervision.restart.contains(r) {
+            supervision.restart.push(*r);
+        }
+    }
+    supervision
+        .validate()
+        .map_err(|(field, message)| anyhow!("--restart: {field}: {message}"))?;
+    let monitor_exe = sibling("monitor")?;
+    let monitor_available = !opts.no_monitor && monitor_exe.exists();
+    check_faults(&opts.config, &faults, &supervision, opts, monitor_available)?;
     let mut rt_cfg = config.realtime.clone();
     if let Some(m) = opts.mode {
         rt_cfg.mode = m;
@@ -191,8 +349,16 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let config_copy = dir.join("config.toml");
     std::fs::copy(&opts.config, &config_copy)
         .with_context(|| format!("copying {} to {}", opts.config.display(), config_copy.display()))?;
-    // Leftovers of an earlier crash of the same instance name never prevent a start.
+    // Leftovers of an earlier crash of the same instance name never prevent a start, and
+    // those of other crashed instances (no live node, files older than a minute) go too.
     let _ = wire_contract::instance::remove_leftovers(&instance);
+    let stale = wire_contract::instance::remove_stale_instances(Duration::from_secs(60), &instance);
+    if !stale.is_empty() {
+        println!(
+            "removed the shared memory of {} crashed earlier instance(s)",
+            stale.len()
+        );
+    }
 
     let mut common = vec![
         "--instance".to_string(),
@@ -209,6 +375,11 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     ];
     if opts.rt {
         common.push("--rt".into());
+    }
+    // Every fault, kills included (controller-rt ignores them), so that both number them alike.
+    let mut controller_args = common.clone();
+    for f in &faults {
+        controller_args.extend(["--fault".to_string(), f.to_arg()]);
     }
     // Two SCHED_FIFO processes that spin must not share a CPU (the one spinning would starve
     // the other): with --rt and no pinning in the config, plant-rt goes to CPU 1 and
@@ -234,23 +405,37 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         Stream::Timing,
         ports::STREAM_QOS.subscriber_max_buffer_size,
     )?;
+    let events_service = ports::open_stream::<Event>(&node, &instance, Stream::Events)?;
+    let events_sub = ports::subscriber(
+        &events_service,
+        &instance,
+        Stream::Events,
+        ports::STREAM_QOS.subscriber_max_buffer_size,
+    )?;
+    let events_pub = ports::publisher(&events_service, &instance, Stream::Events)?;
 
     let mut monitor = None;
     let recording = dir.join("recording.rrd");
+    let mut recordings: Vec<PathBuf> = Vec::new();
+    let monitor_args = |file: &Path| {
+        vec![
+            "--instance".to_string(),
+            instance.clone(),
+            "--config".into(),
+            opts.config.display().to_string(),
+            "--out".into(),
+            file.display().to_string(),
+        ]
+    };
     if !opts.no_monitor {
-        let exe = sibling("monitor")?;
-        if exe.exists() {
-            let args = vec![
-                "--instance".to_string(),
-                instance.clone(),
-                "--config".into(),
-                opts.config.display().to_string(),
-                "--out".into(),
-                recording.display().to_string(),
-            ];
-            monitor = Some(spawn("monitor", &exe, &args, &dir)?);
+        if monitor_available {
+            monitor = Some(spawn("monitor", &monitor_exe, &monitor_args(&recording), &dir)?);
+            recordings.push(recording.clone());
         } else {
-            println!("monitor: not found at {}; running without a recording", exe.display());
+            println!(
+                "monitor: not found at {}; running without a recording",
+                monitor_exe.display()
+            );
         }
     }
     let mut controller = None;
@@ -260,11 +445,15 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
             rt_cfg.startup_timeout_s
         );
     } else {
-        let mut args = common.clone();
         if auto_pin {
-            args.extend(["--cpu".to_string(), "0".to_string()]);
+            controller_args.extend(["--cpu".to_string(), "0".to_string()]);
         }
-        controller = Some(spawn("controller-rt", &sibling("controller-rt")?, &args, &dir)?);
+        controller = Some(spawn(
+            "controller-rt",
+            &sibling("controller-rt")?,
+            &controller_args,
+            &dir,
+        )?);
     }
     let mut plant = None;
     if opts.no_plant {
@@ -277,11 +466,13 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         if auto_pin {
             args.extend(["--cpu".to_string(), "1".to_string()]);
         }
+        if opts.no_timeseries {
+            args.push("--no-timeseries".into());
+        }
         plant = Some(spawn("plant-rt", &sibling("plant-rt")?, &args, &dir)?);
     }
 
     // Supervise.
-    let total_steps = (config.run.duration_s / config.run.controller_period_s).round() as u64;
     let mut window = LatencyRecorder::new();
     let mut last_step: Option<u64> = None;
     let mut misses = 0u64;
@@ -289,6 +480,24 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let started = Instant::now();
     let mut interrupted = false;
     let mut plant_done_at: Option<Instant> = None;
+    // Answer code of every settled step (u8::MAX: not seen), for the fault report.
+    let mut codes: Vec<u8> = vec![u8::MAX; total_steps as usize + 1];
+    let mut seen: Vec<SeenEvent> = Vec::new();
+    let mut kill_plans: Vec<KillPlan> = faults
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| f.kind == FaultKind::Kill)
+        .map(|(i, f)| KillPlan {
+            fault: i,
+            spec: f.clone(),
+            next: 0,
+        })
+        .collect();
+    let mut kills: Vec<KillDone> = Vec::new();
+    let mut skipped_kills: Vec<Value> = Vec::new();
+    let mut restarts: Vec<Value> = Vec::new();
+    let mut restart_count = [0u32; 3];
+    let mut ended_before: Vec<Value> = Vec::new();
     loop {
         while let Ok(Some(s)) = timing.receive() {
             let t = *s.payload();
@@ -296,6 +505,22 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
             misses = t.misses_total;
             if t.round_trip_ns > 0 {
                 window.record(t.round_trip_ns);
+            }
+            if let Some(c) = codes.get_mut(t.sequence as usize) {
+                *c = t.answer.min(254) as u8;
+            }
+        }
+        while let Ok(Some(s)) = events_sub.receive() {
+            let e = *s.payload();
+            if e.contract_version == wire_contract::CONTRACT_VERSION {
+                seen.push(SeenEvent {
+                    kind: e.kind,
+                    kind_name: kind_name(e.kind),
+                    step: e.sequence,
+                    monotonic_ns: e.monotonic_ns,
+                    value: e.value,
+                    text: e.text(),
+                });
             }
         }
         if Instant::now() >= next_line {
@@ -324,6 +549,121 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
             stop_all(&mut all, libc::SIGINT, Duration::from_secs(3));
             break;
         }
+        let plant_running = plant.as_mut().is_some_and(|p| !p.poll());
+        // Kills due: the plant is at or past the step and the target runs.
+        let now_step = last_step.map_or(0, |s| s + 1);
+        for plan in kill_plans.iter_mut() {
+            let Some(step) = plan.spec.step_of(plan.next) else {
+                continue;
+            };
+            if now_step < step || !plant_running {
+                continue;
+            }
+            let target = plan.spec.kill_target();
+            let slot = match target {
+                FaultTarget::Controller => &mut controller,
+                FaultTarget::Plant => &mut plant,
+                FaultTarget::Monitor => &mut monitor,
+            };
+            let running = slot.as_mut().is_some_and(|p| !p.poll());
+            let Some(p) = slot.as_mut().filter(|_| running) else {
+                // Not running now: wait for a restart, or give up if none will come.
+                if !supervision.restarts(target) {
+                    skipped_kills.push(json!({
+                        "fault": plan.fault, "occurrence": plan.next, "step": step,
+                        "reason": format!("{} was not running", target.name()),
+                    }));
+                    plan.next += 1;
+                }
+                continue;
+            };
+            let killed_ns = monotonic_ns();
+            // SAFETY: kill(2) on our own running child's pid.
+            unsafe { libc::kill(p.child.id() as libc::pid_t, libc::SIGKILL) };
+            p.killed_by_fault = true;
+            let desc = plan.spec.description();
+            let e = wire_contract::faults::fault_event(
+                event_kind::FAULT_INJECTED,
+                now_step,
+                killed_ns,
+                FaultKind::Kill,
+                plan.fault,
+                plan.next,
+                &desc,
+            );
+            if !publish_event(&events_pub, &e) {
+                eprintln!(
+                    "testbench: could not publish the FAULT_INJECTED event of fault #{}",
+                    plan.fault
+                );
+            }
+            kills.push(KillDone {
+                fault: plan.fault,
+                occurrence: plan.next,
+                target,
+                step: now_step,
+                killed_ns,
+                pid: p.child.id(),
+                reaped_ns: None,
+            });
+            plan.next += 1;
+        }
+        // Reaps and restarts.
+        for (role, slot) in [
+            (FaultTarget::Controller, &mut controller),
+            (FaultTarget::Monitor, &mut monitor),
+        ] {
+            let Some(p) = slot.as_mut() else { continue };
+            if !p.poll() {
+                continue;
+            }
+            if let Some(k) = kills
+                .iter_mut()
+                .rev()
+                .find(|k| k.target == role && k.pid == p.child.id() && k.reaped_ns.is_none())
+            {
+                k.reaped_ns = p.ended_ns;
+            }
+            let failed = p.status.is_some_and(|s| !s.success());
+            let idx = role as usize;
+            if !(failed && plant_running && !p.stopped_by_us && supervision.restarts(role)) {
+                continue;
+            }
+            if restart_count[idx] >= supervision.max_restarts {
+                continue;
+            }
+            restart_count[idx] += 1;
+            let n = restart_count[idx];
+            ended_before.push(json!({"process": p.name, "status": p.describe(), "killed_by_fault": p.killed_by_fault}));
+            let (new, file) = match role {
+                FaultTarget::Monitor => {
+                    let file = dir.join(format!("recording.{n}.rrd"));
+                    (spawn("monitor", &monitor_exe, &monitor_args(&file), &dir)?, Some(file))
+                }
+                _ => (
+                    spawn("controller-rt", &sibling("controller-rt")?, &controller_args, &dir)?,
+                    None,
+                ),
+            };
+            let at_ns = monotonic_ns();
+            let text = format!(
+                "{} restarted by the launcher (restart {n}, pid {})",
+                new.name,
+                new.child.id()
+            );
+            let e = Event::new(event_kind::PROCESS_RESTARTED, now_step, at_ns, f64::from(n), &text);
+            if !publish_event(&events_pub, &e) {
+                eprintln!("testbench: could not publish the PROCESS_RESTARTED event");
+            }
+            restarts.push(json!({
+                "process": new.name, "restart": n, "step": now_step, "monotonic_ns": at_ns,
+                "pid": new.child.id(), "recording": file.as_ref().map(|f| f.display().to_string()),
+            }));
+            if let Some(f) = file {
+                recordings.push(f);
+            }
+            *slot = Some(new);
+        }
         let plant_ended = plant.as_mut().is_none_or(|p| p.poll());
         let controller_ended = controller.as_mut().is_none_or(|p| p.poll());
         if let Some(p) = plant.as_mut()
@@ -333,13 +673,22 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         {
             println!("plant-rt failed ({}): stopping the others", p.describe());
         }
+        if let Some(p) = plant.as_mut()
+            && p.poll()
+            && p.killed_by_fault
+            && plant_done_at.is_none()
+        {
+            println!(
+                "plant-rt killed by an injected fault at step {now_step}: controller-rt and the monitor end on their own (plant lost)"
+            );
+        }
         if opts.no_plant {
             if controller_ended && !opts.no_controller {
                 break;
             }
         } else if plant_ended {
             // The scenario ended (or the plant failed): the controller got the end-of-run
-            // sample; give it a moment, then stop what is left.
+            // sample, or sees the plant gone; give it a moment, then stop what is left.
             let at = *plant_done_at.get_or_insert_with(Instant::now);
             if controller_ended || at.elapsed() > Duration::from_secs(2) {
                 if let Some(c) = controller.as_mut() {
@@ -348,7 +697,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
                 break;
             }
         }
-        std::thread::sleep(Duration::from_millis(10));
+        std::thread::sleep(Duration::from_millis(1));
     }
     // The monitor records until the end: let it finish its file.
     if let Some(m) = monitor.as_mut() {
@@ -358,10 +707,52 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         }
         stop_all(&mut [m], libc::SIGINT, Duration::from_secs(10));
     }
+    // The last events (the plant's RUN_ENDED, a controller's last words).
+    std::thread::sleep(Duration::from_millis(20));
+    while let Ok(Some(s)) = events_sub.receive() {
+        let e = *s.payload();
+        if e.contract_version == wire_contract::CONTRACT_VERSION {
+            seen.push(SeenEvent {
+                kind: e.kind,
+                kind_name: kind_name(e.kind),
+                step: e.sequence,
+                monotonic_ns: e.monotonic_ns,
+                value: e.value,
+                text: e.text(),
+            });
+        }
+    }
+    while let Ok(Some(s)) = timing.receive() {
+        let t = *s.payload();
+        if let Some(c) = codes.get_mut(t.sequence as usize) {
+            *c = t.answer.min(254) as u8;
+        }
+    }
+    drop(events_pub);
+    drop(events_sub);
+    drop(events_service);
     drop(timing);
     drop(timing_service);
     drop(node);
     let leftovers = wire_contract::instance::remove_leftovers(&instance)?;
+    seen.sort_by_key(|e| e.monotonic_ns);
+    let end_states = ProcEnds {
+        controller: controller.as_ref().map(|p| p.describe()),
+        monitor: monitor.as_ref().map(|p| p.describe()),
+    };
+    let (fault_list, fault_totals) = fault_report(&faults, &kills, &seen, &codes, &restarts, &end_states);
+    if !fault_list.is_empty() {
+        println!(
+            "faults: {} injected, {} detected, {} recovered{}",
+            fault_totals["injected"],
+            fault_totals["detected"],
+            fault_totals["recovered"],
+            fault_totals["kill_detection_after_kill_ms"]["max"]
+                .as_f64()
+                .map(|m| format!("; controller kills detected within {m:.2} ms of the SIGKILL"))
+                .unwrap_or_default()
+        );
+    }
 
     // Report.
     let plant_report = read_json(&dir.join("plant.json"));
@@ -404,8 +795,15 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
             "controller_receive_to_publish": plant_report["timing"]["controller_execution"],
             "sensor_latency": controller_report["sensor_latency"],
         },
-        "events": plant_report["events"],
+        "events": seen,
+        "faults": fault_list,
+        "faults_summary": fault_totals,
+        "kills_not_done": skipped_kills,
+        "restarts": restarts,
+        "ended_before_restart": ended_before,
+        "supervision": supervision,
         "recording": monitor.as_ref().map(|_| recording.display().to_string()),
+        "recordings": recordings.iter().map(|r| r.display().to_string()).collect::<Vec<_>>(),
         "plant_report": "plant.json",
         "controller_report": "controller.json",
         "shm_leftovers_removed": leftovers.shm_files,
@@ -469,6 +867,10 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     if interrupted {
         return Ok(130);
     }
+    if plant.as_ref().is_some_and(|p| p.killed_by_fault) {
+        // The run could not complete: the plant is lost (exit status 3, like controller-rt's).
+        return Ok(3);
+    }
     if all_ok {
         return Ok(0);
     }
@@ -479,4 +881,204 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         .filter(|&c| c > 0 && c < 256)
         .unwrap_or(1);
     Ok(code as u8)
+}
+
+/// How the processes that outlive a plant kill ended.
+struct ProcEnds {
+    controller: Option<String>,
+    monitor: Option<String>,
+}
+
+fn ms(ns: f64) -> f64 {
+    (ns * 1e-6 * 1000.0).round() / 1000.0
+}
+
+fn stats_ms(v: &[f64]) -> Value {
+    if v.is_empty() {
+        return Value::Null;
+    }
+    let min = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    json!({"count": v.len(), "min": min, "mean": (mean * 1000.0).round() / 1000.0, "max": max})
+}
+
+fn event_json(e: &SeenEvent) -> Value {
+    json!({"event": e.kind_name, "step": e.step, "monotonic_ns": e.monotonic_ns, "value": e.value, "text": e.text})
+}
+
+/// The first step at or after `from` that was answered on time.
+fn first_on_time(codes: &[u8], from: u64) -> Option<u64> {
+    codes
+        .iter()
+        .enumerate()
+        .skip(from as usize)
+        .find(|(_, c)| u32::from(**c) == answer::ON_TIME)
+        .map(|(i, _)| i as u64)
+}
+
+fn misses_in(codes: &[u8], from: u64, to: u64) -> usize {
+    let to = (to as usize).min(codes.len());
+    let from = (from as usize).min(to);
+    codes[from..to]
+        .iter()
+        .filter(|c| **c != u8::MAX && u32::from(**c) != answer::ON_TIME)
+        .count()
+}
+
+/// Per injected fault: when it was injected, how and when the plant side detected it, and
+/// when the loop recovered; and totals with the detection latencies.
+fn fault_report(
+    faults: &[FaultSpec],
+    kills: &[KillDone],
+    seen: &[SeenEvent],
+    codes: &[u8],
+    restarts: &[Value],
+    ends: &ProcEnds,
+) -> (Vec<Value>, Value) {
+    let mut out = Vec::new();
+    let (mut injected, mut detected, mut recovered) = (0u64, 0u64, 0u64);
+    let mut after_kill = Vec::new();
+    let mut after_reap = Vec::new();
+    let mut since_answer = Vec::new();
+    let mut freeze_latency = Vec::new();
+    let first = |kind: u32, after_ns: u64| seen.iter().find(|e| e.kind == kind && e.monotonic_ns >= after_ns);
+    // Kills, as the launcher did them.
+    for k in kills {
+        injected += 1;
+        let spec = &faults[k.fault];
+        let mut entry = json!({
+            "id": format!("{}.{}", k.fault, k.occurrence),
+            "fault": k.fault, "occurrence": k.occurrence, "kind": "kill", "target": k.target.name(),
+            "spec": spec.to_arg(), "step": k.step, "injected_monotonic_ns": k.killed_ns, "pid": k.pid,
+            "reaped_after_kill_ms": k.reaped_ns.map(|r| ms(r.saturating_sub(k.killed_ns) as f64)),
+        });
+        match k.target {
+            FaultTarget::Controller => {
+                if let Some(d) = first(event_kind::PEER_DEAD, k.killed_ns) {
+                    detected += 1;
+                    let a = ms(d.monotonic_ns.saturating_sub(k.killed_ns) as f64);
+                    let r = k.reaped_ns.map(|r| ms(d.monotonic_ns as f64 - r as f64));
+                    let l = (d.value * 1e6).round() / 1e3;
+                    after_kill.push(a);
+                    if let Some(r) = r {
+                        after_reap.push(r);
+                    }
+                    since_answer.push(l);
+                    entry["detected"] = event_json(d);
+                    entry["detected"]["after_kill_ms"] = json!(a);
+                    entry["detected"]["after_reap_ms"] = json!(r);
+                    entry["detected"]["since_last_answer_ms"] = json!(l);
+                    if let Some(j) = first(event_kind::PEER_JOINED, d.monotonic_ns) {
+                        recovered += 1;
+                        entry["recovered"] = event_json(j);
+                        entry["recovered"]["after_kill_ms"] =
+                            json!(ms(j.monotonic_ns.saturating_sub(k.killed_ns) as f64));
+                        entry["misses"] = json!(misses_in(codes, k.step.saturating_sub(1), j.step));
+                    }
+                }
+            }
+            FaultTarget::Monitor => {
+                // Nothing in the loop notices; the launcher's restart is the recovery.
+                detected += 1;
+                entry["detected"] = json!({"event": "launcher saw the monitor end"});
+                if let Some(r) = restarts
+                    .iter()
+                    .find(|r| r["process"] == "monitor" && r["monotonic_ns"].as_u64().is_some_and(|t| t >= k.killed_ns))
+                {
+                    recovered += 1;
+                    entry["recovered"] = r.clone();
+                }
+            }
+            FaultTarget::Plant => {
+                detected += 1;
+                entry["detected"] = json!({"event": "launcher saw plant-rt end"});
+                entry["outcome"] = json!({
+                    "controller": ends.controller, "monitor": ends.monitor,
+                    "note": "the plant is lost: the run cannot go on and is not restarted",
+                });
+            }
+        }
+        out.push(entry);
+    }
+    // Faults controller-rt injected, as it announced them (first announcement of each).
+    let mut announced: Vec<(usize, u64)> = Vec::new();
+    for e in seen.iter().filter(|e| e.kind == event_kind::FAULT_INJECTED) {
+        let Some((i, k)) = wire_contract::faults::parse_event_id(&e.text) else {
+            continue;
+        };
+        let Some(spec) = faults.get(i).filter(|f| f.kind.in_controller()) else {
+            continue;
+        };
+        if announced.contains(&(i, k)) {
+            continue;
+        }
+        announced.push((i, k));
+        injected += 1;
+        let mut entry = json!({
+            "id": format!("{i}.{k}"), "fault": i, "occurrence": k, "kind": spec.kind.name(),
+            "spec": spec.to_arg(), "step": e.step, "injected_monotonic_ns": e.monotonic_ns,
+        });
+        let last_step = spec.to.map_or(e.step, |t| t.saturating_sub(1));
+        let miss = seen
+            .iter()
+            .find(|m| m.kind == event_kind::DEADLINE_MISS && m.step >= e.step && m.step <= last_step.max(e.step) + 1);
+        let cleared = seen.iter().find(|c| {
+            c.kind == event_kind::FAULT_CLEARED
+                && c.monotonic_ns >= e.monotonic_ns
+                && wire_contract::faults::parse_event_id(&c.text) == Some((i, k))
+        });
+        match (spec.kind, miss) {
+            (_, Some(m)) => {
+                detected += 1;
+                let lat = ms(m.monotonic_ns as f64 - e.monotonic_ns as f64);
+                entry["detected"] = event_json(m);
+                entry["detected"]["answer"] = json!(m.value);
+                entry["detected"]["after_injection_ms"] = json!(lat);
+                if spec.kind == FaultKind::Freeze {
+                    freeze_latency.push(lat);
+                    if let Some(sil) = first(event_kind::PEER_SILENT, e.monotonic_ns)
+                        .filter(|sil| cleared.is_none_or(|c| sil.monotonic_ns <= c.monotonic_ns + 1_000_000_000))
+                    {
+                        entry["silent"] = event_json(sil);
+                    }
+                }
+            }
+            (FaultKind::Corrupt, None) => {
+                entry["detected"] =
+                    json!({"event": "none: the value was within the plausibility range and was applied"});
+            }
+            (_, None) => {}
+        }
+        if let Some(c) = cleared {
+            entry["cleared"] = event_json(c);
+        }
+        // A freeze lasts until the first answer on time after its step; a window or a
+        // single step until the first one after it.
+        let after = if spec.kind == FaultKind::Freeze {
+            e.step + 1
+        } else {
+            last_step + 1
+        };
+        let recovered_step = first_on_time(codes, after);
+        if let Some(step) = recovered_step {
+            recovered += 1;
+            entry["recovered"] = json!({"event": "first answer on time", "step": step});
+            if spec.kind == FaultKind::Freeze
+                && let Some(j) = first(event_kind::PEER_JOINED, e.monotonic_ns)
+            {
+                entry["recovered"] = event_json(j);
+            }
+        }
+        entry["misses"] = json!(misses_in(codes, e.step, recovered_step.unwrap_or(codes.len() as u64)));
+        out.push(entry);
+    }
+    let totals = json!({
+        "injected": injected, "detected": detected, "recovered": recovered,
+        "kill_detection_after_kill_ms": stats_ms(&after_kill),
+        "kill_detection_after_reap_ms": stats_ms(&after_reap),
+        "kill_detection_since_last_answer_ms": stats_ms(&since_answer),
+        "freeze_detection_after_injection_ms": stats_ms(&freeze_latency),
+    });
+    (out, totals)
 }

@@ -62,6 +62,30 @@ enum Command {
         /// Do not start the monitor even if its binary is there.
         #[arg(long)]
         no_monitor: bool,
+        /// Inject a fault (repeatable; added after the config's [[faults]]), KIND:key=value,...
+        ///
+        ///   drop:step=500                         the answer of step 500 is not sent
+        ///   drop:from=500,to=510                  nor those of steps 500..509
+        ///   delay:from=1000,to=2000,by_ms=2       answers of steps 1000..1999 sent 2 ms late
+        ///   corrupt:step=700,value=nan            command NaN (also inf, -inf, huge, a number)
+        ///   freeze:step=3000,for_ms=200           controller silent for 200 ms from step 3000
+        ///   kill:step=4000,target=controller      SIGKILL when the plant reaches step 4000
+        ///   kill:step=1000,every=500,count=20     20 kills, every 500 steps (target: controller,
+        ///                                         plant or monitor; with --restart controller
+        ///                                         each restarted controller rejoins)
+        ///
+        /// Every injection is an event (FAULT_INJECTED) in the recording and summary.json,
+        /// with when and how it was detected and recovered (docs/faults.md).
+        #[arg(long = "fault", value_name = "SPEC", value_parser = parse_fault, verbatim_doc_comment)]
+        faults: Vec<wire_contract::faults::FaultSpec>,
+        /// Restart this process when it dies during the run (repeatable; added to the config's
+        /// [supervision].restart): controller (rejoins the running plant) or monitor (writes
+        /// the next recording segment, recording.1.rrd, ...).
+        #[arg(long, value_enum, value_name = "ROLE")]
+        restart: Vec<RestartRole>,
+        /// plant-rt keeps no time series (no timeseries.csv): long and soak runs.
+        #[arg(long)]
+        no_timeseries: bool,
     },
     /// Run the closed loop in-process, lockstep, as fast as the machine allows.
     ///
@@ -140,6 +164,19 @@ enum RunMode {
     Lockstep,
 }
 
+/// `testbench run --restart`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum RestartRole {
+    /// controller-rt.
+    Controller,
+    /// The monitor.
+    Monitor,
+}
+
+fn parse_fault(text: &str) -> Result<wire_contract::faults::FaultSpec, String> {
+    wire_contract::faults::FaultSpec::parse(text).map_err(|e| e.message)
+}
+
 /// `testbench run --wait`.
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum RunWait {
@@ -164,6 +201,9 @@ fn run() -> anyhow::Result<()> {
             no_controller,
             no_plant,
             no_monitor,
+            faults,
+            restart,
+            no_timeseries,
         } => {
             let code = launcher::run(&launcher::RunOptions {
                 config,
@@ -181,6 +221,15 @@ fn run() -> anyhow::Result<()> {
                 no_controller,
                 no_plant,
                 no_monitor,
+                faults,
+                restart: restart
+                    .into_iter()
+                    .map(|r| match r {
+                        RestartRole::Controller => wire_contract::faults::FaultTarget::Controller,
+                        RestartRole::Monitor => wire_contract::faults::FaultTarget::Monitor,
+                    })
+                    .collect(),
+                no_timeseries,
             })?;
             if code != 0 {
                 std::process::exit(i32::from(code));

@@ -5,6 +5,7 @@ use controller_rt::process::config::ControllerProcessConfig;
 use controller_rt::process::run::{ControllerOptions, ControllerReport};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use wire_contract::faults::FaultSpec;
 use wire_contract::{LoopMode, WaitStrategy};
 
 /// A controller of the testbench library as a real-time process: answers every sensor sample
@@ -17,6 +18,13 @@ use wire_contract::{LoopMode, WaitStrategy};
 /// Example (with plant-rt or a rig adapter on the same instance):
 ///
 ///   controller-rt --instance demo --config configs/scenario1_comp1.toml --out runs/demo
+///
+/// Faults for robustness tests (docs/faults.md), injected between the controller and the wire
+/// and announced as FAULT_INJECTED events (`testbench run --fault` passes them on):
+///
+///   controller-rt --instance demo --config FILE --fault drop:step=500 \
+///       --fault delay:from=1000,to=2000,by_ms=2 --fault corrupt:step=700,value=nan \
+///       --fault freeze:step=3000,for_ms=200
 ///
 /// Exit status: 0 end of run (or stopped by SIGINT/SIGTERM), 1 error, 3 the plant died or
 /// vanished, 4 no plant appeared within twice [realtime].startup_timeout_s.
@@ -44,6 +52,14 @@ struct Args {
     /// Pin to this CPU (overrides [realtime].controller_cpu).
     #[arg(long)]
     cpu: Option<usize>,
+    /// Inject a fault, repeatable: KIND:key=value,... (drop, delay, corrupt, freeze; kill is
+    /// the launcher's and is ignored here). Numbered #0, #1, ... in the order given.
+    #[arg(long = "fault", value_name = "SPEC", value_parser = parse_fault)]
+    faults: Vec<FaultSpec>,
+}
+
+fn parse_fault(text: &str) -> Result<FaultSpec, String> {
+    FaultSpec::parse(text).map_err(|e| e.message)
 }
 
 /// Loop mode.
@@ -100,9 +116,25 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let opts = ControllerOptions {
         instance: args.instance.clone(),
         rt: args.rt,
+        faults: args.faults.iter().cloned().enumerate().collect(),
     };
     let report = controller_rt::process::run::run(&cfg, &opts, &stop)?;
     print_report(&report);
+    match report.ended {
+        controller_rt::process::run::ControllerEnd::PlantDead => eprintln!(
+            "controller-rt: the plant of instance {} died (its node is dead) after {} answers: ending (exit status 3)",
+            report.instance, report.answered
+        ),
+        controller_rt::process::run::ControllerEnd::PlantGone => eprintln!(
+            "controller-rt: the plant of instance {} vanished without ending the run after {} answers: ending (exit status 3)",
+            report.instance, report.answered
+        ),
+        controller_rt::process::run::ControllerEnd::NoPlant => eprintln!(
+            "controller-rt: no plant appeared on instance {}: ending (exit status 4)",
+            report.instance
+        ),
+        _ => {}
+    }
     if let Some(dir) = &args.out {
         let json = serde_json::to_string_pretty(&report)? + "\n";
         std::fs::write(dir.join("controller.json"), json)

@@ -52,6 +52,10 @@ struct Args {
     /// Wait at start until a recorder (the monitor) subscribes to <instance>/ground_truth.
     #[arg(long)]
     await_recorder: bool,
+    /// With --out, write plant.json only: no timeseries.csv, and no memory kept per step
+    /// (long and soak runs).
+    #[arg(long)]
+    no_timeseries: bool,
 }
 
 /// Loop mode.
@@ -71,6 +75,9 @@ enum Wait {
     /// Block on the iceoryx2 event service.
     Event,
 }
+
+/// Largest time series plant-rt keeps in memory, bytes.
+const MAX_TIMESERIES_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
 
 fn main() -> ExitCode {
     let args = Args::parse();
@@ -110,8 +117,20 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
         instance: args.instance.clone(),
         rt: args.rt,
         await_recorder: args.await_recorder,
-        record_steps: args.out.is_some(),
+        record_steps: args.out.is_some() && !args.no_timeseries,
     };
+    if opts.record_steps {
+        // The time series is kept in memory (preallocated) until the end of the run.
+        let steps = (cfg.run.duration_s / cfg.run.controller_period_s).round();
+        let bytes = steps * std::mem::size_of::<plant_rt::process::run::RecordedStep>() as f64;
+        anyhow::ensure!(
+            bytes <= MAX_TIMESERIES_BYTES,
+            "{}: run.duration_s: the time series of {steps:e} steps would hold {:.1} GiB in memory; expected at most {:.0} GiB (a shorter run, or --no-timeseries)",
+            args.config.display(),
+            bytes / (1u64 << 30) as f64,
+            MAX_TIMESERIES_BYTES / (1u64 << 30) as f64
+        );
+    }
     let report = plant_rt::process::run::run(&cfg, &opts, &stop)?;
     print_report(&report);
     if let Some(dir) = &args.out {
@@ -140,6 +159,9 @@ fn print_report(r: &PlantReport) {
 fn write_outputs(dir: &Path, r: &PlantReport) -> anyhow::Result<()> {
     let json = serde_json::to_string_pretty(r)? + "\n";
     std::fs::write(dir.join("plant.json"), json).map_err(|e| anyhow::anyhow!("writing plant.json: {e}"))?;
+    if r.recorded.is_empty() {
+        return Ok(());
+    }
     let f = std::fs::File::create(dir.join("timeseries.csv"))
         .map_err(|e| anyhow::anyhow!("creating timeseries.csv: {e}"))?;
     let mut w = std::io::BufWriter::new(f);

@@ -46,6 +46,81 @@ pub fn remove_leftovers(instance: &str) -> Result<Leftovers, InstanceError> {
     Ok(out)
 }
 
+/// Names of the instances that have files in [`SHM_DIR`] or under `/tmp/acc-hil/`.
+pub fn instances_on_disk() -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    if let Ok(entries) = std::fs::read_dir(SHM_DIR) {
+        for e in entries.flatten() {
+            let n = e.file_name().to_string_lossy().into_owned();
+            if let Some(rest) = n.strip_prefix("acchil_")
+                && let Some((inst, _)) = rest.split_once('.')
+                && validate_instance(inst).is_ok()
+            {
+                names.push(inst.to_string());
+            }
+        }
+    }
+    if let Ok(entries) = std::fs::read_dir(ROOT_DIR) {
+        for e in entries.flatten() {
+            let n = e.file_name().to_string_lossy().into_owned();
+            if validate_instance(&n).is_ok() {
+                names.push(n);
+            }
+        }
+    }
+    names.sort();
+    names.dedup();
+    names
+}
+
+/// Youngest modification time of an instance's files, if it has any.
+fn newest_file_age(instance: &str) -> Option<std::time::Duration> {
+    let prefix = shm_prefix(instance);
+    let mut newest: Option<std::time::SystemTime> = None;
+    let mut see = |m: std::io::Result<std::fs::Metadata>| {
+        if let Ok(t) = m.and_then(|m| m.modified()) {
+            newest = Some(newest.map_or(t, |n| n.max(t)));
+        }
+    };
+    if let Ok(entries) = std::fs::read_dir(SHM_DIR) {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                see(e.metadata());
+            }
+        }
+    }
+    see(std::fs::metadata(root_path(instance)));
+    newest.map(|t| t.elapsed().unwrap_or_default())
+}
+
+/// Removes the leftovers of crashed runs of *other* instances: every instance whose files are
+/// all older than `min_age` and that has no live iceoryx2 node (its processes died without
+/// cleaning up, e.g. after a SIGKILL of everything). Instances with a live node, or with
+/// fresh files (a run starting right now), are left alone. Returns the instances removed.
+pub fn remove_stale_instances(min_age: std::time::Duration, except: &str) -> Vec<String> {
+    let mut removed = Vec::new();
+    for inst in instances_on_disk() {
+        if inst == except || newest_file_age(&inst).is_some_and(|age| age < min_age) {
+            continue;
+        }
+        let Ok(config) = iceoryx_config(&inst) else { continue };
+        let mut alive = false;
+        let listed = iceoryx2::node::Node::<iceoryx2::service::ipc::Service>::list(&config, |state| {
+            if matches!(state, iceoryx2::node::NodeState::Alive(_)) {
+                alive = true;
+            }
+            iceoryx2::prelude::CallbackProgression::Continue
+        });
+        if listed.is_ok() && !alive && remove_leftovers(&inst).is_ok() {
+            removed.push(inst);
+        }
+    }
+    removed
+}
+
+/// Folder of the instances' root paths.
+pub const ROOT_DIR: &str = "/tmp/acc-hil";
+
 /// Root path of an instance's iceoryx2 bookkeeping files.
 pub fn root_path(instance: &str) -> String {
     format!("/tmp/acc-hil/{instance}/")

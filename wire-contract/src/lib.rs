@@ -13,9 +13,11 @@
 //! - [`samples`]: the payloads; [`services`]: stream and service names;
 //! - [`instance`]: the per-instance iceoryx2 config (prefix, root path) and its cleanup;
 //! - [`ports`]: opening services and ports with the contract's QoS, node names, liveness;
-//! - [`realtime`]: the `[realtime]` config section; [`validate`]: checks of received samples.
+//! - [`realtime`]: the `[realtime]` config section; [`validate`]: checks of received samples;
+//! - [`faults`]: fault injection specs (`[[faults]]`, `--fault`) and `[supervision]`.
 #![warn(missing_docs)]
 
+pub mod faults;
 pub mod instance;
 pub mod ports;
 pub mod realtime;

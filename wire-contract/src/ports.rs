@@ -329,6 +329,11 @@ impl PeerWatch {
         })
     }
 
+    /// The process id of the live node the last [`Self::refresh`] found.
+    pub fn pid(&self) -> Option<i32> {
+        self.pid
+    }
+
     /// The cheap check: `None` if no live process is known (call [`Self::refresh`]), else
     /// whether it still runs.
     pub fn process_running(&self) -> Option<bool> {

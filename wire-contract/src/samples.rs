@@ -177,7 +177,8 @@ pub mod event_kind {
     /// A miss of step `sequence` (its [`super::answer`] code is in `value`); `monotonic_ns`
     /// is the step's deadline.
     pub const DEADLINE_MISS: u32 = 1;
-    /// A fault was injected.
+    /// A fault was injected; `value`: the fault's [`crate::faults::code`], text
+    /// `#<fault>.<occurrence> <kind>: ...`.
     pub const FAULT_INJECTED: u32 = 2;
     /// A peer process was found dead (node liveness); `value`: seconds since its last valid
     /// sample.
@@ -196,6 +197,11 @@ pub mod event_kind {
     /// A peer is alive but silent for longer than the liveness interval (stalled);
     /// `value`: seconds since its last valid sample.
     pub const PEER_SILENT: u32 = 9;
+    /// A fault that lasted (a window of steps, a freeze) is over; `value`: the fault's
+    /// [`crate::faults::code`].
+    pub const FAULT_CLEARED: u32 = 10;
+    /// The launcher restarted a process (supervision); `value`: restarts of that role so far.
+    pub const PROCESS_RESTARTED: u32 = 11;
 }
 
 /// Anyone to monitor: something happened at a step.

@@ -43,6 +43,7 @@ impl ControllerProcessConfig {
 
     /// Checks `[realtime]` against the period and that the controller builds.
     pub fn validate(&self) -> Result<(), (String, String)> {
+        plant_rt::process::config::check_run_limits(&self.run)?;
         self.realtime
             .validate(self.run.controller_period_s)
             .map_err(|e| (e.field, e.message))?;

@@ -4,7 +4,9 @@
 //! (`plant_rt::process`), so both sides measure the same way.
 //!
 //! - [`config`]: the sections controller-rt owns (`[run]`, `[controller]`, `[realtime]`);
-//! - [`run`]: wait for a sensor sample, step the controller, answer, report.
+//! - [`run`]: wait for a sensor sample, step the controller, answer, report;
+//! - [`faults`]: drop, delay, corrupt and freeze injected between the controller and the wire.
 
 pub mod config;
+pub mod faults;
 pub mod run;

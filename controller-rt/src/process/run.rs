@@ -8,6 +8,7 @@
 //! and a SCHED_FIFO controller stays clear of the kernel's real-time throttling.
 
 use super::config::ControllerProcessConfig;
+use super::faults::Injector;
 use crate::Controller;
 use iceoryx2::port::notifier::NotifierNotifyError;
 use plant_rt::SensorReading;
@@ -15,8 +16,10 @@ use plant_rt::process::clock::{CLOCK_SOURCE, monotonic_ns, s_to_ns, sleep_until_
 use plant_rt::process::os::{self, SchedulingReport};
 use plant_rt::process::stats::{LatencyRecorder, LatencySummary};
 use serde::Serialize;
+use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
+use wire_contract::faults::FaultSpec;
 use wire_contract::ports::{self, NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
 use wire_contract::validate::check_sensor;
 use wire_contract::{
@@ -34,6 +37,23 @@ pub struct ControllerOptions {
     pub instance: String,
     /// Ask for SCHED_FIFO and mlockall.
     pub rt: bool,
+    /// The run's faults with their index in the run's list (kills are left to the launcher).
+    pub faults: Vec<(usize, FaultSpec)>,
+}
+
+/// What the fault injector did.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct InjectedCounts {
+    /// Injections announced on `events`.
+    pub injected: u64,
+    /// Answers not sent (`drop`).
+    pub dropped: u64,
+    /// Answers sent with a replaced command (`corrupt`).
+    pub corrupted: u64,
+    /// Answers held back (`delay`).
+    pub delayed: u64,
+    /// Freezes.
+    pub frozen: u64,
 }
 
 /// Why the controller ended.
@@ -98,6 +118,8 @@ pub struct ControllerReport {
     pub sensor_latency: LatencySummary,
     /// Received to answer published (check, step, loan, write).
     pub receive_to_publish: LatencySummary,
+    /// What the fault injector did.
+    pub faults: InjectedCounts,
     /// Names of the rules whose firing strengths the telemetry carries, in order (the first
     /// [`MAX_RULES`]; empty for controllers without rules).
     pub rule_names: Vec<String>,
@@ -178,6 +200,16 @@ pub fn run(
     let deadline_ns = s_to_ns(rt.deadline_s(period_s));
     let mut spin_until_ns = u64::MAX;
 
+    let event_errors = Cell::new(0u64);
+    let publish_raw = |e: &Event| {
+        let sent = match events.loan_uninit() {
+            Ok(s) => s.write_payload(*e).send().is_ok(),
+            Err(_) => false,
+        };
+        if !sent {
+            event_errors.set(event_errors.get() + 1);
+        }
+    };
     let publish_event = |kind: u32, seq: u64, value: f64, text: &'static str| -> bool {
         match events.loan_uninit() {
             Ok(s) => s
@@ -187,6 +219,8 @@ pub fn run(
             Err(_) => false,
         }
     };
+    let mut injector = Injector::new(&opts.faults);
+    let mut publish_fault = |e: &Event| publish_raw(e);
 
     let ended = 'run: loop {
         // Wait for the newest valid sensor sample.
@@ -254,7 +288,19 @@ pub fn run(
         last_rx_ns = received_ns;
         sensor_latency.record(received_ns.saturating_sub(sample.published_monotonic_ns));
         if sample.flags & SENSOR_FLAG_END_OF_RUN != 0 {
+            injector.finish(sample.sequence, received_ns, &mut publish_fault);
             break 'run ControllerEnd::EndOfRun;
+        }
+        if let Some(freeze_ns) = injector.freeze_at(&sample, received_ns, &mut publish_fault) {
+            // Alive and silent: no answer, no receive, until the freeze is over (or a stop).
+            let until = received_ns.saturating_add(freeze_ns);
+            while monotonic_ns() < until && !stop.load(Ordering::Relaxed) {
+                sleep_until_ns(until.min(monotonic_ns() + 10_000_000));
+            }
+            injector.thawed(sample.sequence, monotonic_ns(), &mut publish_fault);
+            last_rx_ns = monotonic_ns();
+            spin_until_ns = u64::MAX;
+            continue 'run;
         }
         match last_seq {
             Some(prev) if sample.sequence <= prev => {
@@ -273,9 +319,21 @@ pub fn run(
             reference_m: sample.reference_m,
         };
         let t_step = monotonic_ns();
-        let u = controller.step(&reading);
+        let mut u = controller.step(&reading);
         let t_done = monotonic_ns();
+        let plan = if injector.is_empty() {
+            super::faults::AnswerPlan::NORMAL
+        } else {
+            injector.plan(sample.sequence, t_done, &mut publish_fault)
+        };
+        if let Some(v) = plan.replace_n {
+            u = v;
+        }
+        if plan.delay_ns > 0 {
+            sleep_until_ns(monotonic_ns() + plan.delay_ns);
+        }
         match actuator.loan_uninit() {
+            Ok(_) if plan.drop => {}
             Ok(s) => {
                 let published = monotonic_ns();
                 let answer = ActuatorSample {
@@ -346,12 +404,19 @@ pub fn run(
         refused_samples: refused,
         resets,
         event_deadline_overruns: overruns,
-        port_errors,
+        port_errors: port_errors + event_errors.get(),
         clock_source: CLOCK_SOURCE,
         scheduling,
         execution: execution.summary(),
         sensor_latency: sensor_latency.summary(),
         receive_to_publish: receive_to_publish.summary(),
+        faults: InjectedCounts {
+            injected: injector.injected,
+            dropped: injector.dropped,
+            corrupted: injector.corrupted,
+            delayed: injector.delayed,
+            frozen: injector.frozen,
+        },
         rule_names,
     })
 }

@@ -68,6 +68,57 @@ pub fn load_sections<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigFileEr
     parse_sections(&text, &file)
 }
 
+/// Most controller steps a run may have (10^9: 11.6 days at 1 kHz).
+pub const MAX_CONTROLLER_STEPS: f64 = 1e9;
+/// Most plant steps per controller period.
+pub const MAX_PLANT_STEPS_PER_PERIOD: f64 = 1e6;
+
+/// Limits of `[run]` that every process checks before it starts: the controller period
+/// within the duration, and counts of steps that fit in memory and time. `(field, what was
+/// expected)`.
+pub fn check_run_limits(run: &RunSection) -> Result<(), (String, String)> {
+    let finite_pos = |field: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err((field.to_string(), format!("expected a finite number > 0, got {v}")))
+        }
+    };
+    finite_pos("run.duration_s", run.duration_s)?;
+    finite_pos("run.plant_step_s", run.plant_step_s)?;
+    finite_pos("run.controller_period_s", run.controller_period_s)?;
+    if run.controller_period_s > run.duration_s {
+        return Err((
+            "run.controller_period_s".into(),
+            format!(
+                "expected at most run.duration_s = {} s, got {} s",
+                run.duration_s, run.controller_period_s
+            ),
+        ));
+    }
+    let steps = run.duration_s / run.controller_period_s;
+    if steps > MAX_CONTROLLER_STEPS {
+        return Err((
+            "run.duration_s".into(),
+            format!(
+                "expected at most {MAX_CONTROLLER_STEPS:e} controller periods of {} s, got {steps:e}",
+                run.controller_period_s
+            ),
+        ));
+    }
+    let per = run.controller_period_s / run.plant_step_s;
+    if per > MAX_PLANT_STEPS_PER_PERIOD {
+        return Err((
+            "run.plant_step_s".into(),
+            format!(
+                "expected at most {MAX_PLANT_STEPS_PER_PERIOD:e} plant steps per controller period of {} s, got {per:e}",
+                run.controller_period_s
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// What plant-rt reads of a run config.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct PlantProcessConfig {
@@ -101,13 +152,8 @@ impl PlantProcessConfig {
     /// Checks the values: the realtime section against the period, and that the rig builds.
     pub fn validate(&self) -> Result<(), (String, String)> {
         let p = self.run.controller_period_s;
+        check_run_limits(&self.run)?;
         self.realtime.validate(p).map_err(|e| (e.field, e.message))?;
-        if !(self.run.duration_s.is_finite() && self.run.duration_s > 0.0) {
-            return Err((
-                "run.duration_s".into(),
-                format!("expected a finite number > 0, got {}", self.run.duration_s),
-            ));
-        }
         self.rig().map(|_| ()).map_err(|e| (e.field, e.message))
     }
 

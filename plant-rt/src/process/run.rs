@@ -468,7 +468,15 @@ impl Loop<'_> {
             return;
         }
         self.next_liveness_ns = now + self.liveness_interval_ns;
+        let known_pid = self.watch.pid();
+        let known_gone = self.watch.process_running() == Some(false);
         let status = self.watch.refresh();
+        // The known process is gone but a controller node is alive again: a restart that
+        // was faster than this check. The old one died all the same.
+        let status = match status {
+            Ok(PeerStatus::Alive) if known_gone && self.watch.pid() != known_pid => Ok(PeerStatus::Dead),
+            other => other,
+        };
         let done = monotonic_ns();
         self.liveness_cost.record(done - now);
         let since_s = silent_ns as f64 * 1e-9;
@@ -521,12 +529,16 @@ impl Loop<'_> {
             };
             let now = monotonic_ns();
             match check_actuator(&s, n, self.limit_n) {
-                ActuatorVerdict::Answer(_) | ActuatorVerdict::NotFinite | ActuatorVerdict::OutOfRange
+                v @ (ActuatorVerdict::Answer(_) | ActuatorVerdict::NotFinite | ActuatorVerdict::OutOfRange)
                     if a.code == answer::MISSING
                         || a.code == answer::WRONG_SEQUENCE
                         || a.code == answer::BAD_VERSION =>
                 {
-                    a.code = answer::LATE;
+                    // A late command that is not finite or out of range is told as such.
+                    a.code = match v {
+                        ActuatorVerdict::Answer(_) => answer::LATE,
+                        other => other.code(),
+                    };
                     a.round_trip_ns = now.saturating_sub(published_ns);
                     a.execution_ns = s.published_monotonic_ns.saturating_sub(s.received_monotonic_ns);
                 }
