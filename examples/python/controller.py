@@ -23,7 +23,6 @@ import sys
 import time
 
 import iceoryx2 as iox2
-import numpy as np
 
 import acc_wire as w
 from zoh import realize, zoh

@@ -252,6 +252,7 @@ def main() -> int:
     ended, last_cmd, n = "completed", 0.0, 0
     pending = (w.MISSING, 0.0, 0, 0)
     prev_tick = prev_published = t0
+    prev_wake_err = 0
     prev_row = None
     while True:
         if realtime:  # tick n at t0 + n T: sleep to just before it, spin the rest
@@ -350,8 +351,7 @@ def main() -> int:
     for port in (sensor, truth_pub, timing, events, sensor_ready, listener, actuator):
         if port is not None:
             port.delete()
-    del sensor, truth_pub, timing, events, sensor_ready, listener, actuator
-    del actuator_service, truth_service, actuator_ready, node
+    del sensor, truth_pub, timing, sensor_ready, actuator_service, truth_service, actuator_ready, node
     misses["max_consecutive"] = max_consecutive
     report = {
         "instance": inst,
