@@ -250,8 +250,6 @@ enum Peer {
 const MAX_EVENT_RECORDS: usize = 4096;
 /// Time between the peers' arrival and tick 0, ns.
 const STARTUP_SETTLE_NS: u64 = 50_000_000;
-/// Misses of a streak at each of which the controller's liveness is checked.
-const FAST_LIVENESS_MISSES: u64 = 50;
 
 fn event_text(kind: u32, value: u32) -> &'static str {
     match (kind, value) {
@@ -443,21 +441,18 @@ impl Loop<'_> {
         }
     }
 
-    /// At a miss: liveness of the controller. While a live controller process is known,
-    /// only the kernel is asked whether it still runs (cheap, no allocation); the iceoryx2
-    /// node check (which lists nodes and allocates) runs when none is known, when that
-    /// process is gone, and for the silence report, at most every liveness interval
-    /// except to confirm a death.
+    /// At every miss: liveness of the controller. While a live controller process is known,
+    /// only the kernel is asked whether it still runs (cheap, no allocation, at every miss of
+    /// a streak however long); the iceoryx2 node check (which lists nodes and allocates)
+    /// runs when that process is gone (at once, to confirm the death), and when none is
+    /// known or for the silence report at most every liveness interval.
     fn check_peer(&mut self, n: u64) {
         let now = monotonic_ns();
         let due = now >= self.next_liveness_ns;
-        if self.consecutive_unanswered > FAST_LIVENESS_MISSES && !due {
-            return;
-        }
         let silent_ns = if self.last_valid_ns == 0 {
             0
         } else {
-            now - self.last_valid_ns
+            now.saturating_sub(self.last_valid_ns)
         };
         let full = match self.watch.process_running() {
             Some(false) => true,
