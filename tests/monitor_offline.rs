@@ -66,7 +66,6 @@ fn simulate_recording_equals_the_csv_time_series() {
         ("/plant/y_measured", "y_measured_m"),
         ("/plant/y", "x2_m"),
         ("/plant/x1", "x1_m"),
-        ("/plant/x2", "x2_m"),
         ("/plant/x1_dot", "x1_dot_m_per_s"),
         ("/plant/x2_dot", "x2_dot_m_per_s"),
         ("/plant/spring_length", "spring_length_m"),
@@ -87,7 +86,7 @@ fn simulate_recording_equals_the_csv_time_series() {
         }
     }
     // The in-process run has no telemetry, timing or measured full state.
-    for absent in ["/controller/q_l", "/timing/round_trip_us", "/plant/measured_state"] {
+    for absent in ["/controller/q_l", "/timing/round_trip_us", "/plant/measured_state", "/plant/x2"] {
         assert!(
             !rec.scalars.contains_key(absent),
             "{absent} should not be recorded in-process"

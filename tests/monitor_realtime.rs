@@ -210,7 +210,6 @@ fn check_plant_series(rec: &Recording, csv: &Csv, steps: u64) {
         ("/plant/y_measured", "y_measured_m"),
         ("/plant/y", "x2_m"),
         ("/plant/x1", "x1_m"),
-        ("/plant/x2", "x2_m"),
         ("/plant/x1_dot", "x1_dot_m_per_s"),
         ("/plant/x2_dot", "x2_dot_m_per_s"),
         ("/plant/spring_length", "spring_length_m"),

@@ -1,8 +1,10 @@
 //! The default layout of a recording: one time-series panel per question an engineer asks.
 
 use crate::paths;
+use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, ContainerLike, Horizontal, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
+    Blueprint, ContainerLike, Horizontal, SelectionPanel, TextDocumentView, TextLogView, TimePanel, TimeSeriesView,
+    Vertical,
 };
 
 /// Which optional panels a recording gets (the in-process run has no telemetry or timing).
@@ -25,7 +27,8 @@ pub const PANEL_TITLES: [&str; 5] = [
 
 /// The blueprint: y and reference, L, u commanded and applied, Q_L and rule activity,
 /// timing (one panel each, stacked), beside the run info and the events log; the time panel
-/// on `sim_time`.
+/// on `sim_time`, following the newest data, collapsed to its play bar (as the selection
+/// panel), so the plots get the room.
 pub fn default_blueprint(panels: Panels) -> Blueprint {
     let mut views: Vec<ContainerLike> = vec![
         TimeSeriesView::new(PANEL_TITLES[0])
@@ -57,6 +60,12 @@ pub fn default_blueprint(panels: Panels) -> Blueprint {
     let root =
         Horizontal::new([Vertical::new(views).into(), Vertical::new(side).into()]).with_column_shares([3.0, 1.0]);
     Blueprint::new(root)
-        .with_time_panel(TimePanel::new().with_timeline(paths::TIMELINE_SIM_TIME))
+        .with_time_panel(
+            TimePanel::new()
+                .with_timeline(paths::TIMELINE_SIM_TIME)
+                .with_play_state(PlayState::Following)
+                .with_state(PanelState::Collapsed),
+        )
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
         .with_auto_views(false)
 }

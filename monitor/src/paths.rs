@@ -80,10 +80,10 @@ pub const MEASURED_STATE: Group = Group {
 pub const Y: Series = s("plant/y", "y = x2 true [m]", BLUE);
 /// Ground truth: true spring length `L = x2 - x1`.
 pub const SPRING_LENGTH: Series = s("plant/spring_length", "spring length L [m]", PURPLE);
-/// Ground truth: true state, in `[x1, x2, x1_dot, x2_dot]` order.
-pub const STATE: [Series; 4] = [
+/// Ground truth: the rest of the true state, `x1`, `x1_dot`, `x2_dot` (`x2` is [`Y`]: the
+/// benchmark's output is `y = x2`, and a second copy would cost 4 % of the file).
+pub const STATE: [Series; 3] = [
     s("plant/x1", "x1 [m]", BROWN),
-    s("plant/x2", "x2 [m]", PINK),
     s("plant/x1_dot", "x1_dot [m/s]", OLIVE),
     s("plant/x2_dot", "x2_dot [m/s]", CYAN),
 ];

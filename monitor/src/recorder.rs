@@ -602,11 +602,11 @@ impl Recorder {
         b.times.push(at);
         b.columns[0].values.push(g.state[1]);
         b.columns[1].values.push(g.spring_length_m);
-        for k in 0..4 {
-            b.columns[2 + k].values.push(g.state[k]);
-        }
-        b.columns[6].values.push(g.u_applied_n);
-        if let Some(c) = b.columns.get_mut(7) {
+        b.columns[2].values.push(g.state[0]);
+        b.columns[3].values.push(g.state[2]);
+        b.columns[4].values.push(g.state[3]);
+        b.columns[5].values.push(g.u_applied_n);
+        if let Some(c) = b.columns.get_mut(6) {
             c.values.push(g.u_held_n);
         }
         self.stats.ground_truth += 1;

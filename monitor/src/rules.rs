@@ -6,26 +6,30 @@
 //! [`controller_rt::Controller::rule_names`] (`spring/<rule>`, then `behavior/<rule>` for
 //! QRC). Linear controllers have none; rules beyond the names get `rule_NN`.
 
-use controller_rt::ControllerConfig;
+use controller_rt::{Controller, ControllerConfig};
 use controller_rt::process::config::ControllerProcessConfig;
 use plant_rt::process::config::load_sections;
 use std::path::Path;
 
-/// Rule names in telemetry order, from a run config file; a one-line error naming the file
-/// and field if the controller cannot be built from it.
-pub fn rule_names_from_config(path: &Path) -> Result<Vec<String>, String> {
+/// The controller of a run config file, built as controller-rt builds it (QRC rule-base files
+/// loaded relative to the config's folder); a one-line error naming the file and field.
+pub fn controller_from_config(path: &Path) -> Result<Controller, String> {
     let mut config: ControllerProcessConfig =
         load_sections(path).map_err(|e| format!("{}: {}: {}", e.file, e.field, e.message))?;
     if let ControllerConfig::Qrc(q) = &mut config.controller {
-        // Rule-base files are relative to the config's folder.
         let base = path.parent().unwrap_or(Path::new("."));
         q.load_rule_bases(base)
             .map_err(|e| format!("{}: {}: {}", path.display(), e.field, e.message))?;
     }
-    let controller = config
+    config
         .controller()
-        .map_err(|e| format!("{}: {}: {}", path.display(), e.field, e.message))?;
-    Ok(controller.rule_names())
+        .map_err(|e| format!("{}: {}: {}", path.display(), e.field, e.message))
+}
+
+/// Rule names in telemetry order, from a run config file; a one-line error naming the file
+/// and field if the controller cannot be built from it.
+pub fn rule_names_from_config(path: &Path) -> Result<Vec<String>, String> {
+    Ok(controller_from_config(path)?.rule_names())
 }
 
 #[cfg(test)]

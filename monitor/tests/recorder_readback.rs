@@ -1,0 +1,238 @@
+//! The recorder library on its own: a recording with small windows (many chunk boundaries)
+//! read back with the PyPI rerun-sdk equals what was fed, dense and sparse series alike.
+
+#[path = "../../tests/support/python.rs"]
+mod python;
+#[path = "../../tests/support/recording.rs"]
+mod recording;
+
+use monitor::{Recorder, RecorderOptions, RunInfo, Source};
+use recording::{Recording, same};
+use std::time::Duration;
+use wire_contract::{
+    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SensorSample, StepTiming,
+    event_kind,
+};
+
+/// A deterministic, irregular value for step `k` and channel `c` (an LCG: no structure that
+/// could hide an off-by-one).
+fn value(k: u64, c: u64) -> f64 {
+    let x = (k.wrapping_mul(6364136223846793005).wrapping_add(c.wrapping_mul(1442695040888963407))) >> 11;
+    (x as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+}
+
+/// Firing strength of rule `r` at step `k`: long runs of zeros, runs of a constant, and
+/// stretches that change every step, with NaN and -0.0 thrown in.
+fn firing(k: u64, r: usize) -> f64 {
+    match r {
+        0 => 0.0,
+        1 => {
+            if (k / 13) % 3 == 0 {
+                value(k, 99).abs()
+            } else {
+                0.0
+            }
+        }
+        2 => ((k / 40) % 4) as f64 / 4.0,
+        3 => {
+            if k % 97 == 5 {
+                f64::NAN
+            } else if k % 89 == 3 {
+                -0.0
+            } else {
+                0.5
+            }
+        }
+        _ => value(k, r as u64).abs(),
+    }
+}
+
+const STEPS: u64 = 500;
+const RULES: usize = 5;
+
+#[test]
+fn small_windows_read_back_exactly() {
+    let dir = python::target_dir().join("test-output").join("monitor_recorder_readback");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("small.rrd");
+    let mut info = RunInfo::new(Source::Ipc {
+        instance: "readback".into(),
+    });
+    info.seed = Some(42);
+    info.controller_period_s = Some(0.001);
+    info.rule_names = vec!["spring/r01 negative".into(), "spring/r02".into(), "behavior/r01".into()];
+    info.config_text = Some("[run]\nseed = 42\n".into());
+    let opts = RecorderOptions {
+        batch_rows: 7,
+        flush_interval: Duration::from_secs(3600),
+    };
+    let mut rec = Recorder::create(&path, &info, opts).expect("create");
+    let mut misses = 0u64;
+    for k in 0..STEPS {
+        rec.sensor(&SensorSample {
+            contract_version: CONTRACT_VERSION,
+            flags: 0,
+            sequence: k,
+            sim_time_s: k as f64 * 0.001,
+            published_monotonic_ns: 1_000_000_000 + k * 1_000_000,
+            y_measured_m: value(k, 0),
+            state_measured: [value(k, 1), value(k, 2), value(k, 3), value(k, 4)],
+            reference_m: 0.5,
+        })
+        .expect("sensor");
+        rec.ground_truth(&GroundTruth {
+            contract_version: CONTRACT_VERSION,
+            flags: 0,
+            sequence: k,
+            sim_time_s: k as f64 * 0.001,
+            state: [value(k, 5), value(k, 6), value(k, 7), value(k, 8)],
+            spring_length_m: value(k, 9),
+            u_held_n: value(k, 10),
+            u_applied_n: value(k, 11),
+        })
+        .expect("truth");
+        // The controller skips every 11th step.
+        if k % 11 != 4 {
+            rec.actuator(&ActuatorSample {
+                contract_version: CONTRACT_VERSION,
+                flags: 0,
+                answers_sequence: k,
+                u_command_n: value(k, 12),
+                sensor_published_monotonic_ns: 0,
+                received_monotonic_ns: 0,
+                published_monotonic_ns: 1_000_000_000 + k * 1_000_000 + 5000,
+            })
+            .expect("actuator");
+            let mut f = [0.0; MAX_RULES];
+            for (r, slot) in f.iter_mut().enumerate().take(RULES) {
+                *slot = firing(k, r);
+            }
+            rec.telemetry(&ControllerTelemetry {
+                contract_version: CONTRACT_VERSION,
+                rule_count: RULES as u32,
+                sequence: k,
+                estimate: [value(k, 13); 4],
+                q_l: value(k, 14),
+                execution_ns: 700,
+                rule_firing: f,
+            })
+            .expect("telemetry");
+        } else {
+            misses += 1;
+            rec.event(&Event::new(event_kind::DEADLINE_MISS, k, 0, 2.0, "answer missing"))
+                .expect("event");
+        }
+        rec.timing(&StepTiming {
+            contract_version: CONTRACT_VERSION,
+            answer: 0,
+            sequence: k,
+            tick_monotonic_ns: 1_000_000_000 + k * 1_000_000,
+            wakeup_error_ns: (k % 17) as i64 * 1000 - 3000,
+            round_trip_ns: 1234 + k,
+            controller_execution_ns: 700,
+            misses_total: misses,
+        })
+        .expect("timing");
+    }
+    rec.event(&Event::new(event_kind::PEER_DEAD, 321, 0, 0.5, "controller died"))
+        .expect("event");
+    let stats = rec.finish().expect("finish");
+    assert_eq!(stats.sensor, STEPS);
+    assert_eq!(stats.deadline_misses, misses);
+
+    let r = Recording::read(&path, false);
+    let dense = |p: &str, c: u64| {
+        let s = r.dense_series(p, STEPS);
+        for (k, v) in s.values.iter().enumerate() {
+            assert!(same(*v, value(k as u64, c)), "{p} at step {k}: {v:?}");
+        }
+        for (k, t) in s.sim_time_ns.iter().enumerate() {
+            assert_eq!(*t, k as i64 * 1_000_000, "{p}: sim_time at step {k}");
+        }
+    };
+    dense("/plant/y_measured", 0);
+    dense("/plant/y", 6);
+    dense("/plant/x1", 5);
+    dense("/plant/x1_dot", 7);
+    dense("/plant/x2_dot", 8);
+    assert!(!r.scalars.contains_key("/plant/x2"), "x2 is plant/y");
+    dense("/plant/spring_length", 9);
+    dense("/actuator/u_held", 10);
+    dense("/actuator/u_applied", 11);
+    let measured = r.rows("/plant/measured_state");
+    for (i, row) in measured.values.iter().enumerate() {
+        let k = measured.step[i] as u64;
+        let want: Vec<f64> = (1..=4).map(|c| value(k, c)).collect();
+        assert_eq!(row.len(), 4);
+        assert!(row.iter().zip(&want).all(|(a, b)| same(*a, *b)), "measured_state at step {k}");
+    }
+    // Wall time of a sensor sample: its CLOCK_MONOTONIC stamp mapped by one offset.
+    let w = r.rows("/plant/y_measured");
+    let offset = w.wall_time_ns[0] - 1_000_000_000;
+    for (s, t) in w.step.iter().zip(&w.wall_time_ns) {
+        assert_eq!(*t - offset, 1_000_000_000 + s * 1_000_000);
+    }
+
+    let answered: Vec<u64> = (0..STEPS).filter(|k| k % 11 != 4).collect();
+    let u = r.rows("/actuator/u_cmd");
+    let mut got: Vec<(i64, f64)> = u.step.iter().zip(&u.values).map(|(s, v)| (*s, v[0])).collect();
+    got.sort_by_key(|g| g.0);
+    assert_eq!(got.len(), answered.len());
+    for ((s, v), k) in got.iter().zip(&answered) {
+        assert_eq!(*s, *k as i64);
+        assert!(same(*v, value(*k, 12)));
+    }
+
+    // Rules: named from the info (made path-safe), written where they change, exact under
+    // latest-at at every answered step; a rule that never changes is one row... plus the last.
+    let names = ["spring/r01_negative", "spring/r02", "behavior/r01", "rule_04", "rule_05"];
+    for (rule, name) in names.iter().enumerate() {
+        let p = format!("/controller/rules/{name}");
+        let rows = r.rows(&p);
+        let mut pairs: Vec<(i64, f64)> = rows.step.iter().zip(&rows.values).map(|(s, v)| (*s, v[0])).collect();
+        pairs.sort_by_key(|p| p.0);
+        let steps: Vec<i64> = pairs.iter().map(|p| p.0).collect();
+        let mut dedup = steps.clone();
+        dedup.dedup();
+        assert_eq!(steps, dedup, "{p}: one row per step at most");
+        for &k in &answered {
+            let at = pairs.partition_point(|p| p.0 <= k as i64);
+            assert!(at > 0, "{p}: nothing at or before step {k}");
+            let (_, v) = pairs[at - 1];
+            assert!(same(v, firing(k, rule)), "{p} at step {k}: {v:?} vs {:?}", firing(k, rule));
+        }
+        assert!(
+            !pairs.iter().any(|(s, _)| !answered.contains(&(*s as u64))),
+            "{p}: a row at a step without telemetry"
+        );
+    }
+    assert_eq!(r.rows("/controller/rules/spring/r01_negative").step.len(), 2, "constant: first and last");
+    assert!(r.rows("/controller/rules/rule_05").step.len() as u64 >= answered.len() as u64 - 1);
+    assert_eq!(
+        r.statics["/controller/rules/spring/r01_negative"]["SeriesLines:names"],
+        "spring/r01 negative"
+    );
+    assert!(!r.scalars.contains_key("/controller/rules/rule_06"), "only the rules in use");
+
+    // Misses: one event per skipped step, the counter exact at every step.
+    assert_eq!(r.deadline_miss_events() as u64, misses);
+    let counter = r.sparse_series("/timing/misses_total", STEPS);
+    let mut m = 0;
+    for (k, c) in counter.iter().enumerate() {
+        if k % 11 == 4 {
+            m += 1;
+        }
+        assert_eq!(*c, m as f64, "misses_total at step {k}");
+    }
+    let dead: Vec<_> = r.logs["/events"].iter().filter(|e| e.text.starts_with("peer dead")).collect();
+    assert_eq!(dead.len(), 1);
+    assert_eq!(dead[0].step, 321);
+    assert_eq!(dead[0].level, "ERROR");
+    let rt = r.dense_series("/timing/round_trip_us", STEPS);
+    for (k, v) in rt.values.iter().enumerate() {
+        assert_eq!(*v, (1234 + k) as f64 / 1e3);
+    }
+    assert_eq!(r.statics["/run/info"]["seed"], "42");
+    assert_eq!(r.statics["/run/config"]["TextDocument:text"], "[run]\nseed = 42\n");
+}

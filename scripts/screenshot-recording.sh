@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# Renders a real recording in the Rerun viewer, headless, and writes docs/img/recording.png.
+#
+#   scripts/screenshot-recording.sh [CONFIG] [SECONDS]
+#
+# 1. runs `testbench run CONFIG` in real time (release build; CONFIG shortened to SECONDS of
+#    simulated time, default configs/scenario1_qrc_b_pfi.toml and 20 s), so the recording
+#    has every stream: plant, actuator, controller telemetry with rule activity, timing;
+# 2. installs what the viewer needs if missing: Debian's xvfb, mesa-vulkan-drivers (software
+#    Vulkan, lavapipe) and libvulkan1, and the PyPI rerun-sdk of the same version as the Rust
+#    SDK in a venv at target/pyenv-viewer;
+# 3. opens the recording in that viewer under Xvfb with `--screenshot-to`, bound to
+#    127.0.0.1 (the viewer otherwise listens on all addresses).
+#
+# Environment: OUT (default docs/img/recording.png), WINDOW (default 1600x1000),
+# RECORDING=FILE.rrd to screenshot an existing recording instead of making one.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+CONFIG=${1:-configs/scenario1_qrc_b_pfi.toml}
+SECONDS_SIM=${2:-20}
+OUT=${OUT:-docs/img/recording.png}
+WINDOW=${WINDOW:-1600x1000}
+RERUN_VERSION=0.36.3 # the Rust crate's version (monitor/Cargo.toml)
+VENV=target/pyenv-viewer
+WORK=target/screenshot
+
+mkdir -p "$WORK" "$(dirname "$OUT")"
+
+if [[ -z "${RECORDING:-}" ]]; then
+    cargo build --release -p testbench --bins
+    # A copy of the config with the run shortened; rule-base files are relative to the
+    # config's folder, so the copy lives next to it.
+    short="$(dirname "$CONFIG")/.screenshot-$(basename "$CONFIG")"
+    trap 'rm -f "$short"' EXIT
+    sed -E "s/^duration_s = .*/duration_s = ${SECONDS_SIM}.0/" "$CONFIG" > "$short"
+    rm -rf "$WORK/run"
+    target/release/testbench run "$short" --mode realtime --out "$WORK/run"
+    RECORDING="$WORK/run/recording.rrd"
+fi
+[[ -f "$RECORDING" ]] || { echo "no recording at $RECORDING" >&2; exit 1; }
+
+need=()
+for p in xvfb mesa-vulkan-drivers libvulkan1 xauth; do
+    dpkg -s "$p" > /dev/null 2>&1 || need+=("$p")
+done
+if ((${#need[@]})); then
+    echo "installing ${need[*]}"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"
+fi
+
+if ! "$VENV/bin/python" -c "import rerun, sys; sys.exit(rerun.__version__ != '$RERUN_VERSION')" 2> /dev/null; then
+    python3 -m venv "$VENV"
+    "$VENV/bin/pip" install -q --disable-pip-version-check "rerun-sdk==$RERUN_VERSION"
+fi
+
+# Software Vulkan (lavapipe) under a virtual X display; the viewer renders one frame after
+# the recording has loaded and writes it.
+export VK_ICD_FILENAMES=${VK_ICD_FILENAMES:-$(ls /usr/share/vulkan/icd.d/lvp_icd*.json 2> /dev/null | head -1)}
+# The viewer 0.36.3 may panic while quitting after it saved the screenshot ("Failed to take
+# store hub"): its exit status is not the verdict, the PNG is.
+rm -f "$OUT"
+xvfb-run -a -s "-screen 0 ${WINDOW}x24" \
+    "$VENV/bin/rerun" "$RECORDING" --renderer vulkan --window-size "$WINDOW" \
+    --screenshot-to "$OUT" --bind 127.0.0.1 --new --hide-welcome-screen > "$WORK/viewer.log" 2>&1 || true
+grep -q "Screenshot saved" "$WORK/viewer.log" && [[ -s "$OUT" ]] || {
+    echo "the viewer wrote no screenshot; its log: $WORK/viewer.log" >&2
+    exit 1
+}
+echo "wrote $OUT from $RECORDING"
