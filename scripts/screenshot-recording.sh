@@ -3,7 +3,7 @@
 #
 #   scripts/screenshot-recording.sh [CONFIG] [SECONDS]
 #
-# 1. runs `testbench run CONFIG` in real time (release build; CONFIG shortened to SECONDS of
+# 1. runs `testbench run CONFIG --rt` in real time (release build; CONFIG shortened to SECONDS of
 #    simulated time, default configs/scenario1_qrc_b_pfi.toml and 20 s), so the recording
 #    has every stream: plant, actuator, controller telemetry with rule activity, timing;
 # 2. installs what the viewer needs if missing: Debian's xvfb, mesa-vulkan-drivers (software
@@ -29,13 +29,16 @@ mkdir -p "$WORK" "$(dirname "$OUT")"
 
 if [[ -z "${RECORDING:-}" ]]; then
     cargo build --release -p testbench --bins
-    # A copy of the config with the run shortened; rule-base files are relative to the
-    # config's folder, so the copy lives next to it.
-    short="$(dirname "$CONFIG")/.screenshot-$(basename "$CONFIG")"
-    trap 'rm -f "$short"' EXIT
-    sed -E "s/^duration_s = .*/duration_s = ${SECONDS_SIM}.0/" "$CONFIG" > "$short"
+    # A copy of the config with the run shortened; rule-base file paths (relative to the
+    # config's folder) made absolute, since the copy lives elsewhere.
+    short="$WORK/$(basename "$CONFIG")"
+    base="$(cd "$(dirname "$CONFIG")" && pwd)"
+    sed -E -e "s/^duration_s = .*/duration_s = ${SECONDS_SIM}.0/" \
+        -e "s#^([a-z_]+_file = \")([^/])#\1$base/\2#" "$CONFIG" > "$short"
     rm -rf "$WORK/run"
-    target/release/testbench run "$short" --mode realtime --out "$WORK/run"
+    # --rt: SCHED_FIFO and mlockall for plant and controller (a warning if refused), so
+    # that other work on the machine does not turn the run into a run of misses.
+    target/release/testbench run "$short" --mode realtime --rt --out "$WORK/run"
     RECORDING="$WORK/run/recording.rrd"
 fi
 [[ -f "$RECORDING" ]] || { echo "no recording at $RECORDING" >&2; exit 1; }

@@ -98,7 +98,7 @@ fn command_of(seq: u64) -> f64 {
 /// sawtooth that changes every step, a constant.
 fn rules_of(seq: u64) -> [f64; 3] {
     [
-        if (seq / 100) % 2 == 0 { 0.0 } else { 1.0 },
+        if (seq / 100).is_multiple_of(2) { 0.0 } else { 1.0 },
         (seq % 10) as f64 / 10.0,
         0.25,
     ]

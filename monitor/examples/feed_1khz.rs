@@ -14,9 +14,9 @@
 //! Default: configs/scenario1_qrc_b_pfi.toml (27 rules), 60 s.
 
 use controller_rt::Controller;
+use iceoryx2::prelude::PortFactory as _;
 use plant_rt::SimulatedRig;
 use plant_rt::process::config::PlantProcessConfig;
-use iceoryx2::prelude::PortFactory as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -102,7 +102,10 @@ fn main() -> anyhow::Result<()> {
         .spawn()?;
     let wait_start = Instant::now();
     while s_truth.dynamic_config().number_of_subscribers() < 1 {
-        anyhow::ensure!(wait_start.elapsed() < Duration::from_secs(30), "the monitor did not subscribe");
+        anyhow::ensure!(
+            wait_start.elapsed() < Duration::from_secs(30),
+            "the monitor did not subscribe"
+        );
         std::thread::sleep(Duration::from_millis(1));
     }
 
@@ -116,7 +119,13 @@ fn main() -> anyhow::Result<()> {
     );
     let t0 = monitor::clock::monotonic_ns() + 10 * period_ns;
     let started = Instant::now();
-    p_events.send_copy(Event::new(event_kind::RUN_STARTED, 0, t0, 0.0, "feeder started the run"))?;
+    p_events.send_copy(Event::new(
+        event_kind::RUN_STARTED,
+        0,
+        t0,
+        0.0,
+        "feeder started the run",
+    ))?;
     let mut late_ticks = 0u64;
     let mut n = 0u64;
     loop {
@@ -151,7 +160,13 @@ fn main() -> anyhow::Result<()> {
             u_applied_n: truth.u_applied_n,
         })?;
         if end {
-            p_events.send_copy(Event::new(event_kind::RUN_ENDED, n, published, 0.0, "feeder ended the run"))?;
+            p_events.send_copy(Event::new(
+                event_kind::RUN_ENDED,
+                n,
+                published,
+                0.0,
+                "feeder ended the run",
+            ))?;
             break;
         }
         let received = monitor::clock::monotonic_ns();

@@ -49,7 +49,17 @@ pub fn default_blueprint(panels: Panels) -> Blueprint {
         );
     }
     if panels.timing {
-        views.push(TimeSeriesView::new(PANEL_TITLES[4]).with_contents(["timing/**"]).into());
+        // The miss counter is not on the microsecond scale: it stays in the tree, and each
+        // miss is an event.
+        views.push(
+            TimeSeriesView::new(PANEL_TITLES[4])
+                .with_contents([
+                    paths::ROUND_TRIP_US.path,
+                    paths::WAKEUP_ERROR_US.path,
+                    paths::CONTROLLER_EXEC_US.path,
+                ])
+                .into(),
+        );
     }
     let side: Vec<ContainerLike> = vec![
         TextDocumentView::new("run").with_contents([paths::RUN_INFO]).into(),

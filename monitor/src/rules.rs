@@ -6,8 +6,8 @@
 //! [`controller_rt::Controller::rule_names`] (`spring/<rule>`, then `behavior/<rule>` for
 //! QRC). Linear controllers have none; rules beyond the names get `rule_NN`.
 
-use controller_rt::{Controller, ControllerConfig};
 use controller_rt::process::config::ControllerProcessConfig;
+use controller_rt::{Controller, ControllerConfig};
 use plant_rt::process::config::load_sections;
 use std::path::Path;
 

@@ -17,7 +17,10 @@ use wire_contract::{
 /// A deterministic, irregular value for step `k` and channel `c` (an LCG: no structure that
 /// could hide an off-by-one).
 fn value(k: u64, c: u64) -> f64 {
-    let x = (k.wrapping_mul(6364136223846793005).wrapping_add(c.wrapping_mul(1442695040888963407))) >> 11;
+    let x = (k
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(c.wrapping_mul(1442695040888963407)))
+        >> 11;
     (x as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
 }
 
@@ -27,7 +30,7 @@ fn firing(k: u64, r: usize) -> f64 {
     match r {
         0 => 0.0,
         1 => {
-            if (k / 13) % 3 == 0 {
+            if (k / 13).is_multiple_of(3) {
                 value(k, 99).abs()
             } else {
                 0.0
@@ -52,7 +55,9 @@ const RULES: usize = 5;
 
 #[test]
 fn small_windows_read_back_exactly() {
-    let dir = python::target_dir().join("test-output").join("monitor_recorder_readback");
+    let dir = python::target_dir()
+        .join("test-output")
+        .join("monitor_recorder_readback");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("dir");
     let path = dir.join("small.rrd");
@@ -165,7 +170,10 @@ fn small_windows_read_back_exactly() {
         let k = measured.step[i] as u64;
         let want: Vec<f64> = (1..=4).map(|c| value(k, c)).collect();
         assert_eq!(row.len(), 4);
-        assert!(row.iter().zip(&want).all(|(a, b)| same(*a, *b)), "measured_state at step {k}");
+        assert!(
+            row.iter().zip(&want).all(|(a, b)| same(*a, *b)),
+            "measured_state at step {k}"
+        );
     }
     // Wall time of a sensor sample: its CLOCK_MONOTONIC stamp mapped by one offset.
     let w = r.rows("/plant/y_measured");
@@ -186,7 +194,13 @@ fn small_windows_read_back_exactly() {
 
     // Rules: named from the info (made path-safe), written where they change, exact under
     // latest-at at every answered step; a rule that never changes is one row... plus the last.
-    let names = ["spring/r01_negative", "spring/r02", "behavior/r01", "rule_04", "rule_05"];
+    let names = [
+        "spring/r01_negative",
+        "spring/r02",
+        "behavior/r01",
+        "rule_04",
+        "rule_05",
+    ];
     for (rule, name) in names.iter().enumerate() {
         let p = format!("/controller/rules/{name}");
         let rows = r.rows(&p);
@@ -200,20 +214,31 @@ fn small_windows_read_back_exactly() {
             let at = pairs.partition_point(|p| p.0 <= k as i64);
             assert!(at > 0, "{p}: nothing at or before step {k}");
             let (_, v) = pairs[at - 1];
-            assert!(same(v, firing(k, rule)), "{p} at step {k}: {v:?} vs {:?}", firing(k, rule));
+            assert!(
+                same(v, firing(k, rule)),
+                "{p} at step {k}: {v:?} vs {:?}",
+                firing(k, rule)
+            );
         }
         assert!(
             !pairs.iter().any(|(s, _)| !answered.contains(&(*s as u64))),
             "{p}: a row at a step without telemetry"
         );
     }
-    assert_eq!(r.rows("/controller/rules/spring/r01_negative").step.len(), 2, "constant: first and last");
+    assert_eq!(
+        r.rows("/controller/rules/spring/r01_negative").step.len(),
+        2,
+        "constant: first and last"
+    );
     assert!(r.rows("/controller/rules/rule_05").step.len() as u64 >= answered.len() as u64 - 1);
     assert_eq!(
         r.statics["/controller/rules/spring/r01_negative"]["SeriesLines:names"],
         "spring/r01 negative"
     );
-    assert!(!r.scalars.contains_key("/controller/rules/rule_06"), "only the rules in use");
+    assert!(
+        !r.scalars.contains_key("/controller/rules/rule_06"),
+        "only the rules in use"
+    );
 
     // Misses: one event per skipped step, the counter exact at every step.
     assert_eq!(r.deadline_miss_events() as u64, misses);
@@ -225,7 +250,10 @@ fn small_windows_read_back_exactly() {
         }
         assert_eq!(*c, m as f64, "misses_total at step {k}");
     }
-    let dead: Vec<_> = r.logs["/events"].iter().filter(|e| e.text.starts_with("peer dead")).collect();
+    let dead: Vec<_> = r.logs["/events"]
+        .iter()
+        .filter(|e| e.text.starts_with("peer dead"))
+        .collect();
     assert_eq!(dead.len(), 1);
     assert_eq!(dead[0].step, 321);
     assert_eq!(dead[0].level, "ERROR");
