@@ -9,8 +9,9 @@
 # 2. installs what the viewer needs if missing: Debian's xvfb, mesa-vulkan-drivers (software
 #    Vulkan, lavapipe) and libvulkan1, and the PyPI rerun-sdk of the same version as the Rust
 #    SDK in a venv at target/pyenv-viewer;
-# 3. opens the recording in that viewer under Xvfb with `--screenshot-to`, bound to
-#    127.0.0.1 (the viewer otherwise listens on all addresses).
+# 3. opens the recording (compacted with `rerun rrd optimize`, see below) in that viewer under
+#    Xvfb with `--screenshot-to`, bound to 127.0.0.1 (the viewer otherwise listens on all
+#    addresses).
 #
 # Environment: OUT (default docs/img/recording.png), WINDOW (default 1600x1000),
 # RECORDING=FILE.rrd to screenshot an existing recording instead of making one.
@@ -58,14 +59,18 @@ if ! "$VENV/bin/python" -c "import rerun, sys; sys.exit(rerun.__version__ != '$R
     "$VENV/bin/pip" install -q --disable-pip-version-check "rerun-sdk==$RERUN_VERSION"
 fi
 
-# Software Vulkan (lavapipe) under a virtual X display; the viewer renders one frame after
-# the recording has loaded and writes it.
+# The viewer takes its screenshot a fixed while after start; with software rendering it has
+# not ingested a monitor's 1300 small chunks (one per entity per half second) by then. The
+# same data compacted by Rerun's own `rrd optimize` (about 100 chunks) loads in time.
+"$VENV/bin/rerun" rrd optimize "$RECORDING" -o "$WORK/optimized.rrd" > "$WORK/optimize.log" 2>&1
+
+# Software Vulkan (lavapipe) under a virtual X display.
 export VK_ICD_FILENAMES=${VK_ICD_FILENAMES:-$(ls /usr/share/vulkan/icd.d/lvp_icd*.json 2> /dev/null | head -1)}
 # The viewer 0.36.3 may panic while quitting after it saved the screenshot ("Failed to take
 # store hub"): its exit status is not the verdict, the PNG is.
 rm -f "$OUT"
 xvfb-run -a -s "-screen 0 ${WINDOW}x24" \
-    "$VENV/bin/rerun" "$RECORDING" --renderer vulkan --window-size "$WINDOW" \
+    "$VENV/bin/rerun" "$WORK/optimized.rrd" --renderer vulkan --window-size "$WINDOW" \
     --screenshot-to "$OUT" --bind 127.0.0.1 --new --hide-welcome-screen > "$WORK/viewer.log" 2>&1 || true
 grep -q "Screenshot saved" "$WORK/viewer.log" && [[ -s "$OUT" ]] || {
     echo "the viewer wrote no screenshot; its log: $WORK/viewer.log" >&2
