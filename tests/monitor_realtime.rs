@@ -510,3 +510,188 @@ fn a_monitor_killed_with_sigkill_leaves_a_readable_partial_file() {
         (killed_at - started).as_secs_f64()
     );
 }
+
+#[test]
+fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
+    let _s = serial();
+    let dir = scratch("qrc");
+    let qrc = repo("configs/qrc").display().to_string();
+    let spring = format!("spring_model_file = \"{qrc}/");
+    let behaviors = format!("behaviors_file = \"{qrc}/");
+    let cfg = config_variant(
+        "configs/scenario1_qrc_b_pfi.toml",
+        &dir,
+        &[
+            ("duration_s = 60.0", "duration_s = 4.0"),
+            ("spring_model_file = \"qrc/", spring.as_str()),
+            ("behaviors_file = \"qrc/", behaviors.as_str()),
+        ],
+        "",
+    );
+    let run = dir.join("run");
+    let out = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("run")
+        .arg(&cfg)
+        .args(["--mode", "lockstep", "--instance", &instance("qrc"), "--out"])
+        .arg(&run)
+        .output()
+        .expect("testbench run");
+    assert!(
+        out.status.success(),
+        "testbench run failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = json(&run.join("summary.json"));
+    let steps = summary["steps"].as_u64().expect("steps");
+    assert_eq!(steps, 4000);
+    assert_eq!(summary["misses"]["total"], 0);
+
+    let rec = Recording::read(&run.join("recording.rrd"), false);
+    let csv = Csv::read(&run.join("timeseries.csv"));
+    check_plant_series(&rec, &csv, steps);
+
+    // Replay the same controller on the readings the recording holds; its command, Q_L,
+    // estimate and every rule's firing strength must be the recorded ones, bit for bit.
+    let mut controller = monitor::rules::controller_from_config(&cfg).expect("QRC config");
+    let names = controller.rule_names();
+    assert!(names.len() > 17, "{names:?}");
+    let parts = monitor::recorder::rule_path_parts(&names);
+    let y = rec.dense_series("/plant/y_measured", steps + 1);
+    let r = rec.dense_series("/plant/reference", steps + 1);
+    let measured = rec.rows("/plant/measured_state");
+    let mut state: Vec<(i64, Vec<f64>)> = measured.step.iter().copied().zip(measured.values.clone()).collect();
+    state.sort_by_key(|s| s.0);
+    let u_cmd = rec.dense_series("/actuator/u_cmd", steps);
+    let q_l = rec.dense_series("/controller/q_l", steps);
+    let estimate: Vec<_> = ["x1", "x2", "x1_dot", "x2_dot"]
+        .iter()
+        .map(|c| rec.dense_series(&format!("/controller/estimate/{c}"), steps))
+        .collect();
+    let rules: Vec<Vec<f64>> = parts
+        .iter()
+        .take(names.len())
+        .map(|p| rec.sparse_series(&format!("/controller/rules/{p}"), steps))
+        .collect();
+    let times = csv.column("time_s");
+    for k in 0..steps as usize {
+        let sm = &state[k].1;
+        let reading = plant_rt::SensorReading {
+            step: k as u64,
+            time_s: times[k],
+            y_m: y.values[k],
+            state_measured: [sm[0], sm[1], sm[2], sm[3]],
+            reference_m: r.values[k],
+        };
+        let u = controller.step(&reading);
+        assert!(
+            same(u, u_cmd.values[k]),
+            "u_cmd at step {k}: replay {u:?}, recorded {:?}",
+            u_cmd.values[k]
+        );
+        let intro = controller.introspection();
+        assert!(same(intro.q_l.expect("QRC has Q_L"), q_l.values[k]), "q_l at step {k}");
+        let e = intro.estimate.expect("an estimate");
+        for c in 0..4 {
+            assert!(same(e[c], estimate[c].values[k]), "estimate[{c}] at step {k}");
+        }
+        for (i, f) in intro.rule_firing.iter().enumerate() {
+            assert!(
+                same(*f, rules[i][k]),
+                "rule {} at step {k}: replay {f:?}, recorded {:?}",
+                names[i],
+                rules[i][k]
+            );
+        }
+    }
+    assert_eq!(
+        rec.statics[&format!("/controller/rules/{}", parts[0])]["SeriesLines:names"],
+        names[0].as_str()
+    );
+}
+
+#[test]
+fn testbench_run_with_injected_faults_records_every_miss_and_fault() {
+    let _s = serial();
+    let dir = scratch("faults");
+    let cfg = config_variant(
+        "configs/realtime/scenario1_comp1_10s.toml",
+        &dir,
+        &[("duration_s = 10.0", "duration_s = 3.0")],
+        "",
+    );
+    let run = dir.join("run");
+    let out = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("run")
+        .arg(&cfg)
+        .args(["--mode", "realtime", "--rt", "--instance", &instance("faults")])
+        .args([
+            "--fault",
+            "drop:from=1000,to=1010",
+            "--fault",
+            "corrupt:step=2000,value=nan",
+        ])
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .expect("testbench run");
+    let summary = json(&run.join("summary.json"));
+    assert_eq!(
+        summary["processes"]["monitor"]["ok"],
+        true,
+        "{}\n{}\n{}",
+        summary["processes"],
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let steps = summary["steps"].as_u64().expect("steps");
+    let misses = summary["misses"]["total"].as_u64().expect("misses");
+    assert!(misses >= 11, "10 dropped answers and a NaN: {}", summary["misses"]);
+
+    let rec = Recording::read(&run.join("recording.rrd"), false);
+    let plant = json(&run.join("plant.json"));
+    let mut plant_misses: Vec<i64> = plant["events"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .filter(|e| e["kind"] == event_kind::DEADLINE_MISS)
+        .map(|e| e["step"].as_i64().expect("step"))
+        .collect();
+    plant_misses.sort();
+    let mut recorded: Vec<i64> = rec.logs["/events"]
+        .iter()
+        .filter(|e| e.text.starts_with("deadline miss"))
+        .map(|e| e.step)
+        .collect();
+    recorded.sort();
+    assert_eq!(recorded.len() as u64, misses, "one event per miss of the summary");
+    assert_eq!(recorded, plant_misses);
+    for step in (1000..1010).chain([2000]) {
+        assert!(
+            recorded.binary_search(&step).is_ok(),
+            "the fault at step {step} is a recorded miss"
+        );
+    }
+    let counter = rec.sparse_series("/timing/misses_total", steps);
+    assert_eq!(counter[steps as usize - 1], misses as f64);
+    // The faults themselves are events at their steps.
+    let events = &rec.logs["/events"];
+    let at = |prefix: &str, step: i64| events.iter().any(|e| e.text.starts_with(prefix) && e.step == step);
+    assert!(at("fault injected: #0.0 drop", 1000), "{events:?}");
+    assert!(at("fault cleared: #0.0 drop", 1010), "{events:?}");
+    // The answers that were dropped have no actuator row; the NaN one is recorded as sent.
+    let u = rec.rows("/actuator/u_cmd");
+    for step in 1000..1010 {
+        assert!(!u.step.contains(&step), "dropped answer {step} recorded");
+    }
+    // On a loaded machine the controller may skip the sample the fault was meant for; when
+    // it did answer it, the plant counted a not-finite miss.
+    let not_finite = summary["misses"]["not_finite"].as_u64().expect("not_finite");
+    match u.step.iter().position(|s| *s == 2000) {
+        Some(at) => {
+            assert!(u.values[at][0].is_nan());
+            assert_eq!(not_finite, 1);
+        }
+        None => assert_eq!(not_finite, 0),
+    }
+}

@@ -697,7 +697,11 @@ impl Recorder {
     /// Records an event as a text-log line at its step. Events are rare, so this formats.
     pub fn event(&mut self, e: &Event) -> Result<(), RecorderError> {
         let (label, level) = event_label(e.kind);
-        let text = format!("{label}: {} (value {})", e.text(), e.value);
+        let text = if label == "event" {
+            format!("event kind {}: {} (value {})", e.kind, e.text(), e.value)
+        } else {
+            format!("{label}: {} (value {})", e.text(), e.value)
+        };
         let seq = e.sequence;
         let at = At {
             step: seq,
@@ -881,7 +885,11 @@ pub fn event_label(kind: u32) -> (&'static str, &'static str) {
         event_kind::RUN_STARTED => ("run started", TextLogLevel::INFO),
         event_kind::RUN_ENDED => ("run ended", TextLogLevel::INFO),
         event_kind::PEER_SILENT => ("peer silent", TextLogLevel::WARN),
-        _ => ("unknown event", TextLogLevel::WARN),
+        event_kind::FAULT_CLEARED => ("fault cleared", TextLogLevel::INFO),
+        event_kind::PROCESS_RESTARTED => ("process restarted", TextLogLevel::WARN),
+        // A kind of a newer contract revision: still recorded, with its code in the text of
+        // the line (see `Recorder::event`).
+        _ => ("event", TextLogLevel::WARN),
     }
 }
 
