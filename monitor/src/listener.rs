@@ -144,12 +144,12 @@ pub enum MonitorError {
     #[error(transparent)]
     Port(#[from] ports::PortError),
     /// Writing the recording.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Recorder {
         /// The recording.
         path: String,
         /// What failed.
-        source: RecorderError,
+        error: RecorderError,
     },
 }
 
@@ -303,9 +303,9 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
     };
     info.git_revision = opts.git_revision.clone().or_else(git_revision);
     let out = opts.out.display().to_string();
-    let rec_err = |source| MonitorError::Recorder {
+    let rec_err = |error| MonitorError::Recorder {
         path: out.clone(),
-        source,
+        error,
     };
 
     let node = ports::create_node(instance, ports::NODE_MONITOR)?;

@@ -104,6 +104,11 @@ pub enum RecorderError {
     /// A batch could not be serialized.
     #[error("rerun serialization: {0}")]
     Serialization(#[from] rerun::SerializationError),
+    /// The `RERUN` environment variable disables the Rerun SDK.
+    #[error(
+        "the RERUN environment variable disables the Rerun SDK (RERUN=0/false/no/off): unset it to write recordings"
+    )]
+    Disabled,
     /// Flushing to the file failed.
     #[error("flushing the recording: {0}")]
     Flush(String),
@@ -399,6 +404,11 @@ impl Recorder {
             telemetry: full,
             timing: full,
         };
+        // `RERUN=off` in the environment disables the SDK, and the 0.36.3 SDK then panics while
+        // building the blueprint: refuse with a message instead.
+        if !rerun::decide_logging_enabled(true) {
+            return Err(RecorderError::Disabled);
+        }
         let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).with_blueprint(default_blueprint(panels));
         if let Some(name) = &info.name {
             builder = builder.recording_name(name.clone());
