@@ -111,6 +111,15 @@ pub fn zoh_matrices(a: &DMatrix<f64>, b: &DMatrix<f64>, dt_s: f64) -> (DMatrix<f
     let mut aug = DMatrix::<f64>::zeros(n + m, n + m);
     aug.view_mut((0, 0), (n, n)).copy_from(&(a * dt_s));
     aug.view_mut((0, n), (n, m)).copy_from(&(b * dt_s));
+    // nalgebra's exp() squares ceil(log2(norm)) times: an infinite norm (overflowing
+    // coefficients from a bad config) would never return. Such a system has no finite
+    // discretization: NaN, which the callers refuse as not finite.
+    if !aug.iter().map(|v| v.abs()).sum::<f64>().is_finite() {
+        return (
+            DMatrix::from_element(n, n, f64::NAN),
+            DMatrix::from_element(n, m, f64::NAN),
+        );
+    }
     let e = aug.exp();
     (e.view((0, 0), (n, n)).into_owned(), e.view((0, n), (n, m)).into_owned())
 }
@@ -129,6 +138,14 @@ mod tests {
         assert!((ad[(0, 1)] - h).abs() < 1e-14);
         assert!((bd[(0, 0)] - h * h / 2.0).abs() < 1e-14);
         assert!((bd[(1, 0)] - h).abs() < 1e-14);
+    }
+
+    #[test]
+    fn zoh_of_overflowing_coefficients_is_nan_not_a_hang() {
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1e308, -1e308, -1e308]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+        let (ad, bd) = zoh_matrices(&a, &b, 10.0);
+        assert!(ad.iter().chain(bd.iter()).all(|v| v.is_nan()));
     }
 
     #[test]
