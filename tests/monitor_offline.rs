@@ -86,7 +86,12 @@ fn simulate_recording_equals_the_csv_time_series() {
         }
     }
     // The in-process run has no telemetry, timing or measured full state.
-    for absent in ["/controller/q_l", "/timing/round_trip_us", "/plant/measured_state", "/plant/x2"] {
+    for absent in [
+        "/controller/q_l",
+        "/timing/round_trip_us",
+        "/plant/measured_state",
+        "/plant/x2",
+    ] {
         assert!(
             !rec.scalars.contains_key(absent),
             "{absent} should not be recorded in-process"
