@@ -7,10 +7,12 @@
 //! - [`closed_loop`]: plant, noise and controller stepped in lockstep, deterministic.
 //! - [`stability`]: closed-loop eigenvalues and stable parameter ranges by bisection.
 //! - [`paper_check`]: the printed compensators checked against the paper's own claims.
+//! - [`reproduction`]: robustness sweeps, Monte Carlo and the paper's section V in one command.
 #![warn(missing_docs)]
 
 pub mod closed_loop;
 pub mod config;
 pub mod paper_check;
+pub mod reproduction;
 pub mod stability;
 pub mod timeseries;

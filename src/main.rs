@@ -143,6 +143,26 @@ enum Command {
         #[arg(long, default_value_t = 20_000)]
         pid_samples: usize,
     },
+    /// Sweep a controller over a grid of k, m1, m2 (noise on/off, seeds), on all cores.
+    ///
+    /// Every point's metrics and stability verdict (eigenvalues for linear loops, bounded
+    /// states over a long horizon for QRC) and whether |L| <= 0.05 after 15 s; with --edges
+    /// the edges of both k-ranges, bisected. Writes DIR/sweep.csv and DIR/sweep.json.
+    ///
+    ///   testbench sweep configs/scenario1_qrc_a_pfi.toml --k log:0.1:10:21 --m1 0.8,1,1.2 --edges
+    Sweep(testbench::reproduction::cli::SweepArgs),
+    /// Stochastic robustness: P(unstable), P(t_y > 15 s), P(|u| > 1) with Wilson intervals.
+    ///
+    /// k, m1, m2 are drawn from the given distributions (the same samples for every config).
+    ///
+    ///   testbench montecarlo configs/scenario1_comp1.toml configs/scenario1_comp3.toml --k loguniform:0.5:2 --samples 10000
+    Montecarlo(testbench::reproduction::cli::MonteCarloArgs),
+    /// Every experiment of the paper's section V in one command: report, results and figures.
+    ///
+    /// Writes DIR/report.md (measured beside published, with verdicts), DIR/results.json and
+    /// the Figure 5-10 analogues as SVG and PNG. The committed docs/reproduction is this
+    /// command's output.
+    Reproduce(testbench::reproduction::cli::ReproduceArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -243,6 +263,9 @@ fn run() -> anyhow::Result<()> {
             json,
             pid_samples,
         } => paper_check(configs, published, out, json, pid_samples),
+        Command::Sweep(args) => testbench::reproduction::cli::sweep(args),
+        Command::Montecarlo(args) => testbench::reproduction::cli::montecarlo(args),
+        Command::Reproduce(args) => testbench::reproduction::cli::reproduce(args),
     }
 }
 

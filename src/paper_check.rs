@@ -8,6 +8,9 @@
 
 use crate::closed_loop::ClosedLoop;
 use crate::config::RunConfig;
+use crate::reproduction::compare::{
+    intervals_text as intervals, published_settling, settling_agreement as agreement, value_agreement as close,
+};
 use crate::stability::{self, Parameter, StableInterval};
 use controller_rt::ControllerConfig;
 use controller_rt::config::{PidConfig, PlantState};
@@ -475,43 +478,6 @@ pub fn run(config_dir: &Path, pid_samples: usize) -> anyhow::Result<PaperCheck> 
         lqr_candidates,
         pid,
     })
-}
-
-fn intervals(iv: &[StableInterval]) -> String {
-    if iv.is_empty() {
-        "none".into()
-    } else {
-        iv.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" and ")
-    }
-}
-
-fn published_settling(value: Option<f64>, censored: &Option<String>, unstable: bool) -> String {
-    if unstable {
-        return "inf".into();
-    }
-    match (value, censored.as_deref()) {
-        (Some(v), Some("above")) => format!(">{v:.0}"),
-        (Some(v), _) => format!("{v}"),
-        _ => "-".into(),
-    }
-}
-
-fn agreement(ours: &Settling, value: Option<f64>, censored: &Option<String>, unstable: bool) -> &'static str {
-    match (ours, unstable, value, censored.as_deref()) {
-        (Settling::Unstable, true, _, _) => "agrees",
-        (Settling::AboveHorizon { .. }, false, Some(_), Some("above")) => "agrees",
-        (Settling::Settled { time_s }, false, Some(v), None) if (time_s - v).abs() <= 0.1 * v.max(1.0) => "agrees",
-        (_, _, None, _) if !unstable => "",
-        _ => "differs",
-    }
-}
-
-fn close(ours: f64, theirs: Option<f64>) -> &'static str {
-    match theirs {
-        Some(t) if (ours - t).abs() <= 0.1 * t.abs().max(0.1) => "agrees",
-        Some(_) => "differs",
-        None => "",
-    }
 }
 
 /// Renders the check as Markdown (docs/linear-references.md).

@@ -1,0 +1,376 @@
+//! `testbench montecarlo`: stochastic robustness in the sense of Marrison and Stengel. The
+//! plant parameters k, m1, m2 are drawn from stated distributions, N samples from one seed;
+//! every controller is run on the same samples (common random numbers), and the
+//! probabilities of instability, of `t_y > 15 s` and of `|u| > 1` are estimated with Wilson
+//! score confidence intervals.
+//!
+//! Per sample and controller:
+//! - **unstable**: a linear loop by its eigenvalues (spectral radius of the sampled loop >= 1,
+//!   no simulation needed); QRC by the bounded-states criterion ([`super::criterion`]);
+//! - **t_y > 15 s**: `y` not inside its band from 15 s to the end of a run of
+//!   `duration_s` (default: the metric horizon, 40 s: just long enough for the metrics);
+//! - **|u| > 1**: the largest force on m1 over that run exceeds 1 N.
+//!
+//! An unstable sample counts as missing both specifications (its response grows without
+//! bound), so the probabilities are unconditional.
+
+use super::criterion::BoundedCriterion;
+use super::grid::ParameterDistribution;
+use super::parallel::par_map;
+use super::runner::{Point, Prepared, RunOptions, ScenarioChoice};
+use plant_rt::metrics::Settling;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// What a Monte Carlo run draws and judges.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MonteCarloSpec {
+    /// Distribution of k, N/m.
+    pub k: ParameterDistribution,
+    /// Distribution of m1, kg.
+    pub m1: ParameterDistribution,
+    /// Distribution of m2, kg.
+    pub m2: ParameterDistribution,
+    /// Number of samples.
+    pub samples: usize,
+    /// Seed of the parameter draws (and of each sample's noise seed).
+    pub seed: u64,
+    /// Noise on or off (`None`: as in each config).
+    pub noise: Option<bool>,
+    /// Scenario.
+    pub scenario: ScenarioChoice,
+    /// Length of the metric run, s (`None`: the config's metric horizon).
+    pub duration_s: Option<f64>,
+    /// The bounded-states criterion for nonlinear controllers.
+    pub criterion: BoundedCriterion,
+    /// Settling specification, s (paper: 15).
+    pub t_y_limit_s: f64,
+    /// Effort specification, N (benchmark: 1).
+    pub u_limit_n: f64,
+    /// Normal quantile of the confidence intervals (1.96: 95 %).
+    pub z: f64,
+}
+
+impl MonteCarloSpec {
+    /// The benchmark's usual draw: k log-uniform on [0.5, 2), m1 = m2 = 1.
+    pub fn new(samples: usize, seed: u64) -> Self {
+        Self {
+            k: ParameterDistribution::LogUniform { low: 0.5, high: 2.0 },
+            m1: ParameterDistribution::Fixed { value: 1.0 },
+            m2: ParameterDistribution::Fixed { value: 1.0 },
+            samples,
+            seed,
+            noise: None,
+            scenario: ScenarioChoice::Config,
+            duration_s: None,
+            criterion: BoundedCriterion::default(),
+            t_y_limit_s: 15.0,
+            u_limit_n: 1.0,
+            z: 1.96,
+        }
+    }
+}
+
+/// One drawn plant.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample {
+    /// Sample index.
+    pub index: usize,
+    /// k, N/m.
+    pub k_n_per_m: f64,
+    /// m1, kg.
+    pub m1_kg: f64,
+    /// m2, kg.
+    pub m2_kg: f64,
+    /// Noise seed of this sample.
+    pub noise_seed: u64,
+}
+
+/// Draws the samples: k, m1, m2 and a noise seed per sample, in this order, from one
+/// ChaCha8 stream seeded with `spec.seed`.
+pub fn draw(spec: &MonteCarloSpec) -> Vec<Sample> {
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    (0..spec.samples)
+        .map(|index| Sample {
+            index,
+            k_n_per_m: spec.k.sample(&mut rng),
+            m1_kg: spec.m1.sample(&mut rng),
+            m2_kg: spec.m2.sample(&mut rng),
+            noise_seed: rng.next_u64(),
+        })
+        .collect()
+}
+
+/// What one sample gave for one controller.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SampleOutcome {
+    /// The sample.
+    pub sample: Sample,
+    /// Spectral radius (linear controllers).
+    pub spectral_radius: Option<f64>,
+    /// Unstable by the verdict of the controller's kind.
+    pub unstable: bool,
+    /// Settling of y (not simulated for an unstable linear loop).
+    pub t_y: Option<Settling>,
+    /// Largest |u| on m1, N (not simulated for an unstable linear loop).
+    pub u_abs_max_n: Option<f64>,
+    /// Missed the settling specification.
+    pub t_y_exceeds: bool,
+    /// Missed the effort specification.
+    pub u_exceeds: bool,
+}
+
+/// A probability estimate with its Wilson score interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Estimate {
+    /// Samples with the event.
+    pub count: usize,
+    /// Samples.
+    pub samples: usize,
+    /// `count / samples`.
+    pub p: f64,
+    /// Lower end of the Wilson interval.
+    pub low: f64,
+    /// Upper end of the Wilson interval.
+    pub high: f64,
+}
+
+/// The Wilson score interval of `count` events in `n` trials at normal quantile `z`.
+pub fn wilson(count: usize, n: usize, z: f64) -> Estimate {
+    if n == 0 {
+        return Estimate {
+            count,
+            samples: n,
+            p: f64::NAN,
+            low: 0.0,
+            high: 1.0,
+        };
+    }
+    let nf = n as f64;
+    let p = count as f64 / nf;
+    let z2 = z * z;
+    let denom = 1.0 + z2 / nf;
+    let center = (p + z2 / (2.0 * nf)) / denom;
+    let half = z / denom * (p * (1.0 - p) / nf + z2 / (4.0 * nf * nf)).sqrt();
+    Estimate {
+        count,
+        samples: n,
+        p,
+        low: (center - half).max(0.0),
+        high: (center + half).min(1.0),
+    }
+}
+
+/// One controller's estimates.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerEstimates {
+    /// The config file.
+    pub config_file: String,
+    /// Its display name.
+    pub name: String,
+    /// How instability was judged.
+    pub stability_by: String,
+    /// P(unstable).
+    pub p_unstable: Estimate,
+    /// P(t_y > limit).
+    pub p_t_y_exceeds: Estimate,
+    /// P(|u| > limit).
+    pub p_u_exceeds: Estimate,
+    /// Wall time of this controller's samples, s.
+    pub wall_s: f64,
+    /// Every sample's outcome.
+    #[serde(skip)]
+    pub outcomes: Vec<SampleOutcome>,
+}
+
+/// A whole Monte Carlo run.
+#[derive(Debug, Clone, Serialize)]
+pub struct MonteCarloResult {
+    /// What was drawn and judged.
+    pub spec: MonteCarloSpec,
+    /// One entry per controller config.
+    pub controllers: Vec<ControllerEstimates>,
+}
+
+/// Evaluates one sample for one prepared controller.
+pub fn evaluate(prepared: &Prepared, sample: &Sample, spec: &MonteCarloSpec) -> anyhow::Result<SampleOutcome> {
+    let config = &prepared.config;
+    let point = Point {
+        k_n_per_m: sample.k_n_per_m,
+        m1_kg: sample.m1_kg,
+        m2_kg: sample.m2_kg,
+        scenario: spec.scenario,
+        noise: spec.noise.unwrap_or(config.noise.enabled),
+        seed: sample.noise_seed,
+    };
+    let duration_s = Some(spec.duration_s.unwrap_or(config.metrics.horizon_s));
+    let radius = prepared.spectral_radius(&point);
+    let bounded = match radius {
+        Some(r) if r >= 1.0 || !r.is_finite() => {
+            return Ok(SampleOutcome {
+                sample: *sample,
+                spectral_radius: radius,
+                unstable: true,
+                t_y: None,
+                u_abs_max_n: None,
+                t_y_exceeds: true,
+                u_exceeds: true,
+            });
+        }
+        Some(_) => None,
+        None => Some(spec.criterion),
+    };
+    let run = prepared
+        .run(
+            &point,
+            &RunOptions {
+                bounded,
+                trace_every: None,
+                duration_s,
+            },
+        )
+        .map_err(|e| anyhow::anyhow!("{}: {}", e.field, e.message))?;
+    let unstable = run.bounded.as_ref().is_some_and(|b| !b.bounded);
+    let m = run.metrics;
+    Ok(SampleOutcome {
+        sample: *sample,
+        spectral_radius: radius,
+        unstable,
+        t_y: Some(m.t_y),
+        u_abs_max_n: Some(m.u_abs_max_n),
+        t_y_exceeds: unstable || !m.t_y.time_s().is_some_and(|t| t <= spec.t_y_limit_s),
+        u_exceeds: unstable || m.u_abs_max_n > spec.u_limit_n || m.u_abs_max_n.is_nan(),
+    })
+}
+
+/// Runs the Monte Carlo for every config.
+pub fn run(configs: &[PathBuf], spec: &MonteCarloSpec, progress: bool) -> anyhow::Result<MonteCarloResult> {
+    spec.criterion
+        .validate()
+        .map_err(|e| anyhow::anyhow!("stability criterion: {e}"))?;
+    if !(spec.t_y_limit_s.is_finite() && spec.u_limit_n.is_finite() && spec.z.is_finite() && spec.z > 0.0) {
+        anyhow::bail!("the specification limits and z must be finite (z > 0)");
+    }
+    let samples = draw(spec);
+    let mut controllers = Vec::new();
+    for path in configs {
+        controllers.push(run_one(path, &samples, spec, progress)?);
+    }
+    Ok(MonteCarloResult {
+        spec: spec.clone(),
+        controllers,
+    })
+}
+
+fn run_one(
+    path: &Path,
+    samples: &[Sample],
+    spec: &MonteCarloSpec,
+    progress: bool,
+) -> anyhow::Result<ControllerEstimates> {
+    let config = crate::config::RunConfig::load(path)?;
+    let name = config.display_name();
+    let prepared =
+        Prepared::new(config).map_err(|e| anyhow::anyhow!("{}: {}: {}", path.display(), e.field, e.message))?;
+    let started = std::time::Instant::now();
+    let label = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let outcomes = par_map(samples, &label, progress, |s| evaluate(&prepared, s, spec))
+        .into_iter()
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let n = outcomes.len();
+    let count = |f: fn(&SampleOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
+    Ok(ControllerEstimates {
+        config_file: path.display().to_string(),
+        name,
+        stability_by: if prepared.linear_model().is_some() {
+            "eigenvalues of the sampled loop".into()
+        } else {
+            "bounded states over the criterion's horizon".into()
+        },
+        p_unstable: wilson(count(|o| o.unstable), n, spec.z),
+        p_t_y_exceeds: wilson(count(|o| o.t_y_exceeds), n, spec.z),
+        p_u_exceeds: wilson(count(|o| o.u_exceeds), n, spec.z),
+        wall_s,
+        outcomes,
+    })
+}
+
+#[derive(Debug, Serialize)]
+struct CsvRow<'a> {
+    config_file: &'a str,
+    index: usize,
+    k_n_per_m: f64,
+    m1_kg: f64,
+    m2_kg: f64,
+    noise_seed: u64,
+    spectral_radius: Option<f64>,
+    unstable: bool,
+    t_y_status: Option<&'static str>,
+    t_y_s: Option<f64>,
+    u_abs_max_n: Option<f64>,
+    t_y_exceeds: bool,
+    u_exceeds: bool,
+}
+
+/// Writes every sample's outcome, one row per (controller, sample).
+pub fn write_csv(result: &MonteCarloResult, out: impl std::io::Write) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    for c in &result.controllers {
+        for o in &c.outcomes {
+            w.serialize(CsvRow {
+                config_file: &c.config_file,
+                index: o.sample.index,
+                k_n_per_m: o.sample.k_n_per_m,
+                m1_kg: o.sample.m1_kg,
+                m2_kg: o.sample.m2_kg,
+                noise_seed: o.sample.noise_seed,
+                spectral_radius: o.spectral_radius,
+                unstable: o.unstable,
+                t_y_status: o.t_y.as_ref().map(super::sweep::settling_status),
+                t_y_s: o.t_y.and_then(|t| t.time_s()),
+                u_abs_max_n: o.u_abs_max_n,
+                t_y_exceeds: o.t_y_exceeds,
+                u_exceeds: o.u_exceeds,
+            })?;
+        }
+    }
+    w.flush()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_hand_computed_values() {
+        // 8 of 10 at z = 1.96: centre (0.8 + 0.19208) / 1.38416 = 0.716738, half-width
+        // 1.96 / 1.38416 * sqrt(0.016 + 0.009604) = 0.226581.
+        let e = wilson(8, 10, 1.96);
+        assert!((e.low - 0.490157).abs() < 1e-5, "{e:?}");
+        assert!((e.high - 0.943319).abs() < 1e-5, "{e:?}");
+        // No events: the interval still has width (the rule of three's cousin).
+        let e = wilson(0, 100, 1.96);
+        assert_eq!(e.low, 0.0);
+        assert!((e.high - 0.036994).abs() < 1e-5, "{e:?}");
+    }
+
+    #[test]
+    fn draws_are_reproducible_and_seeded() {
+        let spec = MonteCarloSpec::new(50, 9);
+        assert_eq!(draw(&spec), draw(&spec));
+        let other = draw(&MonteCarloSpec::new(50, 10));
+        assert_ne!(draw(&spec)[0].k_n_per_m, other[0].k_n_per_m);
+        assert!(
+            draw(&spec)
+                .iter()
+                .all(|s| (0.5..2.0).contains(&s.k_n_per_m) && s.m1_kg == 1.0)
+        );
+    }
+}

@@ -1,0 +1,858 @@
+//! `testbench reproduce`: every experiment of the paper's section V, for every controller,
+//! in one command, with the measured numbers beside the published ones.
+//!
+//! Experiments (each a list of independent jobs run on all cores):
+//! - Figure 10 ranges: for every controller the stable k-range (eigenvalues for linear
+//!   loops, the bounded-states criterion for QRC; linear loops are also judged by the
+//!   criterion, as a check of it) and the k-range in which `|L| <= 0.05` after 15 s,
+//!   scanned over [0.01, 1000] and bisected;
+//! - the Scenario 1 table at k = 0.5, 1, 2;
+//! - the response families of Figures 5 to 9 (the paper's k, m1, m2 values and pairings);
+//! - the qualitative claims of section V, each decided from these measurements.
+//!
+//! Every simulated point whose metrics are reported is listed in results.json with its
+//! config and overrides, so that it can be rerun with `ClosedLoop` (`tests/reproduce_*.rs`).
+
+use super::compare::{self, RangeComparison};
+use super::criterion::BoundedCriterion;
+use super::parallel::par_map;
+use super::runner::{Point, Prepared, RunOptions, Trace};
+use super::sweep::{self, EdgeScan};
+use crate::config::RunConfig;
+use crate::paper_check::{Published, PublishedImpulse, PublishedRange};
+use crate::stability::StableInterval;
+use plant_rt::metrics::Metrics;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// How a controller gets the plant state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Feedback {
+    /// Measured (noisy) full state.
+    FullState,
+    /// Measured output y only (a transfer-function compensator).
+    Output,
+    /// Output feedback through a plain Kalman filter.
+    OutputKalman,
+    /// Output feedback through the PFI Kalman filter of eq. (10).
+    OutputPfiKalman,
+}
+
+impl Feedback {
+    /// The label used in docs/paper-results.toml.
+    pub fn published_name(self) -> &'static str {
+        match self {
+            Feedback::FullState => "full_state",
+            Feedback::Output => "output",
+            Feedback::OutputKalman => "output_kalman",
+            Feedback::OutputPfiKalman => "output_pfi_kalman",
+        }
+    }
+
+    /// A short human label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Feedback::FullState => "full state",
+            Feedback::Output => "output",
+            Feedback::OutputKalman => "output, Kalman",
+            Feedback::OutputPfiKalman => "output, PFI Kalman",
+        }
+    }
+}
+
+/// One controller of the reproduction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ControllerSpec {
+    /// Key used in results.json.
+    pub key: &'static str,
+    /// Label used in the report and the figures.
+    pub label: &'static str,
+    /// Feedback configuration.
+    pub feedback: Feedback,
+    /// Scenario 1 config, relative to the configs folder.
+    pub scenario1: &'static str,
+    /// Scenario 4 config, relative to the configs folder.
+    pub scenario4: &'static str,
+    /// Controller name in docs/paper-results.toml.
+    pub published: &'static str,
+}
+
+const fn spec(
+    key: &'static str,
+    label: &'static str,
+    feedback: Feedback,
+    scenario1: &'static str,
+    scenario4: &'static str,
+    published: &'static str,
+) -> ControllerSpec {
+    ControllerSpec {
+        key,
+        label,
+        feedback,
+        scenario1,
+        scenario4,
+        published,
+    }
+}
+
+/// Every controller of section V (and Ly's and a PID for reference).
+pub const CONTROLLERS: [ControllerSpec; 15] = [
+    spec(
+        "ly",
+        "Ly (5)",
+        Feedback::Output,
+        "scenario1_ly.toml",
+        "scenario4_ly.toml",
+        "ly",
+    ),
+    spec(
+        "comp1",
+        "Comp1 (6), corrected",
+        Feedback::Output,
+        "scenario1_comp1.toml",
+        "scenario4_comp1.toml",
+        "comp1",
+    ),
+    spec(
+        "comp3",
+        "Comp3 (7)",
+        Feedback::Output,
+        "scenario1_comp3.toml",
+        "scenario4_comp3.toml",
+        "comp3",
+    ),
+    spec(
+        "lqr",
+        "LQR",
+        Feedback::FullState,
+        "scenario1_lqr.toml",
+        "scenario4_lqr.toml",
+        "lqr",
+    ),
+    spec(
+        "lqg",
+        "LQG, Kalman",
+        Feedback::OutputKalman,
+        "scenario1_lqg.toml",
+        "scenario4_lqg.toml",
+        "lqg",
+    ),
+    spec(
+        "lqg_pfi",
+        "LQG, PFI Kalman",
+        Feedback::OutputPfiKalman,
+        "scenario1_lqg_pfi.toml",
+        "scenario4_lqg_pfi.toml",
+        "lqg",
+    ),
+    spec(
+        "pid",
+        "PID",
+        Feedback::Output,
+        "scenario1_pid.toml",
+        "scenario4_pid.toml",
+        "pid",
+    ),
+    spec(
+        "stability_fsfb",
+        "Stability behavior, FSFB",
+        Feedback::FullState,
+        "scenario1_qrc_stability_fsfb.toml",
+        "scenario4_qrc_stability_fsfb.toml",
+        "stability_behavior_only",
+    ),
+    spec(
+        "stability_pfi",
+        "Stability behavior, PFI",
+        Feedback::OutputPfiKalman,
+        "scenario1_qrc_stability_pfi.toml",
+        "scenario4_qrc_stability_pfi.toml",
+        "stability_behavior_only",
+    ),
+    spec(
+        "qrc_a_fsfb",
+        "QRC A, FSFB",
+        Feedback::FullState,
+        "scenario1_qrc_a_fsfb.toml",
+        "scenario4_qrc_a_fsfb.toml",
+        "qrc_a",
+    ),
+    spec(
+        "qrc_a_pfi",
+        "QRC A, PFI",
+        Feedback::OutputPfiKalman,
+        "scenario1_qrc_a_pfi.toml",
+        "scenario4_qrc_a_pfi.toml",
+        "qrc_a",
+    ),
+    spec(
+        "qrc_a_kalman",
+        "QRC A, Kalman",
+        Feedback::OutputKalman,
+        "scenario1_qrc_a_kalman.toml",
+        "scenario4_qrc_a_kalman.toml",
+        "qrc_a",
+    ),
+    spec(
+        "qrc_b_fsfb",
+        "QRC B, FSFB",
+        Feedback::FullState,
+        "scenario1_qrc_b_fsfb.toml",
+        "scenario4_qrc_b_fsfb.toml",
+        "qrc_b",
+    ),
+    spec(
+        "qrc_b_pfi",
+        "QRC B, PFI",
+        Feedback::OutputPfiKalman,
+        "scenario1_qrc_b_pfi.toml",
+        "scenario4_qrc_b_pfi.toml",
+        "qrc_b",
+    ),
+    spec(
+        "qrc_b_kalman",
+        "QRC B, Kalman",
+        Feedback::OutputKalman,
+        "scenario1_qrc_b_kalman.toml",
+        "scenario4_qrc_b_kalman.toml",
+        "qrc_b",
+    ),
+];
+
+/// The k values of the paper's table.
+pub const TABLE_K: [f64; 3] = [0.5, 1.0, 2.0];
+
+/// Which plant parameter a family varies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Varied {
+    /// Spring constant.
+    K,
+    /// Mass m1.
+    M1,
+    /// Mass m2.
+    M2,
+}
+
+impl Varied {
+    /// Short name with unit.
+    pub fn label(self) -> &'static str {
+        match self {
+            Varied::K => "k",
+            Varied::M1 => "m1",
+            Varied::M2 => "m2",
+        }
+    }
+}
+
+/// A family of responses: two (or more) controllers, one parameter varied.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FamilySpec {
+    /// Figure and panel group, e.g. `fig8b`.
+    pub id: &'static str,
+    /// Paper figure number.
+    pub figure: u32,
+    /// What the paper's figure shows.
+    pub caption: &'static str,
+    /// Controller keys, first drawn black, second orange.
+    pub controllers: Vec<&'static str>,
+    /// Scenario 4 (step) instead of Scenario 1.
+    pub step: bool,
+    /// The varied parameter.
+    pub varied: Varied,
+    /// Its values.
+    pub values: Vec<f64>,
+}
+
+fn steps(from: f64, to: f64, step: f64) -> Vec<f64> {
+    let n = ((to - from) / step + 1e-9).floor() as usize;
+    (0..=n)
+        .map(|i| ((from + step * i as f64) * 1e6).round() / 1e6)
+        .collect()
+}
+
+/// The families of Figures 5 to 9, with the paper's values.
+pub fn families(quick: bool) -> Vec<FamilySpec> {
+    let thin = |v: Vec<f64>| {
+        if quick { vec![v[0], v[v.len() - 1]] } else { v }
+    };
+    vec![
+        FamilySpec {
+            id: "fig5",
+            figure: 5,
+            caption: "Stability behavior alone, FSFB (black) and PFI Kalman (orange): spring length L and actuator output u after a unit impulse on m2, k = 0.5 to 3.0 in steps of 0.5",
+            controllers: vec!["stability_fsfb", "stability_pfi"],
+            step: false,
+            varied: Varied::K,
+            values: thin(steps(0.5, 3.0, 0.5)),
+        },
+        FamilySpec {
+            id: "fig6",
+            figure: 6,
+            caption: "QRC A (black) and QRC B (orange), PFI Kalman: y and L after a unit impulse on m2, k = 0.6 to 2.0 in steps of 0.4",
+            controllers: vec!["qrc_a_pfi", "qrc_b_pfi"],
+            step: false,
+            varied: Varied::K,
+            values: thin(steps(0.6, 2.0, 0.4)),
+        },
+        FamilySpec {
+            id: "fig7",
+            figure: 7,
+            caption: "QRC B, FSFB (black) and LQR (orange): y, L, u for k = 1, 2, 3, 4 and the cumulative |u| for k = 0.5 to 4.5 in steps of 0.5, unit impulse on m2",
+            controllers: vec!["qrc_b_fsfb", "lqr"],
+            step: false,
+            varied: Varied::K,
+            values: thin(steps(0.5, 4.5, 0.5)),
+        },
+        FamilySpec {
+            id: "fig8a",
+            figure: 8,
+            caption: "QRC B, PFI Kalman (black) and Comp1 (orange): y after a unit impulse on m2, k = 0.6 to 2.0 in steps of 0.2",
+            controllers: vec!["qrc_b_pfi", "comp1"],
+            step: false,
+            varied: Varied::K,
+            values: thin(steps(0.6, 2.0, 0.2)),
+        },
+        FamilySpec {
+            id: "fig8b",
+            figure: 8,
+            caption: "QRC B, PFI Kalman (black) and Comp1 (orange): y after a unit impulse on m2, m1 = 0.6 to 2.0 in steps of 0.2",
+            controllers: vec!["qrc_b_pfi", "comp1"],
+            step: false,
+            varied: Varied::M1,
+            values: thin(steps(0.6, 2.0, 0.2)),
+        },
+        FamilySpec {
+            id: "fig8c",
+            figure: 8,
+            caption: "QRC B, PFI Kalman (black) and Comp1 (orange): y after a unit impulse on m2, m2 = 0.8 to 2.0 in steps of 0.2",
+            controllers: vec!["qrc_b_pfi", "comp1"],
+            step: false,
+            varied: Varied::M2,
+            values: thin(steps(0.8, 2.0, 0.2)),
+        },
+        FamilySpec {
+            id: "fig8d",
+            figure: 8,
+            caption: "QRC B, PFI Kalman (black) and Comp1 (orange): tracking of a unit step (Scenario 4, |u| <= 1), k = 0.6 to 2.0 in steps of 0.2",
+            controllers: vec!["qrc_b_pfi", "comp1"],
+            step: true,
+            varied: Varied::K,
+            values: thin(steps(0.6, 2.0, 0.2)),
+        },
+        FamilySpec {
+            id: "fig9",
+            figure: 9,
+            caption: "Nominal plant (m1 = m2 = k = 1): y and L after a unit impulse on m2 for QRC A, QRC B (PFI Kalman), Comp1 and Comp3",
+            controllers: vec!["qrc_a_pfi", "qrc_b_pfi", "comp1", "comp3"],
+            step: false,
+            varied: Varied::K,
+            values: vec![1.0],
+        },
+    ]
+}
+
+/// Options of a reproduction.
+#[derive(Debug, Clone)]
+pub struct ReproduceOptions {
+    /// Folder of the run configs.
+    pub configs_dir: PathBuf,
+    /// The published figures (docs/paper-results.toml).
+    pub published: PathBuf,
+    /// Only these controller keys (all when empty).
+    pub only: Vec<String>,
+    /// Compute the Figure 10 ranges.
+    pub ranges: bool,
+    /// Two values per family instead of the paper's full families (for tests).
+    pub quick: bool,
+    /// The k scan of the ranges.
+    pub scan: EdgeScan,
+    /// The bounded-states criterion.
+    pub criterion: BoundedCriterion,
+    /// Record every n-th controller sample for the figures.
+    pub trace_every: u64,
+    /// Show progress bars.
+    pub progress: bool,
+}
+
+impl ReproduceOptions {
+    /// The full reproduction from `configs_dir` and `published`.
+    pub fn new(configs_dir: impl Into<PathBuf>, published: impl Into<PathBuf>) -> Self {
+        Self {
+            configs_dir: configs_dir.into(),
+            published: published.into(),
+            only: Vec::new(),
+            ranges: true,
+            quick: false,
+            scan: EdgeScan::default(),
+            criterion: BoundedCriterion::default(),
+            trace_every: 50,
+            progress: false,
+        }
+    }
+}
+
+/// A simulated point whose metrics are reported.
+#[derive(Debug, Clone, Serialize)]
+pub struct PointRecord {
+    /// Controller key.
+    pub controller: String,
+    /// Config file, relative to the configs folder.
+    pub config: String,
+    /// The overrides.
+    pub point: Point,
+    /// The metrics (over the config's duration).
+    pub metrics: Metrics,
+    /// Where it is used: `table`, or a family id.
+    pub used_in: String,
+    /// The decimated trace for the figures.
+    #[serde(skip)]
+    pub trace: Option<Trace>,
+}
+
+/// Published ranges of one kind beside the measured ones.
+#[derive(Debug, Clone, Serialize)]
+pub struct RangeResult {
+    /// Measured intervals.
+    pub measured: Vec<StableInterval>,
+    /// How they were judged.
+    pub judged_by: String,
+    /// The published `[k_min, k_max]`, if any.
+    pub published: Option<[f64; 2]>,
+    /// The comparison, if published.
+    pub comparison: Option<RangeComparison>,
+}
+
+/// One controller's Figure 10 ranges.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerRanges {
+    /// Controller key.
+    pub controller: String,
+    /// Stable range.
+    pub stable: RangeResult,
+    /// For linear loops: the stable range by the bounded-states criterion (a check of it).
+    pub stable_simulated: Option<RangeResult>,
+    /// `|L| <= 0.05` after 15 s.
+    pub l_settles: RangeResult,
+}
+
+/// One cell group of the Scenario 1 table.
+#[derive(Debug, Clone, Serialize)]
+pub struct TableRow {
+    /// Controller key.
+    pub controller: String,
+    /// k.
+    pub k: f64,
+    /// Measured.
+    pub metrics: Metrics,
+    /// Published.
+    pub published: Option<PublishedCells>,
+    /// Verdicts of t_y, t_L, y_max, Σ|u|15 (empty string: not published).
+    pub verdicts: [String; 4],
+}
+
+/// The published cells of one table entry (from docs/paper-results.toml).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PublishedCells {
+    /// Settling time of y, s.
+    pub t_y: Option<f64>,
+    /// `above` if printed as `>t_y`.
+    pub t_y_censored: Option<String>,
+    /// Settling time of L, s.
+    pub t_l: Option<f64>,
+    /// `above` if printed as `>t_L`.
+    pub t_l_censored: Option<String>,
+    /// Peak of y, m.
+    pub y_max: Option<f64>,
+    /// Total actuator output over 15 s, N s.
+    pub u_sum: Option<f64>,
+    /// Printed as infinite.
+    pub unstable: bool,
+    /// Footnote.
+    pub note: Option<String>,
+}
+
+impl From<&PublishedImpulse> for PublishedCells {
+    fn from(p: &PublishedImpulse) -> Self {
+        Self {
+            t_y: p.t_y,
+            t_y_censored: p.t_y_censored.clone(),
+            t_l: p.t_l,
+            t_l_censored: p.t_l_censored.clone(),
+            y_max: p.y_max,
+            u_sum: p.u_sum,
+            unstable: p.unstable.unwrap_or(false),
+            note: p.note.clone(),
+        }
+    }
+}
+
+/// A qualitative claim of the paper, decided from the measurements.
+#[derive(Debug, Clone, Serialize)]
+pub struct Claim {
+    /// Where the paper says it.
+    pub section: &'static str,
+    /// What the paper says.
+    pub statement: &'static str,
+    /// The measured quantities it was decided from.
+    pub measured: String,
+    /// `holds`, `does not hold`, or `not evaluated` (controllers left out).
+    pub verdict: &'static str,
+}
+
+/// Everything a reproduction measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct Reproduction {
+    /// The command line that made it.
+    pub command: String,
+    /// Folder of the configs (as given).
+    pub configs_dir: String,
+    /// The published figures (as given).
+    pub published: String,
+    /// Every config used, as loaded (with its rule bases), by file name: a rerun is valid
+    /// only while a config still loads to the same value.
+    pub configs: BTreeMap<String, serde_json::Value>,
+    /// The controllers.
+    pub controllers: Vec<ControllerSpec>,
+    /// The bounded-states criterion.
+    pub criterion: BoundedCriterion,
+    /// The k scan of the ranges.
+    pub scan: EdgeScan,
+    /// Figure 10 ranges.
+    pub ranges: Vec<ControllerRanges>,
+    /// The Scenario 1 table.
+    pub table: Vec<TableRow>,
+    /// The families.
+    pub families: Vec<FamilySpec>,
+    /// The claims.
+    pub claims: Vec<Claim>,
+    /// Every reported simulated point.
+    pub points: Vec<PointRecord>,
+    /// Wall time of the simulations, s (not written: the committed report stays the same
+    /// from run to run).
+    #[serde(skip)]
+    pub wall_s: f64,
+}
+
+impl Reproduction {
+    /// The controller spec of a key.
+    pub fn controller(&self, key: &str) -> Option<&ControllerSpec> {
+        self.controllers.iter().find(|c| c.key == key)
+    }
+
+    /// The ranges of a key.
+    pub fn ranges_of(&self, key: &str) -> Option<&ControllerRanges> {
+        self.ranges.iter().find(|r| r.controller == key)
+    }
+
+    /// The table row of a key at k.
+    pub fn table_row(&self, key: &str, k: f64) -> Option<&TableRow> {
+        self.table
+            .iter()
+            .find(|r| r.controller == key && (r.k - k).abs() < 1e-9)
+    }
+
+    /// The points of a family and controller, in the family's value order.
+    pub fn family_points(&self, family: &str, key: &str) -> Vec<&PointRecord> {
+        self.points
+            .iter()
+            .filter(|p| p.used_in == family && p.controller == key)
+            .collect()
+    }
+}
+
+/// The published impulse row of a controller at k.
+pub fn published_impulse<'a>(published: &'a Published, c: &ControllerSpec, k: f64) -> Option<&'a PublishedImpulse> {
+    published.impulse.iter().find(|p| {
+        p.controller == c.published
+            && (p.k - k).abs() < 1e-9
+            && p.feedback.as_deref().is_none_or(|f| f == c.feedback.published_name())
+    })
+}
+
+/// The published range of a controller.
+pub fn published_range<'a>(published: &'a Published, c: &ControllerSpec, kind: &str) -> Option<&'a PublishedRange> {
+    published
+        .k_range
+        .iter()
+        .find(|p| p.controller == c.published && p.feedback == c.feedback.published_name() && p.kind == kind)
+}
+
+enum Job {
+    Ranges(usize),
+    Run {
+        controller: usize,
+        step: bool,
+        point: Point,
+        used_in: String,
+    },
+}
+
+enum JobResult {
+    Ranges(sweep::KRanges),
+    Run(Box<super::runner::PointRun>),
+}
+
+struct Loaded {
+    spec: ControllerSpec,
+    scenario1: Prepared,
+    scenario4: Prepared,
+}
+
+fn load(dir: &Path, file: &str) -> anyhow::Result<Prepared> {
+    let path = dir.join(file);
+    let config = RunConfig::load(&path)?;
+    Prepared::new(config).map_err(|e| anyhow::anyhow!("{}: {}: {}", path.display(), e.field, e.message))
+}
+
+/// Runs the reproduction.
+pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduction> {
+    options
+        .criterion
+        .validate()
+        .map_err(|e| anyhow::anyhow!("stability criterion: {e}"))?;
+    let published = Published::load(&options.published)?;
+    let selected: Vec<ControllerSpec> = CONTROLLERS
+        .iter()
+        .filter(|c| options.only.is_empty() || options.only.iter().any(|o| o == c.key))
+        .copied()
+        .collect();
+    if let Some(unknown) = options
+        .only
+        .iter()
+        .find(|o| !CONTROLLERS.iter().any(|c| c.key == o.as_str()))
+    {
+        let keys: Vec<&str> = CONTROLLERS.iter().map(|c| c.key).collect();
+        anyhow::bail!(
+            "--only: unknown controller {unknown:?}; expected one of {}",
+            keys.join(", ")
+        );
+    }
+    let mut loaded = Vec::new();
+    let mut configs = BTreeMap::new();
+    for c in &selected {
+        let s1 = load(&options.configs_dir, c.scenario1)?;
+        let s4 = load(&options.configs_dir, c.scenario4)?;
+        configs.insert(c.scenario1.to_string(), serde_json::to_value(&s1.config)?);
+        configs.insert(c.scenario4.to_string(), serde_json::to_value(&s4.config)?);
+        loaded.push(Loaded {
+            spec: *c,
+            scenario1: s1,
+            scenario4: s4,
+        });
+    }
+    let index = |key: &str| loaded.iter().position(|l| l.spec.key == key);
+    let mut jobs = Vec::new();
+    if options.ranges {
+        // The QRC searches are the long jobs: first, so that the cheap ones fill in behind.
+        let mut order: Vec<usize> = (0..loaded.len()).collect();
+        order.sort_by_key(|&i| loaded[i].scenario1.linear_model().is_some());
+        jobs.extend(order.into_iter().map(Job::Ranges));
+    }
+    for (i, l) in loaded.iter().enumerate() {
+        for k in TABLE_K {
+            jobs.push(Job::Run {
+                controller: i,
+                step: false,
+                point: Point::of(&l.scenario1.config).with_k(k),
+                used_in: "table".into(),
+            });
+        }
+    }
+    let families: Vec<FamilySpec> = families(options.quick)
+        .into_iter()
+        .filter(|f| f.controllers.iter().any(|c| index(c).is_some()))
+        .collect();
+    for f in &families {
+        for key in &f.controllers {
+            let Some(i) = index(key) else { continue };
+            let prepared = if f.step {
+                &loaded[i].scenario4
+            } else {
+                &loaded[i].scenario1
+            };
+            for &v in &f.values {
+                let mut point = Point::of(&prepared.config);
+                match f.varied {
+                    Varied::K => point.k_n_per_m = v,
+                    Varied::M1 => point.m1_kg = v,
+                    Varied::M2 => point.m2_kg = v,
+                }
+                jobs.push(Job::Run {
+                    controller: i,
+                    step: f.step,
+                    point,
+                    used_in: f.id.into(),
+                });
+            }
+        }
+    }
+    let started = std::time::Instant::now();
+    let scan = options.scan;
+    let criterion = options.criterion;
+    let trace = RunOptions {
+        trace_every: Some(options.trace_every.max(1)),
+        ..Default::default()
+    };
+    let results = par_map(
+        &jobs,
+        "reproduce",
+        options.progress,
+        |job| -> anyhow::Result<JobResult> {
+            Ok(match job {
+                Job::Ranges(i) => {
+                    let p = &loaded[*i].scenario1;
+                    JobResult::Ranges(sweep::k_ranges(p, &Point::of(&p.config), &criterion, 15.0, &scan, true))
+                }
+                Job::Run {
+                    controller,
+                    step,
+                    point,
+                    ..
+                } => {
+                    let l = &loaded[*controller];
+                    let p = if *step { &l.scenario4 } else { &l.scenario1 };
+                    let run = p
+                        .run(point, &trace)
+                        .map_err(|e| anyhow::anyhow!("{}: {}: {}", l.spec.key, e.field, e.message))?;
+                    JobResult::Run(Box::new(run))
+                }
+            })
+        },
+    );
+    let wall_s = started.elapsed().as_secs_f64();
+    let mut ranges_found = BTreeMap::new();
+    let mut points = Vec::new();
+    for (job, result) in jobs.iter().zip(results) {
+        match (job, result?) {
+            (Job::Ranges(i), JobResult::Ranges(r)) => {
+                ranges_found.insert(*i, r);
+            }
+            (
+                Job::Run {
+                    controller,
+                    step,
+                    point,
+                    used_in,
+                },
+                JobResult::Run(run),
+            ) => {
+                let l = &loaded[*controller];
+                points.push(PointRecord {
+                    controller: l.spec.key.into(),
+                    config: if *step { l.spec.scenario4 } else { l.spec.scenario1 }.into(),
+                    point: *point,
+                    metrics: run.metrics,
+                    used_in: used_in.clone(),
+                    trace: run.trace,
+                });
+            }
+            _ => anyhow::bail!("internal error: a job returned the wrong kind of result"),
+        }
+    }
+    let range_result = |c: &ControllerSpec, measured: Vec<StableInterval>, kind: &str, by: &str, nominal: f64| {
+        let p = published_range(&published, c, kind);
+        RangeResult {
+            comparison: p.map(|p| compare::compare_range(&measured, p.k_min, p.k_max, nominal, scan.k_high)),
+            published: p.map(|p| [p.k_min, p.k_max]),
+            measured,
+            judged_by: by.into(),
+        }
+    };
+    let mut ranges = Vec::new();
+    for (i, l) in loaded.iter().enumerate() {
+        let nominal = l.scenario1.config.plant.k_n_per_m;
+        let linear = l.scenario1.linear_model().is_some();
+        let Some(found) = ranges_found.remove(&i) else {
+            continue;
+        };
+        let (s, sim, lr) = (found.stable, found.stable_simulated, found.l_settles);
+        ranges.push(ControllerRanges {
+            controller: l.spec.key.into(),
+            stable: range_result(
+                &l.spec,
+                s,
+                "stable",
+                if linear { "eigenvalues" } else { "bounded states" },
+                nominal,
+            ),
+            stable_simulated: sim.map(|r| range_result(&l.spec, r, "stable", "bounded states", nominal)),
+            l_settles: range_result(&l.spec, lr, "L_settles_15s", "|L| <= 0.05 after 15 s", nominal),
+        });
+    }
+    let table = points
+        .iter()
+        .filter(|p| p.used_in == "table")
+        .filter_map(|p| {
+            let c = selected.iter().find(|c| c.key == p.controller)?;
+            let k = p.point.k_n_per_m;
+            let pubd = published_impulse(&published, c, k);
+            let verdicts = match pubd {
+                None => Default::default(),
+                Some(pr) => {
+                    let unstable = pr.unstable.unwrap_or(false);
+                    let m = &p.metrics;
+                    [
+                        compare::settling_agreement(&m.t_y, pr.t_y, &pr.t_y_censored, unstable).to_string(),
+                        if unstable {
+                            String::new()
+                        } else {
+                            compare::settling_agreement(&m.t_l, pr.t_l, &pr.t_l_censored, false).to_string()
+                        },
+                        if unstable {
+                            String::new()
+                        } else {
+                            compare::value_agreement(m.y_max_m, pr.y_max).to_string()
+                        },
+                        if unstable {
+                            String::new()
+                        } else {
+                            compare::value_agreement(m.effort_abs_n_s, pr.u_sum).to_string()
+                        },
+                    ]
+                }
+            };
+            Some(TableRow {
+                controller: p.controller.clone(),
+                k,
+                metrics: p.metrics,
+                published: pubd.map(PublishedCells::from),
+                verdicts,
+            })
+        })
+        .collect();
+    let mut reproduction = Reproduction {
+        command: command.into(),
+        configs_dir: options.configs_dir.display().to_string(),
+        published: options.published.display().to_string(),
+        configs,
+        controllers: selected,
+        criterion,
+        scan,
+        ranges,
+        table,
+        families,
+        claims: Vec::new(),
+        points,
+        wall_s,
+    };
+    reproduction.claims = super::claims::evaluate(&reproduction);
+    Ok(reproduction)
+}
+
+/// Writes report.md, results.json and the figures into `out`.
+pub fn write(reproduction: &Reproduction, out: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(out).map_err(|e| anyhow::anyhow!("creating {}: {e}", out.display()))?;
+    let mut written = super::plots::draw_all(reproduction, out)?;
+    let json = out.join("results.json");
+    std::fs::write(&json, serde_json::to_string_pretty(reproduction)? + "\n")
+        .map_err(|e| anyhow::anyhow!("writing {}: {e}", json.display()))?;
+    written.push(json);
+    let md = out.join("report.md");
+    std::fs::write(&md, super::report::render(reproduction, out))
+        .map_err(|e| anyhow::anyhow!("writing {}: {e}", md.display()))?;
+    written.push(md);
+    Ok(written)
+}

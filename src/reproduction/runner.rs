@@ -1,0 +1,253 @@
+//! One simulated point of a sweep, a Monte Carlo sample or a reproduction experiment: a
+//! config with its plant parameters, scenario, noise and seed overridden, run in lockstep.
+//!
+//! The loop is the one of [`crate::closed_loop::ClosedLoop::run`] (same rig, same step
+//! protocol, same handling of non-finite commands); the controller is built once per config
+//! and cloned fresh for every point. A point may run longer than the config's duration (for
+//! the bounded-states criterion); its metrics are then taken at the config's duration, so
+//! they are bit for bit those of a `ClosedLoop` run of the overridden config (tested in
+//! `tests/sweep_runner.rs`).
+
+use super::criterion::{BoundedCriterion, BoundedVerdict, EnvelopeTracker};
+use crate::closed_loop::BuildError;
+use crate::config::RunConfig;
+use controller_rt::{Controller, LinearModel};
+use plant_rt::metrics::Metrics;
+use plant_rt::{Scenario, SimulatedRig, TwoMassSpring};
+use serde::{Deserialize, Serialize};
+
+/// Which of the benchmark's scenarios a point runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScenarioChoice {
+    /// As in the config.
+    Config,
+    /// Scenario 1: unit impulse on m2 (actuator as in the config).
+    Impulse,
+    /// Scenario 4: unit reference step with `|u| <= 1` (the limit is added when the config
+    /// has none).
+    Step,
+}
+
+/// The overrides of one point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// Spring constant, N/m.
+    pub k_n_per_m: f64,
+    /// Mass m1, kg.
+    pub m1_kg: f64,
+    /// Mass m2, kg.
+    pub m2_kg: f64,
+    /// Scenario.
+    pub scenario: ScenarioChoice,
+    /// Measurement noise on or off.
+    pub noise: bool,
+    /// Noise seed.
+    pub seed: u64,
+}
+
+impl Point {
+    /// The config's own point: its plant, scenario, noise switch and seed.
+    pub fn of(config: &RunConfig) -> Self {
+        Self {
+            k_n_per_m: config.plant.k_n_per_m,
+            m1_kg: config.plant.m1_kg,
+            m2_kg: config.plant.m2_kg,
+            scenario: ScenarioChoice::Config,
+            noise: config.noise.enabled,
+            seed: config.run.seed,
+        }
+    }
+
+    /// The same point with another spring constant.
+    pub fn with_k(mut self, k: f64) -> Self {
+        self.k_n_per_m = k;
+        self
+    }
+
+    /// The plant parameters.
+    pub fn plant(&self) -> TwoMassSpring {
+        TwoMassSpring {
+            m1_kg: self.m1_kg,
+            m2_kg: self.m2_kg,
+            k_n_per_m: self.k_n_per_m,
+        }
+    }
+
+    /// `config` with this point's overrides applied.
+    pub fn apply(&self, config: &RunConfig) -> RunConfig {
+        let mut c = config.clone();
+        c.plant.k_n_per_m = self.k_n_per_m;
+        c.plant.m1_kg = self.m1_kg;
+        c.plant.m2_kg = self.m2_kg;
+        c.noise.enabled = self.noise;
+        c.run.seed = self.seed;
+        match self.scenario {
+            ScenarioChoice::Config => {}
+            ScenarioChoice::Impulse => c.scenario = Scenario::ImpulseOnM2 { impulse_n_s: 1.0 },
+            ScenarioChoice::Step => {
+                c.scenario = Scenario::ReferenceStep { reference_m: 1.0 };
+                c.plant.actuator.saturation_n.get_or_insert(1.0);
+            }
+        }
+        c
+    }
+}
+
+/// What a point records beside its metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunOptions {
+    /// Also judge boundedness over the criterion's horizon.
+    pub bounded: Option<BoundedCriterion>,
+    /// Record every n-th controller sample for plots.
+    pub trace_every: Option<u64>,
+    /// Metrics over this duration instead of the config's `run.duration_s`.
+    pub duration_s: Option<f64>,
+}
+
+/// A recorded, decimated time series for plots.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Trace {
+    /// Time, s.
+    pub time_s: Vec<f64>,
+    /// `y = x2`, m.
+    pub y_m: Vec<f64>,
+    /// Spring length `L = x2 - x1`, m.
+    pub spring_length_m: Vec<f64>,
+    /// Force acting on m1, N.
+    pub u_n: Vec<f64>,
+    /// Running integral of `|u|` (trapezoidal at the controller period), N s.
+    pub cumulative_abs_u_n_s: Vec<f64>,
+}
+
+/// What one point produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointRun {
+    /// The paper's metrics over the config's duration (or `RunOptions::duration_s`).
+    pub metrics: Metrics,
+    /// The bounded-states verdict, if asked for.
+    pub bounded: Option<BoundedVerdict>,
+    /// The decimated time series, if asked for.
+    pub trace: Option<Trace>,
+    /// Commands that were not finite and were replaced by the last finite one.
+    pub non_finite_commands: u64,
+}
+
+/// A config ready to run many points: the controller is built once.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// The config as loaded.
+    pub config: RunConfig,
+    controller: Controller,
+    linear: Option<LinearModel>,
+}
+
+impl Prepared {
+    /// Builds the controller of `config`.
+    pub fn new(config: RunConfig) -> Result<Self, BuildError> {
+        let controller =
+            Controller::from_config(&config.controller, config.run.controller_period_s).map_err(|e| BuildError {
+                field: e.field,
+                message: e.message,
+            })?;
+        let linear = controller.linear_model();
+        Ok(Self {
+            config,
+            controller,
+            linear,
+        })
+    }
+
+    /// The linear model of the controller (`None` for QRC).
+    pub fn linear_model(&self) -> Option<&LinearModel> {
+        self.linear.as_ref()
+    }
+
+    /// Spectral radius of the sampled linear loop at this point's plant (`None` for a
+    /// nonlinear controller or a plant that cannot be built). Saturation is left out, as
+    /// in `testbench stability`.
+    pub fn spectral_radius(&self, point: &Point) -> Option<f64> {
+        let model = self.linear.as_ref()?;
+        crate::stability::spectral_radius(&point.apply(&self.config), model, point.plant())
+    }
+
+    /// Runs one point.
+    pub fn run(&self, point: &Point, options: &RunOptions) -> Result<PointRun, BuildError> {
+        let config = point.apply(&self.config);
+        let metrics_duration_s = options.duration_s.unwrap_or(config.run.duration_s);
+        let period_s = config.run.controller_period_s;
+        let metrics_samples = (metrics_duration_s / period_s).round() as u64;
+        let mut run = config.run.clone();
+        run.duration_s = match &options.bounded {
+            Some(b) => b.horizon_s.max(metrics_duration_s),
+            None => metrics_duration_s,
+        };
+        let mut rig =
+            SimulatedRig::new(&run, &config.plant, config.scenario, &config.noise, config.metrics).map_err(|e| {
+                BuildError {
+                    field: e.field,
+                    message: e.message,
+                }
+            })?;
+        let mut controller = self.controller.clone();
+        let mut envelope = options
+            .bounded
+            .map(|b| EnvelopeTracker::new(b, point.plant(), config.scenario.reference_m(0.0)));
+        let total = rig.total_samples();
+        let every = options.trace_every.unwrap_or(0);
+        let mut trace = options.trace_every.map(|n| {
+            let cap = (total / n.max(1)) as usize + 2;
+            Trace {
+                time_s: Vec::with_capacity(cap),
+                y_m: Vec::with_capacity(cap),
+                spring_length_m: Vec::with_capacity(cap),
+                u_n: Vec::with_capacity(cap),
+                cumulative_abs_u_n_s: Vec::with_capacity(cap),
+            }
+        });
+        let mut cumulative = 0.0;
+        let mut last_abs_u: Option<f64> = None;
+        let mut last_finite = 0.0;
+        let mut non_finite = 0;
+        let mut metrics = None;
+        while !rig.finished() {
+            let reading = rig.reading();
+            let truth = rig.true_state();
+            let mut u = controller.step(&reading);
+            if !u.is_finite() {
+                non_finite += 1;
+                u = last_finite;
+            }
+            last_finite = u;
+            if let Some(e) = envelope.as_mut() {
+                e.sample(truth.time_s, &truth.state);
+            }
+            if let Some(t) = trace.as_mut() {
+                let a = truth.u_applied_n.abs();
+                if let Some(prev) = last_abs_u {
+                    cumulative += 0.5 * period_s * (prev + a);
+                }
+                last_abs_u = Some(a);
+                if truth.step.is_multiple_of(every.max(1)) && truth.time_s <= metrics_duration_s {
+                    t.time_s.push(truth.time_s);
+                    t.y_m.push(truth.state[1]);
+                    t.spring_length_m.push(truth.spring_length_m);
+                    t.u_n.push(truth.u_applied_n);
+                    t.cumulative_abs_u_n_s.push(cumulative);
+                }
+            }
+            rig.advance(u);
+            if rig.sample() == metrics_samples {
+                metrics = Some(rig.metrics());
+            }
+        }
+        let metrics = metrics.unwrap_or_else(|| rig.metrics());
+        let bounded = envelope.map(|e| e.verdict(rig.diverged(), rig.metrics().diverged_at_s));
+        Ok(PointRun {
+            metrics,
+            bounded,
+            trace,
+            non_finite_commands: non_finite,
+        })
+    }
+}

@@ -1,0 +1,430 @@
+//! `testbench sweep`: one controller config over a cartesian grid of k, m1, m2, noise on/off
+//! and seeds, every point's metrics and stability verdict, and optionally the edges of the
+//! stable and the L-settling k-ranges found by bisection.
+//!
+//! Stability of a point: for a linear controller the eigenvalue verdict of the sampled loop
+//! (spectral radius < 1, saturation left out); for QRC the bounded-states criterion of
+//! [`super::criterion`] on the simulated response. The vibration verdict is `t_L <= 15 s`.
+
+use super::criterion::{BoundedCriterion, BoundedVerdict, l_settles_within};
+use super::grid::Axis;
+use super::parallel::par_map;
+use super::runner::{Point, Prepared, RunOptions, ScenarioChoice};
+use crate::stability::{StableInterval, stable_intervals};
+use plant_rt::metrics::{Metrics, Settling};
+use serde::Serialize;
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// What a sweep covers.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepSpec {
+    /// Spring constants, N/m.
+    pub k: Axis,
+    /// Masses m1, kg.
+    pub m1: Axis,
+    /// Masses m2, kg.
+    pub m2: Axis,
+    /// Scenario of every point.
+    pub scenario: ScenarioChoice,
+    /// Noise settings (each point runs with every one).
+    pub noise: Vec<bool>,
+    /// Noise seeds (each point runs with every one).
+    pub seeds: Vec<u64>,
+    /// Also judge linear loops by simulation (QRC always is).
+    pub simulated_stability_for_linear: bool,
+    /// The bounded-states criterion.
+    pub criterion: BoundedCriterion,
+    /// `|L| <= band` from this time on counts as vibration suppressed, s (paper: 15).
+    pub l_within_s: f64,
+    /// Bisect the k-range edges for every (m1, m2, noise, seed) of the grid.
+    pub edges: Option<EdgeScan>,
+}
+
+impl SweepSpec {
+    /// A sweep of the config's own point only (override the fields to widen it).
+    pub fn at_config(config: &crate::config::RunConfig) -> Self {
+        Self {
+            k: Axis::List {
+                values: vec![config.plant.k_n_per_m],
+            },
+            m1: Axis::List {
+                values: vec![config.plant.m1_kg],
+            },
+            m2: Axis::List {
+                values: vec![config.plant.m2_kg],
+            },
+            scenario: ScenarioChoice::Config,
+            noise: vec![config.noise.enabled],
+            seeds: vec![config.run.seed],
+            simulated_stability_for_linear: false,
+            criterion: BoundedCriterion::default(),
+            l_within_s: 15.0,
+            edges: None,
+        }
+    }
+}
+
+/// The k scan of an edge search.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EdgeScan {
+    /// Lower scan bound, N/m.
+    pub k_low: f64,
+    /// Upper scan bound, N/m.
+    pub k_high: f64,
+    /// Log-spaced grid points before bisection.
+    pub points: usize,
+}
+
+impl Default for EdgeScan {
+    fn default() -> Self {
+        Self {
+            k_low: 0.01,
+            k_high: 1000.0,
+            points: 41,
+        }
+    }
+}
+
+/// The eigenvalue verdict of a linear loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EigenVerdict {
+    /// Spectral radius of the sampled closed loop.
+    pub spectral_radius: f64,
+    /// `spectral_radius < 1`.
+    pub stable: bool,
+    /// `ln(radius) / T`: growth (> 0) or decay rate of the slowest mode, 1/s.
+    pub growth_rate_per_s: f64,
+}
+
+/// One evaluated grid point.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepPoint {
+    /// The overrides.
+    pub point: Point,
+    /// The paper's metrics over the config's duration.
+    pub metrics: Metrics,
+    /// `t_L <= l_within_s`.
+    pub l_settles: bool,
+    /// Linear loops: the eigenvalue verdict.
+    pub eigen: Option<EigenVerdict>,
+    /// The bounded-states verdict (QRC, or linear on request).
+    pub bounded: Option<BoundedVerdict>,
+    /// The verdict used: eigenvalues when there are, the bounded-states criterion otherwise.
+    pub stable: bool,
+    /// Non-finite commands replaced by the last finite one.
+    pub non_finite_commands: u64,
+}
+
+/// The k-ranges of one (m1, m2, noise, seed).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepEdges {
+    /// m1, kg.
+    pub m1_kg: f64,
+    /// m2, kg.
+    pub m2_kg: f64,
+    /// Noise on.
+    pub noise: bool,
+    /// Seed.
+    pub seed: u64,
+    /// Stable k intervals.
+    pub stable: Vec<StableInterval>,
+    /// How stability was judged.
+    pub stable_by: String,
+    /// A linear loop's stable intervals by the bounded-states criterion (with
+    /// `--simulated-stability`).
+    pub stable_simulated: Option<Vec<StableInterval>>,
+    /// k intervals with `t_L <= l_within_s`.
+    pub l_settles: Vec<StableInterval>,
+}
+
+/// A whole sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepResult {
+    /// The config file.
+    pub config_file: String,
+    /// Its display name.
+    pub name: String,
+    /// Whether the controller is linear (eigenvalue verdicts).
+    pub linear: bool,
+    /// What was swept.
+    pub spec: SweepSpec,
+    /// Every grid point, in grid order (k fastest, then m1, m2, noise, seed).
+    pub points: Vec<SweepPoint>,
+    /// Range edges, if asked for.
+    pub edges: Vec<SweepEdges>,
+}
+
+/// The eigenvalue verdict of a point, if the controller is linear.
+pub fn eigen_verdict(prepared: &Prepared, point: &Point) -> Option<EigenVerdict> {
+    let r = prepared.spectral_radius(point)?;
+    Some(EigenVerdict {
+        spectral_radius: r,
+        stable: r < 1.0,
+        growth_rate_per_s: r.ln() / prepared.config.run.controller_period_s,
+    })
+}
+
+/// Evaluates one point: metrics, vibration verdict, eigenvalue and/or bounded-states verdict.
+pub fn evaluate(prepared: &Prepared, point: &Point, spec: &SweepSpec) -> anyhow::Result<SweepPoint> {
+    let eigen = eigen_verdict(prepared, point);
+    let judge = eigen.is_none() || spec.simulated_stability_for_linear;
+    let options = RunOptions {
+        bounded: judge.then_some(spec.criterion),
+        ..Default::default()
+    };
+    let run = prepared
+        .run(point, &options)
+        .map_err(|e| anyhow::anyhow!("{}: {}", e.field, e.message))?;
+    let stable = match (&eigen, &run.bounded) {
+        (Some(e), _) => e.stable,
+        (None, Some(b)) => b.bounded,
+        (None, None) => false,
+    };
+    Ok(SweepPoint {
+        point: *point,
+        l_settles: l_settles_within(&run.metrics, spec.l_within_s),
+        metrics: run.metrics,
+        eigen,
+        bounded: run.bounded,
+        stable,
+        non_finite_commands: run.non_finite_commands,
+    })
+}
+
+/// The k-ranges around one point (its k is scanned, everything else kept).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KRanges {
+    /// Stable k intervals: eigenvalues for a linear loop, bounded states for QRC.
+    pub stable: Vec<StableInterval>,
+    /// A linear loop's stable intervals by the bounded-states criterion, when asked for.
+    pub stable_simulated: Option<Vec<StableInterval>>,
+    /// k intervals with `|L| <= band` from `within_s` on.
+    pub l_settles: Vec<StableInterval>,
+}
+
+/// Relative resolution of simulated range edges: a simulated k is snapped to a log grid of
+/// this relative spacing (3 significant digits), so that the last bisection steps, finer
+/// than that, reuse a simulation instead of running a new one.
+pub const SIMULATED_EDGE_RESOLUTION: f64 = 1e-3;
+
+/// The stable and the L-settling k-ranges around `point`, each scanned on `scan`'s log grid
+/// and bisected (`stability::stable_intervals`). One simulation per k serves both verdicts
+/// (its metrics are taken at the config's duration, so they are those of a run of the
+/// config), and each k is simulated once: the grid is shared by the two searches, and a
+/// simulated k is snapped to [`SIMULATED_EDGE_RESOLUTION`]. Eigenvalue verdicts are not
+/// snapped.
+pub fn k_ranges(
+    prepared: &Prepared,
+    point: &Point,
+    criterion: &BoundedCriterion,
+    within_s: f64,
+    scan: &EdgeScan,
+    simulate_linear: bool,
+) -> KRanges {
+    let linear = prepared.linear_model().is_some();
+    let simulate = !linear || simulate_linear;
+    let options = RunOptions {
+        bounded: simulate.then_some(*criterion),
+        ..Default::default()
+    };
+    let cache: RefCell<HashMap<i64, (bool, bool)>> = RefCell::new(HashMap::new());
+    let step = SIMULATED_EDGE_RESOLUTION.ln_1p();
+    let verdicts = |k: f64| -> (bool, bool) {
+        let index = (k.ln() / step).round() as i64;
+        if let Some(v) = cache.borrow().get(&index) {
+            return *v;
+        }
+        let k = (index as f64 * step).exp();
+        let v = match prepared.run(&point.with_k(k), &options) {
+            Ok(r) => (
+                r.bounded.is_some_and(|b| b.bounded),
+                l_settles_within(&r.metrics, within_s),
+            ),
+            Err(_) => (false, false),
+        };
+        cache.borrow_mut().insert(index, v);
+        v
+    };
+    let search = |f: &dyn Fn(f64) -> bool| stable_intervals(f, scan.k_low, scan.k_high, scan.points);
+    let l_settles = search(&|k| verdicts(k).1);
+    let simulated = simulate.then(|| search(&|k| verdicts(k).0));
+    if linear {
+        KRanges {
+            stable: search(&|k| eigen_verdict(prepared, &point.with_k(k)).is_some_and(|e| e.stable)),
+            stable_simulated: simulated,
+            l_settles,
+        }
+    } else {
+        KRanges {
+            stable: simulated.unwrap_or_default(),
+            stable_simulated: None,
+            l_settles,
+        }
+    }
+}
+
+/// Runs a sweep of `config_file`.
+pub fn run(config_file: &Path, spec: &SweepSpec, progress: bool) -> anyhow::Result<SweepResult> {
+    let config = crate::config::RunConfig::load(config_file)?;
+    spec.criterion
+        .validate()
+        .map_err(|e| anyhow::anyhow!("stability criterion: {e}"))?;
+    let name = config.display_name();
+    let prepared =
+        Prepared::new(config).map_err(|e| anyhow::anyhow!("{}: {}: {}", config_file.display(), e.field, e.message))?;
+    let linear = prepared.linear_model().is_some();
+    let mut points = Vec::new();
+    let mut combos = Vec::new();
+    for &seed in &spec.seeds {
+        for &noise in &spec.noise {
+            for m2 in spec.m2.values() {
+                for m1 in spec.m1.values() {
+                    let base = Point {
+                        k_n_per_m: prepared.config.plant.k_n_per_m,
+                        m1_kg: m1,
+                        m2_kg: m2,
+                        scenario: spec.scenario,
+                        noise,
+                        seed,
+                    };
+                    combos.push(base);
+                    for k in spec.k.values() {
+                        points.push(base.with_k(k));
+                    }
+                }
+            }
+        }
+    }
+    let evaluated = par_map(&points, "sweep", progress, |p| evaluate(&prepared, p, spec));
+    let points = evaluated.into_iter().collect::<anyhow::Result<Vec<_>>>()?;
+    let edges = match &spec.edges {
+        None => Vec::new(),
+        Some(scan) => {
+            let ranges = par_map(&combos, "edges", progress, |p| {
+                k_ranges(
+                    &prepared,
+                    p,
+                    &spec.criterion,
+                    spec.l_within_s,
+                    scan,
+                    spec.simulated_stability_for_linear,
+                )
+            });
+            combos
+                .iter()
+                .zip(ranges)
+                .map(|(c, r)| SweepEdges {
+                    m1_kg: c.m1_kg,
+                    m2_kg: c.m2_kg,
+                    noise: c.noise,
+                    seed: c.seed,
+                    stable: r.stable,
+                    stable_by: if linear { "eigenvalues" } else { "bounded states" }.into(),
+                    stable_simulated: r.stable_simulated,
+                    l_settles: r.l_settles,
+                })
+                .collect()
+        }
+    };
+    Ok(SweepResult {
+        config_file: config_file.display().to_string(),
+        name,
+        linear,
+        spec: spec.clone(),
+        points,
+        edges,
+    })
+}
+
+/// One CSV row of a sweep point (flat; empty cells for what does not apply).
+#[derive(Debug, Serialize)]
+struct CsvRow<'a> {
+    k_n_per_m: f64,
+    m1_kg: f64,
+    m2_kg: f64,
+    scenario: &'a str,
+    noise: bool,
+    seed: u64,
+    t_y_status: &'static str,
+    t_y_s: Option<f64>,
+    t_l_status: &'static str,
+    t_l_s: Option<f64>,
+    y_max_m: f64,
+    y_abs_max_m: f64,
+    u_abs_max_n: f64,
+    effort_abs_n_s: f64,
+    effort_signed_n_s: f64,
+    overshoot_percent: Option<f64>,
+    diverged_at_s: Option<f64>,
+    l_settles: bool,
+    spectral_radius: Option<f64>,
+    eigen_stable: Option<bool>,
+    growth_rate_per_s: Option<f64>,
+    bounded: Option<bool>,
+    bounded_reason: Option<&'static str>,
+    growth_ratio: Option<f64>,
+    stable: bool,
+}
+
+/// `settled`, `above_horizon` or `unstable`.
+pub fn settling_status(s: &Settling) -> &'static str {
+    match s {
+        Settling::Settled { .. } => "settled",
+        Settling::AboveHorizon { .. } => "above_horizon",
+        Settling::Unstable => "unstable",
+    }
+}
+
+fn reason_name(r: super::criterion::Boundedness) -> &'static str {
+    use super::criterion::Boundedness::*;
+    match r {
+        Settled => "settled",
+        NotGrowing => "not_growing",
+        Growing => "growing",
+        Diverged => "diverged",
+    }
+}
+
+/// Writes the points as CSV.
+pub fn write_csv(result: &SweepResult, out: impl std::io::Write) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    for p in &result.points {
+        let m = &p.metrics;
+        let scenario = match p.point.scenario {
+            ScenarioChoice::Config => "config",
+            ScenarioChoice::Impulse => "impulse",
+            ScenarioChoice::Step => "step",
+        };
+        w.serialize(CsvRow {
+            k_n_per_m: p.point.k_n_per_m,
+            m1_kg: p.point.m1_kg,
+            m2_kg: p.point.m2_kg,
+            scenario,
+            noise: p.point.noise,
+            seed: p.point.seed,
+            t_y_status: settling_status(&m.t_y),
+            t_y_s: m.t_y.time_s(),
+            t_l_status: settling_status(&m.t_l),
+            t_l_s: m.t_l.time_s(),
+            y_max_m: m.y_max_m,
+            y_abs_max_m: m.y_abs_max_m,
+            u_abs_max_n: m.u_abs_max_n,
+            effort_abs_n_s: m.effort_abs_n_s,
+            effort_signed_n_s: m.effort_signed_n_s,
+            overshoot_percent: m.overshoot_percent,
+            diverged_at_s: m.diverged_at_s,
+            l_settles: p.l_settles,
+            spectral_radius: p.eigen.map(|e| e.spectral_radius),
+            eigen_stable: p.eigen.map(|e| e.stable),
+            growth_rate_per_s: p.eigen.map(|e| e.growth_rate_per_s),
+            bounded: p.bounded.as_ref().map(|b| b.bounded),
+            bounded_reason: p.bounded.as_ref().map(|b| reason_name(b.reason)),
+            growth_ratio: p.bounded.as_ref().map(|b| b.growth_ratio),
+            stable: p.stable,
+        })?;
+    }
+    w.flush()?;
+    Ok(())
+}
