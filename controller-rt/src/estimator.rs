@@ -10,6 +10,10 @@
 //! `[0 0 -1 1]^T`: equal and opposite on the two masses, the form a spring-constant error
 //! takes); `K_F < 0` makes it fade. With `B_I = 0` and `K_I = 0` it is the plain filter.
 //! The continuous filter is discretized at the controller period with inputs `[u, y]`.
+//!
+//! The signs are implemented exactly as eq. (10) reads. With the paper's `B_I` the printed
+//! `K_I = -20` makes the spring-length estimate of a perturbed plant worse than the plain
+//! filter's, and `K_I = +20` better; the configs use +20 (docs/qrc.md, "PFI integral sign").
 
 use crate::ControllerError;
 use crate::config::{KalmanConfig, PfiConfig};
