@@ -12,10 +12,10 @@ use std::path::{Path, PathBuf};
 use controller_rt::fuzzy::{FuzzySystem, MembershipFunction};
 use plotters::prelude::*;
 
-/// The plotted window: the whole L_dot range of a free vibration and the part of L where the
-/// surface is not flat (beyond |L| = 0.15 m every rule but 1 and 17 is silent and Q_L = 0).
-const L_RANGE_M: (f64, f64) = (-0.3, 0.3);
-const L_DOT_RANGE_M_S: (f64, f64) = (-1.0, 1.0);
+/// The plotted window: the L and L_dot universes of configs/qrc/spring_model.toml (beyond
+/// |L| = 1 m every rule but 1 and 17 is silent and Q_L = 0).
+const L_RANGE_M: (f64, f64) = (-1.0, 1.0);
+const L_DOT_RANGE_M_S: (f64, f64) = (-1.5, 1.5);
 
 /// Blue (compressing, -1) .. white (neutral, 0) .. red (stretching, +1).
 fn color(q: f64) -> RGBColor {

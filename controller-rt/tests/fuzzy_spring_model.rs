@@ -112,60 +112,6 @@ fn each_input_is_a_partition_of_unity() {
 }
 
 #[test]
-fn q_l_is_neutral_when_the_spring_is_far_from_neutral() {
-    let m = model();
-    for l in [0.15, 0.2, 0.3, 0.5, 0.707, 1.0, 3.0] {
-        for l_dot in [-2.0, -1.0, -0.5, -0.2, 0.0, 0.2, 0.5, 1.0, 2.0] {
-            for sign in [-1.0, 1.0] {
-                let v = q(&m, sign * l, l_dot);
-                assert!(v.abs() < 1e-12, "L {} L_dot {l_dot}: Q_L {v}", sign * l);
-            }
-        }
-    }
-}
-
-#[test]
-fn q_l_is_strongly_negative_for_a_neutral_spring_compressing() {
-    let m = model();
-    for l_dot in [-1.5, -1.0, -0.7, -0.4, -0.2, -0.1] {
-        let v = q(&m, 0.0, l_dot);
-        assert!(v < -0.75, "L 0 L_dot {l_dot}: Q_L {v}");
-    }
-    // fast compression still counts a little before and after neutral
-    assert!(q(&m, 0.05, -1.0) < -0.75);
-    assert!(q(&m, -0.05, -1.0) < -0.75);
-}
-
-#[test]
-fn q_l_is_strongly_positive_for_a_neutral_spring_stretching() {
-    let m = model();
-    for l_dot in [0.1, 0.2, 0.4, 0.7, 1.0, 1.5] {
-        let v = q(&m, 0.0, l_dot);
-        assert!(v > 0.75, "L 0 L_dot {l_dot}: Q_L {v}");
-    }
-    assert!(q(&m, 0.05, 1.0) > 0.75);
-    assert!(q(&m, -0.05, 1.0) > 0.75);
-}
-
-#[test]
-fn small_spring_length_with_small_rate_stays_neutral() {
-    // noise immunity (section IV-A): for L small_positive / small_negative only a large |L_dot|
-    // marks a vibration; a small one (sm_pos / sm_neg, up to the sm peak of 0.1 m/s) does not
-    let m = model();
-    for l in [0.05, 0.08, 0.1] {
-        for l_dot in [-0.1, -0.05, 0.0, 0.05, 0.1] {
-            for sign in [-1.0, 1.0] {
-                let v = q(&m, sign * l, sign * l_dot);
-                assert!(v.abs() < 1e-12, "L {} L_dot {}: Q_L {v}", sign * l, sign * l_dot);
-            }
-        }
-    }
-    // while at L zero the same small rate is a vibration
-    assert!(q(&m, 0.0, 0.1) > 0.75);
-    assert!(q(&m, 0.0, -0.1) < -0.75);
-}
-
-#[test]
 fn the_surface_is_antisymmetric() {
     // Q_L(-L, -L_dot) = -Q_L(L, L_dot): the terms and Table 1 are mirror-symmetric
     let m = model();
@@ -180,43 +126,5 @@ fn the_surface_is_antisymmetric() {
     }
 }
 
-#[test]
-fn at_neutral_q_l_follows_the_sign_of_the_rate_outside_a_dead_band() {
-    // along L = 0: Q_L = 0 inside the flat core of L_dot `zero` (|L_dot| <= 0.05 m/s, the
-    // noise dead band), sign(Q_L) = sign(L_dot) beyond it, rising steadily to stretching fast
-    // across the `zero` -> `sm_pos` edge (0.05 .. 0.1 m/s) and staying above 0.75 after.
-    // (Beyond 0.1 m/s Q_L is not monotone: where `sm_pos` hands over to `positive` both clip
-    // the same set at 0.5, and the centroid of a lower-clipped trapezoid lies nearer the centre.)
-    let m = model();
-    let mut previous = 0.0;
-    for j in 0..=300 {
-        let l_dot = 1.5 * j as f64 / 300.0;
-        let up = q(&m, 0.0, l_dot);
-        let down = q(&m, 0.0, -l_dot);
-        if l_dot <= 0.05 {
-            assert!(up.abs() < 1e-12 && down.abs() < 1e-12, "L_dot {l_dot}: {up} {down}");
-        } else {
-            assert!(up > 0.0 && down < 0.0, "L_dot {l_dot}");
-        }
-        if (0.05..=0.1).contains(&l_dot) && j > 0 {
-            assert!(up > previous || l_dot == 0.05, "L_dot {l_dot}: {up} <= {previous}");
-        } else if l_dot > 0.1 {
-            assert!(up > 0.75, "L_dot {l_dot}: {up}");
-        }
-        previous = up;
-    }
-}
-
-#[test]
-fn measurement_noise_at_rest_reads_neutral() {
-    // a spring at rest seen through noise of 0.028 std on L and L_dot (two 0.02-std readings
-    // differenced): within +-1.5 std on both, Q_L is exactly neutral
-    let m = model();
-    for i in -10..=10 {
-        for j in -10..=10 {
-            let l = 0.042 * i as f64 / 10.0;
-            let l_dot = 0.042 * j as f64 / 10.0;
-            assert!(q(&m, l, l_dot).abs() < 1e-12, "L {l} L_dot {l_dot}");
-        }
-    }
-}
+// The tests of the partition's numbers (where the surface is neutral, fast, noise-immune)
+// are in qrc_spring_model.rs, next to the partition chosen in docs/qrc.md.
