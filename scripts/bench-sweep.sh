@@ -23,19 +23,17 @@ cargo build --release --quiet -p testbench
 bin=target/release/testbench
 echo "== load before: $(uptime)"
 
+# GNU time's user+sys over wall says how much of the 2 cores the run got (other work on a
+# shared machine takes the rest): report it with the wall time.
+timed() { /usr/bin/time -f "   %e s wall, %U s user, %S s sys" "$@"; }
+
 echo "== 1. testbench reproduce --out $out/reproduction"
-start=$(date +%s%N)
-"$bin" reproduce --out "$out/reproduction" --quiet
-end=$(date +%s%N)
-echo "   wall: $(( (end - start) / 1000000 )) ms"
+timed "$bin" reproduce --out "$out/reproduction" --quiet
 
 for noise in on off; do
   echo "== 2. testbench montecarlo $config --samples 10000 --noise $noise"
-  start=$(date +%s%N)
-  "$bin" montecarlo "$config" --k loguniform:0.5:2 --samples 10000 --seed 1 --noise "$noise" \
+  timed "$bin" montecarlo "$config" --k loguniform:0.5:2 --samples 10000 --seed 1 --noise "$noise" \
     --out "$out/montecarlo-$noise" --quiet
-  end=$(date +%s%N)
-  echo "   wall (whole process): $(( (end - start) / 1000000 )) ms"
 done
 
 echo "== 3. python-control on the first $python_samples samples (noise off)"

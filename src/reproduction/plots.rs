@@ -386,6 +386,7 @@ impl Figure for RangeChart<'_> {
             .disable_y_mesh()
             .disable_y_axis()
             .x_desc("k (N/m), log scale")
+            .x_label_formatter(&|v| format!("{v}"))
             .label_style(("sans-serif", 12))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
@@ -418,7 +419,7 @@ impl Figure for RangeChart<'_> {
                     chart
                         .draw_series(std::iter::once(bar(iv, y0, y1, color, true)))
                         .map_err(err)?;
-                    let text = format!("{}-{}", sig3(iv.low), sig3(iv.high));
+                    let text = format!("{} to {}", sig3(iv.low), sig3(iv.high));
                     chart
                         .draw_series(std::iter::once(Text::new(
                             text,

@@ -186,17 +186,18 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
         let _ = writeln!(s, "![Figure 10 analogue](fig10.svg)\n");
         let _ = writeln!(
             s,
-            "| controller | feedback | stable k | judged by | published | verdict | simulated (check) | \
+            "| controller | feedback | actuator | stable k | judged by | published | verdict | simulated (check) | \
              \\|L\\| < 0.05 after 15 s | published | verdict |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
         for cr in &r.ranges {
             let spec = r.controller(&cr.controller);
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 label(r, &cr.controller),
                 feedback(spec),
+                cr.actuator,
                 range_cell(&cr.stable),
                 cr.stable.judged_by,
                 published_cell(&cr.stable),
@@ -342,6 +343,9 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
          - **Linear references.** Comp1's printed zero (s + 5.7) is corrected to (s + 0.57), the LQR and Kalman \
          gains are computed from the weights and noise that reproduce the printed ones, and the feedback sign of \
          each compensator is made explicit: see [paper-corrections.md]({}) and [linear-references.md]({}).\n\
+         - **Actuator.** The paper models the actuator 40/(s+40) only for the fuzzy configurations; the \
+         configs of the linear references follow it (column \"actuator\" of the range table), which changes \
+         their stable ranges, the LQR's most of all.\n\
          - **The paper against itself.** Some published numbers contradict each other (e.g. the LQR is published \
          stable for 1 <= k <= 4 but settling L for 0.5 <= k <= 1.6, which includes unstable k); such cells cannot \
          all agree with any simulation.\n\

@@ -430,6 +430,8 @@ pub struct RangeResult {
 pub struct ControllerRanges {
     /// Controller key.
     pub controller: String,
+    /// The actuator of its Scenario 1 config, e.g. `40/(s+40)` or `ideal`.
+    pub actuator: String,
     /// Stable range.
     pub stable: RangeResult,
     /// For linear loops: the stable range by the bounded-states criterion (a check of it).
@@ -769,8 +771,13 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
             continue;
         };
         let (s, sim, lr) = (found.stable, found.stable_simulated, found.l_settles);
+        let actuator = match l.scenario1.config.plant.actuator.lag_bandwidth_rad_s {
+            Some(w) => format!("{w}/(s+{w})"),
+            None => "ideal".into(),
+        };
         ranges.push(ControllerRanges {
             controller: l.spec.key.into(),
+            actuator,
             stable: range_result(
                 &l.spec,
                 s,
