@@ -41,7 +41,7 @@ mod system;
 
 use std::path::Path;
 
-pub use config::{AndOperator, FuzzySystemConfig, InferenceKind};
+pub use config::{AndOperator, FuzzySystemConfig, InferenceKind, SugenoAggregation, TermConfig};
 pub use membership::MembershipFunction;
 pub use system::{Evaluation, EvaluationStatus, FuzzySystem, MAX_GRID_INTERVALS, MAX_INPUT_TERMS};
 
