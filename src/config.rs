@@ -60,8 +60,9 @@ impl RunConfig {
 
     /// Parses and validates config text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, ConfigError> {
-        let line_of =
-            |span: Option<std::ops::Range<usize>>| span.map(|s| text.get(..s.start).unwrap_or(text).matches('\n').count() + 1);
+        let line_of = |span: Option<std::ops::Range<usize>>| {
+            span.map(|s| text.get(..s.start).unwrap_or(text).matches('\n').count() + 1)
+        };
         let de = toml::Deserializer::parse(text).map_err(|e| ConfigError {
             file: file.into(),
             field: line_of(e.span()).map_or("(syntax)".into(), |l| format!("line {l}")),
