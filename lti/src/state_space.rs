@@ -104,17 +104,22 @@ impl ContinuousSystem {
     }
 }
 
-/// `(Ad, Bd)` of the exact zero-order-hold discretization of `x' = A x + B u` over `dt`.
+/// Largest entry-sum norm of `[[A, B], [0, 0]] dt` that [`zoh_matrices`] exponentiates.
+pub const MAX_EXP_NORM: f64 = 1e12;
+
+/// `(Ad, Bd)` of the exact zero-order-hold discretization of `x' = A x + B u` over `dt`
+/// (NaN when `[[A, B], [0, 0]] dt` exceeds [`MAX_EXP_NORM`]).
 pub fn zoh_matrices(a: &DMatrix<f64>, b: &DMatrix<f64>, dt_s: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     let n = a.nrows();
     let m = b.ncols();
     let mut aug = DMatrix::<f64>::zeros(n + m, n + m);
     aug.view_mut((0, 0), (n, n)).copy_from(&(a * dt_s));
     aug.view_mut((0, n), (n, m)).copy_from(&(b * dt_s));
-    // nalgebra's exp() squares ceil(log2(norm)) times: an infinite norm (overflowing
-    // coefficients from a bad config) would never return. Such a system has no finite
-    // discretization: NaN, which the callers refuse as not finite.
-    if !aug.iter().map(|v| v.abs()).sum::<f64>().is_finite() {
+    // nalgebra's exp() squares ceil(log2(eta)) times, eta from norms of powers up to the
+    // 10th: a huge norm (overflowing coefficients from a bad config) makes eta infinite and
+    // the loop never ends. Above 1e12 no finite discretization exists anyway: NaN, which the
+    // callers refuse as not finite.
+    if !(aug.iter().map(|v| v.abs()).sum::<f64>() <= MAX_EXP_NORM) {
         return (
             DMatrix::from_element(n, n, f64::NAN),
             DMatrix::from_element(n, m, f64::NAN),
@@ -142,10 +147,12 @@ mod tests {
 
     #[test]
     fn zoh_of_overflowing_coefficients_is_nan_not_a_hang() {
-        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1e308, -1e308, -1e308]);
         let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
-        let (ad, bd) = zoh_matrices(&a, &b, 10.0);
-        assert!(ad.iter().chain(bd.iter()).all(|v| v.is_nan()));
+        for big in [1e308, 1e40] {
+            let a = DMatrix::from_row_slice(2, 2, &[0.0, big, -big, -big]);
+            let (ad, bd) = zoh_matrices(&a, &b, 10.0);
+            assert!(ad.iter().chain(bd.iter()).all(|v| v.is_nan()));
+        }
     }
 
     #[test]
