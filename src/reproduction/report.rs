@@ -161,7 +161,8 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
          `a(t) = sqrt((x_c - r)^2 + v_c^2 + L^2 + (L_dot/w_s)^2)` either ends below {} m or grows by at most x{} \
          between the first and the last of {} windows of {} s at the end of the run (resolves growth rates above \
          {:.4} 1/s; `src/reproduction/criterion.rs`). Linear loops are judged by this criterion too, as a check \
-         of it (column \"simulated\").\n\
+         of it (column \"simulated\"); where it finds a stable interval the eigenvalues do not (at large k), \
+         the loop grows more slowly than the criterion resolves.\n\
          - **|L| < 0.05 after 15 s**: `t_L <= 15 s` in the run with noise (the paper's vibration criterion).\n\
          - Ranges: k scanned over [{}, {}] on {} log-spaced points, each edge bisected \
          (`stability::stable_intervals`) to a relative width of 1e-4 for eigenvalue verdicts and 1e-3 for \
