@@ -119,7 +119,8 @@ pub fn zoh_matrices(a: &DMatrix<f64>, b: &DMatrix<f64>, dt_s: f64) -> (DMatrix<f
     // 10th: a huge norm (overflowing coefficients from a bad config) makes eta infinite and
     // the loop never ends. Above 1e12 no finite discretization exists anyway: NaN, which the
     // callers refuse as not finite.
-    if !(aug.iter().map(|v| v.abs()).sum::<f64>() <= MAX_EXP_NORM) {
+    let norm: f64 = aug.iter().map(|v| v.abs()).sum();
+    if norm.is_nan() || norm > MAX_EXP_NORM {
         return (
             DMatrix::from_element(n, n, f64::NAN),
             DMatrix::from_element(n, m, f64::NAN),
