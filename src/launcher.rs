@@ -107,6 +107,9 @@ impl Proc {
     }
 }
 
+/// Steps whose answer codes the launcher keeps for the fault report (50 MB).
+const MAX_TRACKED_STEPS: usize = 50_000_000;
+
 /// Stops a set of processes: `first` signal, then SIGKILL after `grace`.
 fn stop_all(procs: &mut [&mut Proc], first: libc::c_int, grace: Duration) {
     for p in procs.iter_mut() {
@@ -481,7 +484,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let mut interrupted = false;
     let mut plant_done_at: Option<Instant> = None;
     // Answer code of every settled step (u8::MAX: not seen), for the fault report.
-    let mut codes: Vec<u8> = vec![u8::MAX; total_steps as usize + 1];
+    let mut codes: Vec<u8> = vec![u8::MAX; (total_steps as usize).min(MAX_TRACKED_STEPS) + 1];
     let mut seen: Vec<SeenEvent> = Vec::new();
     let mut kill_plans: Vec<KillPlan> = faults
         .iter()
@@ -501,6 +504,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     loop {
         while let Ok(Some(s)) = timing.receive() {
             let t = *s.payload();
+            if t.contract_version != wire_contract::CONTRACT_VERSION {
+                continue;
+            }
             last_step = Some(t.sequence);
             misses = t.misses_total;
             if t.round_trip_ns > 0 {
@@ -529,7 +535,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
                 Some(step) => println!(
                     "  t = {:>4.0} s  step {:>7} / {total_steps}  misses {misses}  round trip p99 {:.1} us",
                     started.elapsed().as_secs_f64(),
-                    step + 1,
+                    step.saturating_add(1),
                     window.quantile_ns(0.99) as f64 / 1e3
                 ),
                 None => println!(
@@ -551,7 +557,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         }
         let plant_running = plant.as_mut().is_some_and(|p| !p.poll());
         // Kills due: the plant is at or past the step and the target runs.
-        let now_step = last_step.map_or(0, |s| s + 1);
+        let now_step = last_step.map_or(0, |s| s.saturating_add(1));
         for plan in kill_plans.iter_mut() {
             let Some(step) = plan.spec.step_of(plan.next) else {
                 continue;
@@ -1020,9 +1026,9 @@ fn fault_report(
             "spec": spec.to_arg(), "step": e.step, "injected_monotonic_ns": e.monotonic_ns,
         });
         let last_step = spec.to.map_or(e.step, |t| t.saturating_sub(1));
-        let miss = seen
-            .iter()
-            .find(|m| m.kind == event_kind::DEADLINE_MISS && m.step >= e.step && m.step <= last_step.max(e.step) + 1);
+        let miss = seen.iter().find(|m| {
+            m.kind == event_kind::DEADLINE_MISS && m.step >= e.step && m.step <= last_step.max(e.step).saturating_add(1)
+        });
         let cleared = seen.iter().find(|c| {
             c.kind == event_kind::FAULT_CLEARED
                 && c.monotonic_ns >= e.monotonic_ns
@@ -1056,9 +1062,9 @@ fn fault_report(
         // A freeze lasts until the first answer on time after its step; a window or a
         // single step until the first one after it.
         let after = if spec.kind == FaultKind::Freeze {
-            e.step + 1
+            e.step.saturating_add(1)
         } else {
-            last_step + 1
+            last_step.saturating_add(1)
         };
         let recovered_step = first_on_time(codes, after);
         if let Some(step) = recovered_step {

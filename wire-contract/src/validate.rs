@@ -57,6 +57,11 @@ pub fn check_actuator(s: &ActuatorSample, expected: u64, limit_n: f64) -> Actuat
     }
 }
 
+/// Largest magnitude of a measured value or reference a sensor sample may carry, m or m/s:
+/// a plant that far out has diverged long before (the in-process loop stops at
+/// `metrics.divergence_limit`).
+pub const SENSOR_VALUE_LIMIT: f64 = 1e9;
+
 /// Why a sensor sample was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SensorRefusal {
@@ -64,6 +69,9 @@ pub enum SensorRefusal {
     BadVersion,
     /// A measured value, the reference or the time is NaN or infinite.
     NotFinite,
+    /// Impossible for a plant: a value beyond [`SENSOR_VALUE_LIMIT`], a negative time, or a
+    /// flag bit the contract does not define.
+    Impossible,
 }
 
 impl SensorRefusal {
@@ -72,6 +80,7 @@ impl SensorRefusal {
         match self {
             SensorRefusal::BadVersion => answer::BAD_VERSION,
             SensorRefusal::NotFinite => answer::NOT_FINITE,
+            SensorRefusal::Impossible => answer::OUT_OF_RANGE,
         }
     }
 }
@@ -86,7 +95,20 @@ pub fn check_sensor(s: &SensorSample) -> Result<(), SensorRefusal> {
         && s.y_measured_m.is_finite()
         && s.reference_m.is_finite()
         && s.state_measured.iter().all(|v| v.is_finite());
-    if finite { Ok(()) } else { Err(SensorRefusal::NotFinite) }
+    if !finite {
+        return Err(SensorRefusal::NotFinite);
+    }
+    let in_range = |v: f64| v.abs() <= SENSOR_VALUE_LIMIT;
+    let possible = s.sim_time_s >= 0.0
+        && s.flags & !crate::SENSOR_FLAG_END_OF_RUN == 0
+        && in_range(s.y_measured_m)
+        && in_range(s.reference_m)
+        && s.state_measured.iter().all(|v| in_range(*v));
+    if possible {
+        Ok(())
+    } else {
+        Err(SensorRefusal::Impossible)
+    }
 }
 
 #[cfg(test)]
@@ -145,7 +167,16 @@ mod tests {
         assert_eq!(check_sensor(&s), Ok(()));
         s.state_measured[2] = f64::NAN;
         assert_eq!(check_sensor(&s), Err(SensorRefusal::NotFinite));
+        s.state_measured[2] = 1e12;
+        assert_eq!(check_sensor(&s), Err(SensorRefusal::Impossible));
         s.state_measured[2] = 0.0;
+        s.flags = 2;
+        assert_eq!(check_sensor(&s), Err(SensorRefusal::Impossible));
+        s.flags = crate::SENSOR_FLAG_END_OF_RUN;
+        assert_eq!(check_sensor(&s), Ok(()));
+        s.sim_time_s = -1.0;
+        assert_eq!(check_sensor(&s), Err(SensorRefusal::Impossible));
+        s.sim_time_s = 0.0;
         s.contract_version = 2;
         assert_eq!(check_sensor(&s), Err(SensorRefusal::BadVersion));
     }

@@ -28,33 +28,38 @@ impl Armed {
         if self.spec.from.is_some() {
             return self.spec.occurrence(seq);
         }
-        let first = *self.next.get_or_insert_with(|| {
+        let last = self.last_due(seq);
+        let spec = &self.spec;
+        let next = *self.next.get_or_insert_with(|| match last {
             // The first occurrence at or after the first sample seen.
-            let mut k = 0;
-            while let Some(s) = self.spec.step_of(k) {
-                if s >= seq {
-                    break;
-                }
-                k += 1;
-                if k > 1_000_000 {
-                    break;
-                }
-            }
-            k
+            None => 0,
+            Some(k) if spec.step_of(k) == Some(seq) => k,
+            Some(k) => k.saturating_add(1),
         });
-        let mut hit = None;
-        let mut k = first;
-        while let Some(s) = self.spec.step_of(k) {
-            if s > seq {
-                break;
-            }
-            hit = Some(k);
-            k += 1;
+        let k = last?;
+        if k < next {
+            return None;
         }
-        if hit.is_some() {
-            self.next = Some(k);
+        self.next = Some(k.saturating_add(1));
+        Some(k)
+    }
+
+    /// The latest occurrence whose step is at or before `seq` (arithmetic: any `seq` a peer
+    /// sends costs the same).
+    fn last_due(&self, seq: u64) -> Option<u64> {
+        let first = self.spec.step?;
+        if seq < first {
+            return None;
         }
-        hit
+        let k = match self.spec.every {
+            None => 0,
+            Some(e) if e > 0 => (seq - first) / e,
+            Some(_) => return None,
+        };
+        match self.spec.count {
+            Some(c) => Some(k.min(c.checked_sub(1)?)),
+            None => Some(k),
+        }
     }
 }
 
@@ -277,6 +282,10 @@ mod tests {
         let mut publish = |_: &Event| {};
         assert!(!late.plan(25, 0, &mut publish).drop, "joined after 10 and 20");
         assert!(late.plan(30, 0, &mut publish).drop);
+        // A peer's impossible sequence costs nothing and fires the last due occurrence once.
+        let mut rogue = Injector::new(&[(0, FaultSpec::parse("drop:step=0,every=1").expect("spec"))]);
+        assert!(rogue.plan(0, 0, &mut publish).drop);
+        assert!(rogue.plan(u64::MAX, 0, &mut publish).drop);
     }
 
     #[test]

@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use wire_contract::faults::FaultSpec;
 use wire_contract::ports::{self, NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
-use wire_contract::validate::check_sensor;
+use wire_contract::validate::{SensorRefusal, check_sensor};
 use wire_contract::{
     ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, LoopMode, MAX_RULES, SENSOR_FLAG_END_OF_RUN,
     SensorSample, Stream, WaitStrategy, event_kind,
@@ -236,7 +236,13 @@ pub fn run(
                                 event_kind::SAMPLE_REFUSED,
                                 s.sequence,
                                 f64::from(why.code()),
-                                "sensor sample refused (contract version or non-finite value)",
+                                match why {
+                                    SensorRefusal::BadVersion => "sensor sample of another contract version refused",
+                                    SensorRefusal::NotFinite => "sensor sample with a non-finite value refused",
+                                    SensorRefusal::Impossible => {
+                                        "sensor sample with an impossible value, time or flag refused"
+                                    }
+                                },
                             ) {
                                 port_errors += 1;
                             }
@@ -386,8 +392,8 @@ pub fn run(
             Err(_) => port_errors += 1,
         }
         if predictive_sleep {
-            let due = sample.published_monotonic_ns + period_ns;
-            spin_until_ns = due + deadline_ns;
+            let due = sample.published_monotonic_ns.saturating_add(period_ns);
+            spin_until_ns = due.saturating_add(deadline_ns);
             if due > margin_ns && monotonic_ns() + margin_ns < due {
                 sleep_until_ns(due - margin_ns);
             }
