@@ -480,3 +480,95 @@ fn two_runs_start_after_a_sigkill_of_everything() {
         no_leftovers(&inst);
     }
 }
+
+#[test]
+fn bad_faults_and_bad_configs_are_refused_before_anything_starts() {
+    let dir = scratch("refused");
+    let inst = instance("refused");
+    let sub = |d: &Path, k: usize| {
+        let p = d.join(format!("c{k}"));
+        std::fs::create_dir_all(&p).expect("dir");
+        p
+    };
+    let good = config(&sub(&dir, 1), 2.0, &[], "");
+    let cases: Vec<(Vec<String>, PathBuf, &str)> = vec![
+        (
+            vec!["--fault".into(), "dorp:step=1".into()],
+            good.clone(),
+            "unknown fault kind \"dorp\"",
+        ),
+        (
+            vec!["--fault".into(), "delay:step=5".into()],
+            good.clone(),
+            "delay needs by_ms",
+        ),
+        (
+            vec!["--fault".into(), "drop:step=99999".into()],
+            good.clone(),
+            "below the run's 2000 steps",
+        ),
+        (
+            vec![
+                "--no-monitor".into(),
+                "--fault".into(),
+                "kill:step=5,target=monitor".into(),
+            ],
+            good.clone(),
+            "cannot kill monitor",
+        ),
+        (
+            vec![
+                "--no-controller".into(),
+                "--fault".into(),
+                "freeze:step=5,for_ms=10".into(),
+            ],
+            good.clone(),
+            "injected by controller-rt",
+        ),
+        (
+            vec![],
+            config(&sub(&dir, 2), 2.0, &[("m2_kg = 1.0", "m2_kg = -1.0")], ""),
+            "plant.m2_kg",
+        ),
+        (
+            vec![],
+            config(&sub(&dir, 3), 2.0, &[], "deadline_s = 0.002\n"),
+            "realtime.deadline_s",
+        ),
+        (
+            vec![],
+            config(
+                &dir,
+                2.0,
+                &[],
+                "\n[[faults]]\nkind = \"freeze\"\nfrom = 1\nto = 5\nfor_ms = 1.0\n",
+            ),
+            "faults[0].from",
+        ),
+        (
+            vec![],
+            config(&sub(&dir, 4), 2.0, &[], "\n[supervision]\nrestart = [\"plant\"]\n"),
+            "supervision.restart",
+        ),
+    ];
+    for (k, (args, cfg, needle)) in cases.iter().enumerate() {
+        let out = dir.join(format!("run{k}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_testbench"))
+            .arg("run")
+            .arg(cfg)
+            .args(["--instance", &inst, "--out"])
+            .arg(&out)
+            .args(args)
+            .output()
+            .expect("testbench run");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} {needle}: accepted");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(
+            err.lines().next().is_some_and(|l| l.contains(needle)),
+            "the first line says it: {err}"
+        );
+        assert!(!out.exists(), "{needle}: nothing may start (the run folder exists)");
+    }
+    no_leftovers(&inst);
+}
