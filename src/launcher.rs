@@ -192,6 +192,35 @@ struct SeenEvent {
     text: String,
 }
 
+/// Deadline misses kept as events (the rest are counted; the recording and the per-step
+/// answer codes have every one), so a long run with many misses does not grow the launcher.
+const MAX_MISS_EVENTS: usize = 20_000;
+
+/// Counts of deadline-miss events kept and not kept.
+#[derive(Debug, Default, Clone, Copy)]
+struct MissEvents {
+    kept: usize,
+    not_kept: u64,
+}
+
+fn keep_event(seen: &mut Vec<SeenEvent>, misses: &mut MissEvents, e: &Event) {
+    if e.kind == event_kind::DEADLINE_MISS {
+        if misses.kept >= MAX_MISS_EVENTS {
+            misses.not_kept += 1;
+            return;
+        }
+        misses.kept += 1;
+    }
+    seen.push(SeenEvent {
+        kind: e.kind,
+        kind_name: kind_name(e.kind),
+        step: e.sequence,
+        monotonic_ns: e.monotonic_ns,
+        value: e.value,
+        text: e.text(),
+    });
+}
+
 fn kind_name(kind: u32) -> &'static str {
     match kind {
         event_kind::DEADLINE_MISS => "DEADLINE_MISS",
@@ -314,8 +343,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let total_steps = (config.run.duration_s / config.run.controller_period_s).round() as u64;
     // The config's faults first, then the command line's: one numbering (#0, #1, ...).
     let mut faults = config.faults.clone();
-    for (k, f) in opts.faults.iter().enumerate() {
-        let _ = k;
+    for f in &opts.faults {
         f.validate(faults.len(), total_steps)
             .map_err(|e| anyhow!("--fault {} (fault #{}): {}", f.to_arg(), faults.len(), e.message))?;
         faults.push(f.clone());
@@ -486,6 +514,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     // Answer code of every settled step (u8::MAX: not seen), for the fault report.
     let mut codes: Vec<u8> = vec![u8::MAX; (total_steps as usize).min(MAX_TRACKED_STEPS) + 1];
     let mut seen: Vec<SeenEvent> = Vec::new();
+    let mut miss_events = MissEvents::default();
     let mut kill_plans: Vec<KillPlan> = faults
         .iter()
         .enumerate()
@@ -519,14 +548,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         while let Ok(Some(s)) = events_sub.receive() {
             let e = *s.payload();
             if e.contract_version == wire_contract::CONTRACT_VERSION {
-                seen.push(SeenEvent {
-                    kind: e.kind,
-                    kind_name: kind_name(e.kind),
-                    step: e.sequence,
-                    monotonic_ns: e.monotonic_ns,
-                    value: e.value,
-                    text: e.text(),
-                });
+                keep_event(&mut seen, &mut miss_events, &e);
             }
         }
         if Instant::now() >= next_line {
@@ -718,14 +740,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     while let Ok(Some(s)) = events_sub.receive() {
         let e = *s.payload();
         if e.contract_version == wire_contract::CONTRACT_VERSION {
-            seen.push(SeenEvent {
-                kind: e.kind,
-                kind_name: kind_name(e.kind),
-                step: e.sequence,
-                monotonic_ns: e.monotonic_ns,
-                value: e.value,
-                text: e.text(),
-            });
+            keep_event(&mut seen, &mut miss_events, &e);
         }
     }
     while let Ok(Some(s)) = timing.receive() {
@@ -802,6 +817,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
             "sensor_latency": controller_report["sensor_latency"],
         },
         "events": seen,
+        "deadline_miss_events_not_kept": miss_events.not_kept,
         "faults": fault_list,
         "faults_summary": fault_totals,
         "kills_not_done": skipped_kills,
@@ -1050,11 +1066,29 @@ fn fault_report(
                     }
                 }
             }
-            (FaultKind::Corrupt, None) => {
-                entry["detected"] =
-                    json!({"event": "none: the value was within the plausibility range and was applied"});
+            (kind, None) => {
+                // Beyond the miss events kept, the timing stream's answer codes still tell.
+                let end = last_step.max(e.step).saturating_add(2).min(codes.len() as u64);
+                let from_codes = (e.step..end).find(|&k| {
+                    codes
+                        .get(k as usize)
+                        .is_some_and(|c| *c != u8::MAX && u32::from(*c) != answer::ON_TIME)
+                });
+                match from_codes {
+                    Some(k) => {
+                        detected += 1;
+                        entry["detected"] = json!({
+                            "event": "DEADLINE_MISS (answer code of the timing stream)", "step": k,
+                            "answer": codes.get(k as usize).map(|c| f64::from(*c)),
+                        });
+                    }
+                    None if kind == FaultKind::Corrupt => {
+                        entry["detected"] =
+                            json!({"event": "none: the value was within the plausibility range and was applied"});
+                    }
+                    None => {}
+                }
             }
-            (_, None) => {}
         }
         if let Some(c) = cleared {
             entry["cleared"] = event_json(c);
