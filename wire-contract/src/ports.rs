@@ -286,6 +286,9 @@ pub struct PeerWatch {
     config: Config,
     name: String,
     pid: Option<i32>,
+    /// A process already found dead: its node may stay listed as alive while the kernel
+    /// tears the process down, and must not be taken for a live peer again.
+    dead_pid: Option<i32>,
 }
 
 impl PeerWatch {
@@ -295,6 +298,7 @@ impl PeerWatch {
             config: config.clone(),
             name: name.to_string(),
             pid: None,
+            dead_pid: None,
         }
     }
 
@@ -307,6 +311,7 @@ impl PeerWatch {
                 NodeState::Alive(view) => {
                     if let Some(d) = view.details().as_ref()
                         && d.name().as_str() == self.name
+                        && Some(d.process_id().value()) != self.dead_pid
                     {
                         alive_pid = Some(d.process_id().value());
                     }
@@ -339,9 +344,22 @@ impl PeerWatch {
     pub fn process_running(&self) -> Option<bool> {
         self.pid.map(process_running)
     }
+
+    /// Forgets the known process as dead: later [`Self::refresh`] calls skip its node (still
+    /// listed as alive while the kernel tears the process down) and learn only a new one.
+    pub fn mark_dead(&mut self) {
+        if let Some(pid) = self.pid.take() {
+            self.dead_pid = Some(pid);
+        }
+    }
 }
 
-/// Whether process `pid` runs: it exists and is not a zombie. No allocation.
+/// `PF_EXITING` of the kernel's per-task flags (include/linux/sched.h): set as soon as the
+/// task begins `do_exit`, milliseconds before a SIGKILLed process with large mappings is gone.
+const PF_EXITING: u64 = 0x0000_0004;
+
+/// Whether process `pid` runs: it exists, is not a zombie and has not begun to exit (a
+/// SIGKILLed process counts as gone from the moment it starts exiting). No allocation.
 pub fn process_running(pid: i32) -> bool {
     // SAFETY: kill with signal 0 only checks for existence and permission.
     if unsafe { libc::kill(pid, 0) } != 0 {
@@ -387,11 +405,29 @@ pub fn process_running(pid: i32) -> bool {
     if n <= 0 {
         return false;
     }
-    let text = &buf[..n as usize];
-    match text.iter().rposition(|&b| b == b')') {
-        Some(i) if i + 2 < text.len() => !matches!(text[i + 2], b'Z' | b'X' | b'x'),
-        _ => true,
+    stat_says_running(&buf[..n as usize])
+}
+
+/// Reads a `/proc/<pid>/stat` line: after the command name in parentheses come the state
+/// letter, then ppid, pgrp, session, tty_nr, tpgid and the task flags (field 9).
+fn stat_says_running(text: &[u8]) -> bool {
+    let Some(close) = text.iter().rposition(|&b| b == b')') else {
+        return true;
+    };
+    let mut fields = text[close + 1..].split(|&b| b == b' ').filter(|f| !f.is_empty());
+    match fields.next() {
+        Some([b'Z' | b'X' | b'x', ..]) => return false,
+        Some(_) => {}
+        None => return true,
     }
+    let flags = fields.nth(5).and_then(|f| {
+        f.iter().try_fold(0u64, |acc, &b| {
+            b.is_ascii_digit()
+                .then(|| acc.checked_mul(10)?.checked_add(u64::from(b - b'0')))
+                .flatten()
+        })
+    });
+    flags.is_none_or(|f| f & PF_EXITING == 0)
 }
 
 #[cfg(test)]
@@ -408,5 +444,19 @@ mod tests {
         assert!(!process_running(pid));
         child.wait().expect("reap");
         assert!(!process_running(pid));
+    }
+
+    #[test]
+    fn a_stat_line_with_the_exiting_flag_or_a_dead_state_is_not_running() {
+        // A command name may hold spaces and parentheses: the state follows the last ')'.
+        let line = |state: &str, flags: u64| format!("4242 (a (b) c) {state} 1 4242 4242 0 -1 {flags} 120 0 0 0 5 1");
+        assert!(stat_says_running(line("S", 0x0040_0100).as_bytes()));
+        assert!(stat_says_running(line("R", 0x0040_0040).as_bytes()));
+        assert!(!stat_says_running(line("R", 0x0040_0104).as_bytes()), "PF_EXITING set");
+        assert!(!stat_says_running(line("Z", 0x0040_010c).as_bytes()));
+        assert!(!stat_says_running(line("X", 0).as_bytes()));
+        // A line cut short says nothing against the process: it is taken as running.
+        assert!(stat_says_running(b"4242 (x) S 1 2"));
+        assert!(stat_says_running(b"garbage"));
     }
 }

@@ -184,6 +184,8 @@ pub struct PlantReport {
     pub stale_answers: u64,
     /// Failed `receive` calls.
     pub receive_errors: u64,
+    /// Failed iceoryx2 node listings (liveness checks).
+    pub liveness_errors: u64,
     /// Failed loans or sends.
     pub publish_errors: u64,
     /// Events published (the first 4096).
@@ -291,6 +293,7 @@ struct Loop<'a> {
     refused: u64,
     stale: u64,
     receive_errors: u64,
+    liveness_errors: u64,
     events: Vec<EventRecord>,
     peer: Peer,
     last_valid_ns: u64,
@@ -443,38 +446,45 @@ impl Loop<'_> {
 
     /// At every miss: liveness of the controller. While a live controller process is known,
     /// only the kernel is asked whether it still runs (cheap, no allocation, at every miss of
-    /// a streak however long); the iceoryx2 node check (which lists nodes and allocates)
-    /// runs when that process is gone (at once, to confirm the death), and when none is
-    /// known or for the silence report at most every liveness interval.
+    /// a streak however long); a process that exited or began to exit is reported dead at
+    /// once, before any node listing. The iceoryx2 node check (which lists nodes and
+    /// allocates) runs when no process is known, and for the silence report, at most every
+    /// liveness interval.
     fn check_peer(&mut self, n: u64) {
         let now = monotonic_ns();
-        let due = now >= self.next_liveness_ns;
         let silent_ns = if self.last_valid_ns == 0 {
             0
         } else {
             now.saturating_sub(self.last_valid_ns)
         };
-        let full = match self.watch.process_running() {
-            Some(false) => true,
-            Some(true) => due && self.peer == Peer::Connected && silent_ns >= self.liveness_interval_ns,
+        let since_s = silent_ns as f64 * 1e-9;
+        let running = self.watch.process_running();
+        if running == Some(false) {
+            self.watch.mark_dead();
+            if self.peer != Peer::Dead {
+                self.peer = Peer::Dead;
+                self.event(
+                    event_kind::PEER_DEAD,
+                    n,
+                    monotonic_ns(),
+                    since_s,
+                    "controller process died (exiting or exited)",
+                );
+            }
+            return;
+        }
+        let due = now >= self.next_liveness_ns;
+        let full = match running {
+            Some(_) => due && self.peer == Peer::Connected && silent_ns >= self.liveness_interval_ns,
             None => due,
         };
         if !full {
             return;
         }
         self.next_liveness_ns = now + self.liveness_interval_ns;
-        let known_pid = self.watch.pid();
-        let known_gone = self.watch.process_running() == Some(false);
         let status = self.watch.refresh();
-        // The known process is gone but a controller node is alive again: a restart that
-        // was faster than this check. The old one died all the same.
-        let status = match status {
-            Ok(PeerStatus::Alive) if known_gone && self.watch.pid() != known_pid => Ok(PeerStatus::Dead),
-            other => other,
-        };
         let done = monotonic_ns();
         self.liveness_cost.record(done - now);
-        let since_s = silent_ns as f64 * 1e-9;
         match status {
             Ok(PeerStatus::Dead) if self.peer != Peer::Dead => {
                 self.peer = Peer::Dead;
@@ -506,6 +516,7 @@ impl Loop<'_> {
                     "controller alive but not answering",
                 );
             }
+            Err(_) => self.liveness_errors += 1,
             _ => {}
         }
     }
@@ -654,6 +665,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
         refused: 0,
         stale: 0,
         receive_errors: 0,
+        liveness_errors: 0,
         events: Vec::with_capacity(MAX_EVENT_RECORDS),
         peer: Peer::Unknown,
         last_valid_ns: 0,
@@ -796,6 +808,15 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
             if lp.peer != Peer::Connected {
                 let first = lp.peer == Peer::Unknown;
                 lp.peer = Peer::Connected;
+                // Learn the (new) controller's process now, once per join, so that its death
+                // is seen by the cheap kernel check at the first miss after it.
+                if lp.watch.process_running() != Some(true) {
+                    let t0 = monotonic_ns();
+                    if lp.watch.refresh().is_err() {
+                        lp.liveness_errors += 1;
+                    }
+                    lp.liveness_cost.record(monotonic_ns() - t0);
+                }
                 lp.event(
                     event_kind::PEER_JOINED,
                     n,
@@ -839,6 +860,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
         refused_samples: lp.refused,
         stale_answers: lp.stale,
         receive_errors: lp.receive_errors,
+        liveness_errors: lp.liveness_errors,
         publish_errors: lp.publish_errors,
         events: lp.events,
         timing: PlantTiming {
