@@ -34,70 +34,32 @@ pub struct RunConfig {
     pub supervision: wire_contract::faults::SupervisionConfig,
 }
 
-/// A config that cannot be used: one line naming the file, the field and what was expected.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}: {field}: {message}")]
-pub struct ConfigError {
-    /// The file.
-    pub file: String,
-    /// The field (dotted path), or `line N` for a syntax error.
-    pub field: String,
-    /// What was expected.
-    pub message: String,
-}
+/// A config that cannot be used: one line naming the file, the field and what was expected
+/// (the shared loader's error, [`wire_contract::config_file::ConfigFileError`]).
+pub type ConfigError = wire_contract::config_file::ConfigFileError;
 
 impl RunConfig {
     /// Reads, parses and validates a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
-            file: file.clone(),
-            field: "(file)".into(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::new(file.as_str(), "(file)", format!("cannot read: {e}")))?;
         Self::parse(&text, &file)
     }
 
-    /// Parses and validates config text; `file` names it in errors.
+    /// Parses and validates config text; `file` names it in errors. A QRC controller's rule
+    /// bases are loaded relative to `file`'s folder; their errors name the run config's field
+    /// and then the rule base's file, field and what was expected.
     pub fn parse(text: &str, file: &str) -> Result<Self, ConfigError> {
-        let line_of = |span: Option<std::ops::Range<usize>>| {
-            span.map(|s| text.get(..s.start).unwrap_or(text).matches('\n').count() + 1)
-        };
-        let de = toml::Deserializer::parse(text).map_err(|e| ConfigError {
-            file: file.into(),
-            field: line_of(e.span()).map_or("(syntax)".into(), |l| format!("line {l}")),
-            message: one_line(e.message()),
-        })?;
-        let mut config: RunConfig = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner();
-            let field = if path == "." || path.is_empty() {
-                "(top level)".to_string()
-            } else {
-                path
-            };
-            let at = line_of(inner.span())
-                .map(|l| format!(" (line {l})"))
-                .unwrap_or_default();
-            ConfigError {
-                file: file.into(),
-                field: format!("{field}{at}"),
-                message: one_line(inner.message()),
-            }
-        })?;
+        let mut config: RunConfig = wire_contract::config_file::parse_toml(text, file)?;
         if let ControllerConfig::Qrc(q) = &mut config.controller {
             let base = Path::new(file).parent().unwrap_or(Path::new("."));
-            q.load_rule_bases(base).map_err(|e| ConfigError {
-                file: file.into(),
-                field: e.field,
-                message: e.message,
-            })?;
+            q.load_rule_bases(base)
+                .map_err(|e| ConfigError::new(file, e.field, e.message))?;
         }
-        config.validate().map_err(|(field, message)| ConfigError {
-            file: file.into(),
-            field,
-            message,
-        })?;
+        config
+            .validate()
+            .map_err(|(field, message)| ConfigError::new(file, field, message))?;
         Ok(config)
     }
 
@@ -151,8 +113,4 @@ impl RunConfig {
             .clone()
             .unwrap_or_else(|| self.scenario.paper_name().to_string())
     }
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
 }

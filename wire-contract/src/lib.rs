@@ -14,9 +14,11 @@
 //! - [`instance`]: the per-instance iceoryx2 config (prefix, root path) and its cleanup;
 //! - [`ports`]: opening services and ports with the contract's QoS, node names, liveness;
 //! - [`realtime`]: the `[realtime]` config section; [`validate`]: checks of received samples;
-//! - [`faults`]: fault injection specs (`[[faults]]`, `--fault`) and `[supervision]`.
+//! - [`faults`]: fault injection specs (`[[faults]]`, `--fault`) and `[supervision]`;
+//! - [`config_file`]: reading TOML config files with one-line `<file>: <field>: <expected>` errors.
 #![warn(missing_docs)]
 
+pub mod config_file;
 pub mod faults;
 pub mod instance;
 pub mod ports;

@@ -74,69 +74,21 @@ impl From<FuzzyError> for crate::ControllerError {
     }
 }
 
-/// An error loading a standalone fuzzy-system file; one line: `<file>: <field>: <message>`.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}: {field}: {message}")]
-pub struct FuzzyLoadError {
-    /// The file as given.
-    pub file: String,
-    /// The config path, or `line N` for a syntax error.
-    pub field: String,
-    /// What was expected.
-    pub message: String,
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
-}
+/// An error loading a standalone fuzzy-system file; one line: `<file>: <field>: <message>`,
+/// the field a path inside the rule base (`rules[3]`, `inputs[0].terms[2].triangle`), or
+/// `line N` for a syntax error.
+pub type FuzzyLoadError = wire_contract::config_file::ConfigFileError;
 
 impl FuzzySystemConfig {
     /// Parses config text (no semantic validation; [`FuzzySystem::from_config`] does that);
     /// `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, FuzzyLoadError> {
-        // 1-based line of a byte offset: the newlines before it, plus one
-        let line_of = |span: Option<std::ops::Range<usize>>| {
-            span.map(|s| {
-                text.as_bytes()[..s.start.min(text.len())]
-                    .iter()
-                    .filter(|&&b| b == b'\n')
-                    .count()
-                    + 1
-            })
-        };
-        let de = toml::Deserializer::parse(text).map_err(|e| FuzzyLoadError {
-            file: file.into(),
-            field: line_of(e.span()).map_or("(syntax)".into(), |l| format!("line {l}")),
-            message: one_line(e.message()),
-        })?;
-        serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner();
-            let field = if path == "." || path.is_empty() {
-                "(top level)".to_string()
-            } else {
-                path
-            };
-            let at = line_of(inner.span())
-                .map(|l| format!(" (line {l})"))
-                .unwrap_or_default();
-            FuzzyLoadError {
-                file: file.into(),
-                field: format!("{field}{at}"),
-                message: one_line(inner.message()),
-            }
-        })
+        wire_contract::config_file::parse_toml(text, file)
     }
 
     /// Reads and parses a config file.
     pub fn load(path: &Path) -> Result<Self, FuzzyLoadError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| FuzzyLoadError {
-            file: file.clone(),
-            field: "(file)".into(),
-            message: format!("cannot read: {e}"),
-        })?;
-        Self::from_toml_str(&text, &file)
+        wire_contract::config_file::load_toml(path)
     }
 }
 
@@ -144,11 +96,7 @@ impl FuzzySystem {
     /// Parses and compiles a standalone fuzzy-system TOML text; `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, FuzzyLoadError> {
         let config = FuzzySystemConfig::from_toml_str(text, file)?;
-        Self::from_config(&config, "").map_err(|e| FuzzyLoadError {
-            file: file.into(),
-            field: e.field,
-            message: e.message,
-        })
+        Self::from_config(&config, "").map_err(|e| FuzzyLoadError::new(file, e.field, e.message))
     }
 
     /// Reads, parses and compiles a standalone fuzzy-system TOML file, e.g.
@@ -156,10 +104,6 @@ impl FuzzySystem {
     pub fn load(path: &Path) -> Result<Self, FuzzyLoadError> {
         let file = path.display().to_string();
         let config = FuzzySystemConfig::load(path)?;
-        Self::from_config(&config, "").map_err(|e| FuzzyLoadError {
-            file,
-            field: e.field,
-            message: e.message,
-        })
+        Self::from_config(&config, "").map_err(|e| FuzzyLoadError::new(file, e.field, e.message))
     }
 }

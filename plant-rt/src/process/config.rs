@@ -11,61 +11,18 @@ use serde::de::DeserializeOwned;
 use std::path::Path;
 use wire_contract::RealtimeConfig;
 
-/// A config file that cannot be used: one line naming the file, the field and what was
-/// expected.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}: {field}: {message}")]
-pub struct ConfigFileError {
-    /// The file.
-    pub file: String,
-    /// Dotted field path, `line N` for a syntax error, or `(file)`.
-    pub field: String,
-    /// What was expected.
-    pub message: String,
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
-}
+pub use wire_contract::config_file::ConfigFileError;
 
 /// Parses the sections a type declares from TOML text; other sections are ignored, unknown
-/// fields inside declared sections are refused (the section types deny them).
+/// fields inside declared sections are refused (the section types deny them). Errors name
+/// `file`, the field and what was expected ([`wire_contract::config_file::parse_toml`]).
 pub fn parse_sections<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigFileError> {
-    let line_of =
-        |span: Option<std::ops::Range<usize>>| span.map(|s| text[..s.start.min(text.len())].lines().count().max(1));
-    let de = toml::Deserializer::parse(text).map_err(|e| ConfigFileError {
-        file: file.into(),
-        field: line_of(e.span()).map_or("(syntax)".into(), |l| format!("line {l}")),
-        message: one_line(e.message()),
-    })?;
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let field = if path == "." || path.is_empty() {
-            "(top level)".to_string()
-        } else {
-            path
-        };
-        let at = line_of(inner.span())
-            .map(|l| format!(" (line {l})"))
-            .unwrap_or_default();
-        ConfigFileError {
-            file: file.into(),
-            field: format!("{field}{at}"),
-            message: one_line(inner.message()),
-        }
-    })
+    wire_contract::config_file::parse_toml(text, file)
 }
 
 /// Reads a file and parses the sections of `T`.
 pub fn load_sections<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigFileError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigFileError {
-        file: file.clone(),
-        field: "(file)".into(),
-        message: format!("cannot read: {e}"),
-    })?;
-    parse_sections(&text, &file)
+    wire_contract::config_file::load_toml(path)
 }
 
 /// Most controller steps a run may have (10^9: 11.6 days at 1 kHz).
@@ -145,7 +102,7 @@ impl PlantProcessConfig {
         let c: Self = load_sections(path)?;
         let file = path.display().to_string();
         c.validate()
-            .map_err(|(field, message)| ConfigFileError { file, field, message })?;
+            .map_err(|(field, message)| ConfigFileError::new(file, field, message))?;
         Ok(c)
     }
 
