@@ -118,3 +118,68 @@ fn syntax_errors_name_the_right_line() {
     let msg = error_of(&text);
     assert!(msg.contains(&format!("line {line}")), "expected line {line}: {msg}");
 }
+
+/// A QRC run config in a temp dir whose behaviors rule base is `configs/qrc/behaviors_a.toml`
+/// with `from` replaced by `to`; returns the loader's error.
+fn error_of_rule_base(dir: &Path, from: &str, to: &str) -> (String, String) {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let behaviors = std::fs::read_to_string(repo.join("configs/qrc/behaviors_a.toml")).expect("rule base");
+    assert!(behaviors.contains(from), "{from}");
+    std::fs::create_dir_all(dir.join("qrc")).expect("dir");
+    let rules = dir.join("qrc/behaviors_bad.toml");
+    std::fs::write(&rules, behaviors.replacen(from, to, 1)).expect("write rule base");
+    std::fs::copy(
+        repo.join("configs/qrc/spring_model.toml"),
+        dir.join("qrc/spring_model.toml"),
+    )
+    .expect("copy");
+    let run = std::fs::read_to_string(repo.join("configs/scenario1_qrc_a_kalman.toml")).expect("run config");
+    assert!(run.contains("\"qrc/behaviors_a.toml\""));
+    let cfg = dir.join("run.toml");
+    std::fs::write(
+        &cfg,
+        run.replace("\"qrc/behaviors_a.toml\"", "\"qrc/behaviors_bad.toml\""),
+    )
+    .expect("write");
+    let e = RunConfig::load(&cfg).expect_err(to).to_string();
+    (e, rules.display().to_string())
+}
+
+#[test]
+fn rule_base_errors_name_the_rule_base_file_its_field_and_what_was_expected() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    // the third rule's output term does not exist
+    let (e, rules) = error_of_rule_base(
+        dir.path(),
+        "then (control_output is zero)\"",
+        "then (control_output is nothing)\"",
+    );
+    assert!(!e.contains('\n'), "not one line: {e}");
+    assert!(
+        e.contains(&format!(
+            "controller.behaviors_file: {rules}: rules[2]: unknown term `nothing` of output"
+        )),
+        "rule base, its field and the unknown term not named: {e}"
+    );
+    assert!(e.contains("terms: "), "the known terms not listed: {e}");
+    // a triangle whose points are not ordered (the second input term of the first input)
+    let (e, rules) = error_of_rule_base(
+        dir.path(),
+        "triangle = [-0.75, -0.4, 0.0]",
+        "triangle = [0.0, -0.4, -0.75]",
+    );
+    assert!(!e.contains('\n'), "not one line: {e}");
+    assert!(
+        e.contains(&format!(
+            "{rules}: inputs[0].terms[1].triangle: expected [a, b, c] with a <= b <= c and a < c, got [0, -0.4, -0.75]"
+        )),
+        "rule base, its field and the expected order not named: {e}"
+    );
+    assert!(
+        e.starts_with(&format!(
+            "{}: controller.behaviors_file: ",
+            dir.path().join("run.toml").display()
+        )),
+        "{e}"
+    );
+}

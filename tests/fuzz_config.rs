@@ -428,7 +428,7 @@ fn the_repository_configs_load_and_each_named_bad_value_is_refused_by_its_field(
         assert_eq!(e.lines().count(), 1, "{e}");
     }
     // Rule bases with an unknown term or unordered membership points name the rule base's
-    // field.
+    // file and field.
     let dir = std::env::temp_dir().join(format!("fuzz-config-rules-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
     let qrc = std::fs::read_to_string(repo("configs/scenario1_qrc_a_kalman.toml")).expect("qrc config");
@@ -456,10 +456,12 @@ fn the_repository_configs_load_and_each_named_bad_value_is_refused_by_its_field(
             .replace("\"qrc/behaviors_a.toml\"", &format!("{rules:?}"));
         let cfg_file = dir.join("config.toml").display().to_string();
         let e = RunConfig::parse(&cfg, &cfg_file).expect_err(needle).to_string();
-        // Named by the config file and the rule base's field (`controller.behaviors_file`
-        // for what the loader finds, `behaviors.<path>` for what the controller's build finds).
-        assert!(e.starts_with(&format!("{cfg_file}: ")), "{e}");
-        assert!(e.contains("behaviors"), "{e}");
+        // Named by the config file and its field that names the rule base, then by the rule
+        // base's file and the field inside it.
+        assert!(
+            e.starts_with(&format!("{cfg_file}: controller.behaviors_file: {}: ", rules.display())),
+            "{e}"
+        );
         assert!(e.contains(needle) && e.lines().count() == 1, "{e}");
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -496,7 +498,8 @@ fn mutated_rule_bases_never_panic_and_are_refused_in_one_line() {
         }
         let text = toml::to_string(&doc).map_err(|e| TestCaseError::fail(e.to_string()))?;
         let file = dir.join("rules.toml").display().to_string();
-        if let Err(e) = controller_rt::fuzzy::FuzzySystemConfig::from_toml_str(&text, &file) {
+        // parsed and compiled, as the run config's loader does
+        if let Err(e) = controller_rt::fuzzy::FuzzySystem::from_toml_str(&text, &file) {
             tally.refused.fetch_add(1, Ordering::Relaxed);
             let e = e.to_string();
             prop_assert!(!e.contains('\n') && e.starts_with(&file), "{e}");

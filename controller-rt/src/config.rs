@@ -277,14 +277,22 @@ pub struct QrcConfig {
 }
 
 impl QrcConfig {
-    /// Loads the two fuzzy system files relative to `base`. Errors name the config field.
+    /// Loads the two fuzzy system files relative to `base` and checks that each compiles.
+    /// An error's field is the run config's field that names the file
+    /// (`controller.behaviors_file`), its message the rule base's own one-line error:
+    /// `<rule-base file>: <field inside it>: <what was expected>`, e.g.
+    /// `configs/qrc/behaviors_a.toml: rules[3]: unknown term ...`.
     pub fn load_rule_bases(&mut self, base: &std::path::Path) -> Result<(), crate::ControllerError> {
-        let load = |field: &str, file: &std::path::Path| {
+        use crate::fuzzy::{FuzzyLoadError, FuzzySystem, FuzzySystemConfig};
+        let load = |field: &str, file: &std::path::Path| -> Result<FuzzySystemConfig, crate::ControllerError> {
             let path = base.join(file);
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| crate::ControllerError::new(field, format!("cannot read {}: {e}", path.display())))?;
-            crate::fuzzy::FuzzySystemConfig::from_toml_str(&text, &path.display().to_string())
-                .map_err(|e| crate::ControllerError::new(field, e.to_string()))
+            let in_file = |e: FuzzyLoadError| crate::ControllerError::new(field, e.to_string());
+            let config = FuzzySystemConfig::load(&path).map_err(in_file)?;
+            // Compiled here so that an unknown term or unordered points are named in the rule
+            // base's file; the controller compiles it again when it is built.
+            FuzzySystem::from_config(&config, "")
+                .map_err(|e| in_file(FuzzyLoadError::new(path.display().to_string(), e.field, e.message)))?;
+            Ok(config)
         };
         self.spring_model = Some(load("controller.spring_model_file", &self.spring_model_file)?);
         self.behaviors = Some(load("controller.behaviors_file", &self.behaviors_file)?);
