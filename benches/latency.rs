@@ -7,7 +7,8 @@
 //!    config's controller, in real-time mode, busy-poll and event;
 //! 3. with `--rt`, a 60 s busy-poll run with SCHED_FIFO: misses and wake-up error.
 //!
-//! `cargo bench --bench latency -- [--seconds N] [--config FILE] [--rt | --rt-only]`; prints a
+//! `cargo bench --bench latency -- [--seconds N] [--config FILE] [--rt | --rt-only]` (default config:
+//! `configs/default.toml`, the QRC B controller with its PFI filter); prints a
 //! table and writes `target/latency.json`.
 
 use iceoryx2::prelude::PortFactory;
@@ -139,9 +140,18 @@ fn loop_run(config: &Path, seconds: f64, wait: &str, rt: bool, dir: &Path) -> an
     let instance = format!("bench_loop_{}_{wait}_{}", std::process::id(), rt as u8);
     let text = std::fs::read_to_string(config)?;
     let mut out = String::new();
+    let base = config.parent().unwrap_or(Path::new("."));
     for line in text.lines() {
-        if line.trim_start().starts_with("duration_s") {
+        let t = line.trim_start();
+        // The copy lives elsewhere: files it names (rule bases) are made absolute.
+        let file_value = t
+            .split_once('=')
+            .filter(|(k, _)| k.trim_end().ends_with("_file"))
+            .and_then(|(k, v)| Some((k.trim_end(), v.trim().strip_prefix('"')?.split('"').next()?)));
+        if t.starts_with("duration_s") {
             out.push_str(&format!("duration_s = {seconds}\n"));
+        } else if let Some((key, rel)) = file_value {
+            out.push_str(&format!("{key} = {:?}\n", base.join(rel).display().to_string()));
         } else {
             out.push_str(line);
             out.push('\n');
@@ -207,7 +217,7 @@ fn main() -> anyhow::Result<()> {
     };
     let seconds: f64 = arg("--seconds").map_or(Ok(10.0), |s| s.parse())?;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let config = arg("--config").map_or_else(|| root.join("configs/realtime/scenario1_comp1_10s.toml"), PathBuf::from);
+    let config = arg("--config").map_or_else(|| root.join("configs/default.toml"), PathBuf::from);
     let rt = args.iter().any(|a| a == "--rt" || a == "--rt-only");
     let work = root.join("target/latency-bench");
     let _ = std::fs::remove_dir_all(&work);

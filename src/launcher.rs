@@ -203,6 +203,66 @@ struct MissEvents {
     not_kept: u64,
 }
 
+/// The plant side as the `timing` stream tells it, step by step: what summary.json reports
+/// when there is no plant.json (`--no-plant`: an external plant or rig adapter, which keeps
+/// its own report). plant-rt's own report, when there is one, is the authority.
+#[derive(Debug, Default)]
+struct TimingTally {
+    steps: u64,
+    /// Sequence numbers skipped (samples overwritten in a full queue): the tally is short.
+    lost: u64,
+    next_sequence: u64,
+    misses: plant_rt::process::run::MissCounts,
+    consecutive: u64,
+    wakeup_error: LatencyRecorder,
+    round_trip: LatencyRecorder,
+    controller_execution: LatencyRecorder,
+}
+
+impl TimingTally {
+    fn add(&mut self, t: &StepTiming) {
+        self.steps += 1;
+        self.lost += t.sequence.saturating_sub(self.next_sequence);
+        self.next_sequence = self.next_sequence.max(t.sequence + 1);
+        if t.answer == answer::ON_TIME {
+            self.consecutive = 0;
+        } else {
+            self.misses.add(t.answer);
+            self.consecutive += 1;
+            self.misses.max_consecutive = self.misses.max_consecutive.max(self.consecutive);
+        }
+        if t.wakeup_error_ns > 0 {
+            self.wakeup_error.record(t.wakeup_error_ns.unsigned_abs());
+        }
+        if t.round_trip_ns > 0 {
+            self.round_trip.record(t.round_trip_ns);
+            self.controller_execution.record(t.controller_execution_ns);
+        }
+    }
+
+    /// A stand-in for plant.json's fields that summary.json uses.
+    fn plant_report(&self, realtime: bool, period_s: f64, deadline_s: f64, run_ended: bool) -> Value {
+        json!({
+            "source": "timing stream (no plant.json: external plant)",
+            "ended": if run_ended { "run_ended_event" } else { "no_run_ended_event" },
+            "steps": self.steps,
+            "timing_samples_lost": self.lost,
+            "metrics": Value::Null,
+            "misses": self.misses,
+            "refused_samples": Value::Null,
+            "timing": {
+                "clock_source": Value::Null,
+                "scheduling": Value::Null,
+                "period_s": period_s,
+                "deadline_s": if realtime { json!(deadline_s) } else { Value::Null },
+                "wakeup_error": if realtime { json!(self.wakeup_error.summary()) } else { Value::Null },
+                "round_trip": self.round_trip.summary(),
+                "controller_execution": self.controller_execution.summary(),
+            },
+        })
+    }
+}
+
 fn keep_event(seen: &mut Vec<SeenEvent>, misses: &mut MissEvents, e: &Event) {
     if e.kind == event_kind::DEADLINE_MISS {
         if misses.kept >= MAX_MISS_EVENTS {
@@ -515,6 +575,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let mut codes: Vec<u8> = vec![u8::MAX; (total_steps as usize).min(MAX_TRACKED_STEPS) + 1];
     let mut seen: Vec<SeenEvent> = Vec::new();
     let mut miss_events = MissEvents::default();
+    let mut tally = TimingTally::default();
     let mut kill_plans: Vec<KillPlan> = faults
         .iter()
         .enumerate()
@@ -536,6 +597,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
             if t.contract_version != wire_contract::CONTRACT_VERSION {
                 continue;
             }
+            tally.add(&t);
             last_step = Some(t.sequence);
             misses = t.misses_total;
             if t.round_trip_ns > 0 {
@@ -745,6 +807,10 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     }
     while let Ok(Some(s)) = timing.receive() {
         let t = *s.payload();
+        if t.contract_version != wire_contract::CONTRACT_VERSION {
+            continue;
+        }
+        tally.add(&t);
         if let Some(c) = codes.get_mut(t.sequence as usize) {
             *c = t.answer.min(254) as u8;
         }
@@ -776,7 +842,17 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     }
 
     // Report.
-    let plant_report = read_json(&dir.join("plant.json"));
+    let mut plant_report = read_json(&dir.join("plant.json"));
+    if plant_report.is_null() {
+        let period_s = config.run.controller_period_s;
+        let run_ended = seen.iter().any(|e| e.kind == event_kind::RUN_ENDED);
+        plant_report = tally.plant_report(
+            rt_cfg.mode == LoopMode::Realtime,
+            period_s,
+            rt_cfg.deadline_s(period_s),
+            run_ended,
+        );
+    }
     let controller_report = read_json(&dir.join("controller.json"));
     let procs: Vec<&Proc> = [&plant, &controller, &monitor].into_iter().flatten().collect();
     let all_ok = procs.iter().all(|p| p.ok());
@@ -804,6 +880,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         "metrics": plant_report["metrics"],
         "misses": plant_report["misses"],
         "refused_samples": plant_report["refused_samples"],
+        "timing_samples_lost": plant_report["timing_samples_lost"],
         "timing": {
             "clock_source": plant_report["timing"]["clock_source"],
             "plant_scheduling": plant_report["timing"]["scheduling"],
@@ -826,7 +903,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         "supervision": supervision,
         "recording": monitor.as_ref().map(|_| recording.display().to_string()),
         "recordings": recordings.iter().map(|r| r.display().to_string()).collect::<Vec<_>>(),
-        "plant_report": "plant.json",
+        "plant_report": plant_report.get("source").map_or(json!("plant.json"), Clone::clone),
         "controller_report": "controller.json",
         "shm_leftovers_removed": leftovers.shm_files,
     });

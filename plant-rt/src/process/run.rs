@@ -99,7 +99,9 @@ pub struct MissCounts {
 }
 
 impl MissCounts {
-    fn add(&mut self, code: u32) {
+    /// Counts one miss of answer code `code` (an [`answer`] code other than `ON_TIME`);
+    /// `max_consecutive` is the caller's.
+    pub fn add(&mut self, code: u32) {
         self.total += 1;
         match code {
             answer::LATE => self.late += 1,

@@ -1,0 +1,129 @@
+//! `testbench run --no-plant` against a plant it did not start (here plant-rt started by the
+//! test, standing in for a rig adapter): summary.json's plant side (steps, misses by kind,
+//! round trip, controller execution, wake-up error) is built from the `timing` stream, and it
+//! agrees with the plant's own report. Faults make the miss counts non-trivial.
+
+#[path = "support/python.rs"]
+mod python;
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .expect("valid json")
+}
+
+fn scratch(test: &str) -> PathBuf {
+    let dir = python::target_dir()
+        .join("test-output")
+        .join(format!("external_{test}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+#[test]
+fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matches_the_plant() {
+    let dir = scratch("timing_stream");
+    let inst = format!("ext_plant_{}", std::process::id());
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenario1_comp1.toml"))
+        .expect("config");
+    let cfg = dir.join("config.toml");
+    // A dropped answer costs the lockstep timeout: a short one.
+    let text = text.replace("duration_s = 60.0", "duration_s = 2.0") + "\n[realtime]\nlockstep_timeout_s = 0.2\n";
+    std::fs::write(&cfg, text).expect("write config");
+    assert!(
+        std::fs::read_to_string(&cfg)
+            .expect("config")
+            .contains("duration_s = 2.0")
+    );
+
+    let out = dir.join("run");
+    let plant_out = dir.join("plant");
+    // Lockstep: the plant waits (up to its lockstep timeout) for each answer, so the dropped
+    // and corrupted answers are misses at exactly these steps, however loaded the machine.
+    let mut run = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("run")
+        .arg(&cfg)
+        .args(["--instance", &inst, "--mode", "lockstep", "--no-plant", "--out"])
+        .arg(&out)
+        .args([
+            "--fault",
+            "drop:step=300",
+            "--fault",
+            "corrupt:from=700,to=703,value=nan",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("testbench run");
+    // The "external" plant: started by hand once the controller's services exist.
+    std::thread::sleep(Duration::from_millis(500));
+    let plant = Command::new(env!("CARGO_BIN_EXE_plant-rt"))
+        .args(["--instance", &inst, "--mode", "lockstep", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&plant_out)
+        .output()
+        .expect("plant-rt");
+    assert!(
+        plant.status.success(),
+        "plant-rt: {}",
+        String::from_utf8_lossy(&plant.stderr)
+    );
+    let until = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(st) = run.try_wait().expect("wait") {
+            break st;
+        }
+        assert!(Instant::now() < until, "testbench run did not end");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let logs = run.wait_with_output().expect("output");
+    assert!(
+        status.success(),
+        "testbench run: {status}\n{}\n{}",
+        String::from_utf8_lossy(&logs.stdout),
+        String::from_utf8_lossy(&logs.stderr)
+    );
+
+    let s = json(&out.join("summary.json"));
+    let p = json(&plant_out.join("plant.json"));
+    assert_eq!(s["plant_report"], "timing stream (no plant.json: external plant)");
+    assert_eq!(s["ended"], "run_ended_event");
+    assert_eq!(s["steps"], p["steps"]);
+    assert_eq!(s["steps"], 2000);
+    assert_eq!(s["timing_samples_lost"], 0);
+    assert!(s["metrics"].is_null(), "the external plant's metrics are its own");
+    // The same misses, kind by kind: one dropped answer, three not finite.
+    assert_eq!(
+        s["misses"], p["misses"],
+        "summary {} plant {}",
+        s["misses"], p["misses"]
+    );
+    assert_eq!(s["misses"]["missing"], 1);
+    assert_eq!(s["misses"]["not_finite"], 3);
+    assert_eq!(s["misses"]["max_consecutive"], 3);
+    assert_eq!(s["misses"]["total"], 4);
+    // The same round trips: same count, same histogram (the stream carries each one).
+    let (srt, prt) = (&s["timing"]["round_trip"], &p["timing"]["round_trip"]);
+    for key in ["count", "min_ns", "p50_ns", "p99_ns", "max_ns", "histogram"] {
+        assert_eq!(srt[key], prt[key], "round trip {key}");
+    }
+    assert_eq!(
+        s["timing"]["controller_receive_to_publish"]["count"],
+        p["timing"]["controller_execution"]["count"]
+    );
+    assert!(s["timing"]["wakeup_error"].is_null(), "lockstep has no ticks");
+    // Every fault announced by the controller was seen: detected at its steps.
+    let detected: Vec<(i64, i64)> = s["faults"]
+        .as_array()
+        .expect("faults")
+        .iter()
+        .filter_map(|f| Some((f["detected"]["step"].as_i64()?, f["misses"].as_i64()?)))
+        .collect();
+    assert_eq!(detected, [(300, 1), (700, 3)], "{}", s["faults"]);
+}
