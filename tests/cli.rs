@@ -70,3 +70,56 @@ fn a_bad_config_fails_with_one_line() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// plant-rt and controller-rt start the same way: a bad instance name or a bad config ends
+/// either with status 1 and one line `<program>: error: ...` naming what is wrong, before any
+/// iceoryx2 node exists; both take the launcher's loop options.
+#[test]
+fn the_process_executables_refuse_bad_starts_with_one_line() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(config("scenario1_comp1.toml"))
+        .expect("read")
+        .replace("duration_s = 60.0", "duration_s = \"long\"");
+    std::fs::write(&bad, text).expect("write");
+    let good = config("scenario1_comp1.toml");
+    for (program, exe) in [
+        ("plant-rt", env!("CARGO_BIN_EXE_plant-rt")),
+        ("controller-rt", env!("CARGO_BIN_EXE_controller-rt")),
+    ] {
+        let help = Command::new(exe).arg("--help").output().expect("runs");
+        let help = String::from_utf8_lossy(&help.stdout);
+        for option in ["--instance", "--config", "--mode", "--wait", "--rt", "--out", "--cpu"] {
+            assert!(help.contains(option), "{program} --help lacks {option}");
+        }
+        let cases: [(&[&str], &Path, &str); 3] = [
+            (
+                &["--instance", "bad name"],
+                Path::new(&good),
+                "instance name \"bad name\"",
+            ),
+            (&["--instance", "cli_bad_config"], &bad, "bad.toml: run.duration_s"),
+            (
+                &["--instance", "cli_no_config"],
+                Path::new("/nonexistent/x.toml"),
+                "/nonexistent/x.toml: (file)",
+            ),
+        ];
+        for (args, cfg, needle) in cases {
+            let out = Command::new(exe)
+                .args(args)
+                .arg("--config")
+                .arg(cfg)
+                .output()
+                .expect("runs");
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(1), "{program} {args:?}: {err}");
+            assert_eq!(err.trim().lines().count(), 1, "{program} {args:?}: {err}");
+            assert!(
+                err.starts_with(&format!("{program}: error: ")),
+                "{program} {args:?}: {err}"
+            );
+            assert!(err.contains(needle), "{program} {args:?}: {needle} not named: {err}");
+        }
+    }
+}

@@ -1,12 +1,14 @@
 //! `controller-rt`: the controller side of the real-time loop as its own process.
 
-use clap::{Parser, ValueEnum};
+mod rt_process;
+
+use clap::Parser;
 use controller_rt::process::config::ControllerProcessConfig;
 use controller_rt::process::run::{ControllerOptions, ControllerReport};
+use rt_process::LoopArgs;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use wire_contract::faults::FaultSpec;
-use wire_contract::{LoopMode, WaitStrategy};
 
 /// A controller of the testbench library as a real-time process: answers every sensor sample
 /// of an instance with a command over iceoryx2 (docs/wire-contract.md).
@@ -31,24 +33,11 @@ use wire_contract::{LoopMode, WaitStrategy};
 #[derive(Parser)]
 #[command(name = "controller-rt", version, about, long_about, verbatim_doc_comment)]
 struct Args {
-    /// Instance name ([A-Za-z0-9_-], up to 64): selects the iceoryx2 services and shared memory.
-    #[arg(long)]
-    instance: String,
-    /// Run config (TOML).
-    #[arg(long)]
-    config: PathBuf,
-    /// Override [realtime].mode.
-    #[arg(long, value_enum)]
-    mode: Option<Mode>,
-    /// Override [realtime].wait (how the controller waits for sensor samples).
-    #[arg(long, value_enum)]
-    wait: Option<Wait>,
+    #[command(flatten)]
+    common: LoopArgs,
     /// Write DIR/controller.json (report).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Ask for SCHED_FIFO ([realtime].rt_priority) and mlockall; falls back with a warning.
-    #[arg(long)]
-    rt: bool,
     /// Pin to this CPU (overrides [realtime].controller_cpu).
     #[arg(long)]
     cpu: Option<usize>,
@@ -62,60 +51,22 @@ fn parse_fault(text: &str) -> Result<FaultSpec, String> {
     FaultSpec::parse(text).map_err(|e| e.message)
 }
 
-/// Loop mode.
-#[derive(Clone, Copy, ValueEnum)]
-enum Mode {
-    /// Wall-clock ticks with deadlines.
-    Realtime,
-    /// Wait for each answer (deterministic).
-    Lockstep,
-}
-
-/// Wait strategy.
-#[derive(Clone, Copy, ValueEnum)]
-enum Wait {
-    /// Spin on the subscriber.
-    BusyPoll,
-    /// Block on the iceoryx2 event service.
-    Event,
-}
-
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("controller-rt: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    rt_process::exit("controller-rt", run(&args))
 }
 
 fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let stop = plant_rt::process::os::stop_flag()?;
-    wire_contract::validate_instance(&args.instance)?;
-    let mut cfg = ControllerProcessConfig::load(&args.config)?;
-    if let Some(m) = args.mode {
-        cfg.realtime.mode = match m {
-            Mode::Realtime => LoopMode::Realtime,
-            Mode::Lockstep => LoopMode::Lockstep,
-        };
-    }
-    if let Some(w) = args.wait {
-        cfg.realtime.wait = match w {
-            Wait::BusyPoll => WaitStrategy::BusyPoll,
-            Wait::Event => WaitStrategy::Event,
-        };
-    }
+    let stop = args.common.start()?;
+    let mut cfg = ControllerProcessConfig::load(&args.common.config)?;
+    args.common.override_realtime(&mut cfg.realtime);
     if let Some(c) = args.cpu {
         cfg.realtime.controller_cpu = Some(c);
     }
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
-    }
+    rt_process::create_out_dir(args.out.as_deref())?;
     let opts = ControllerOptions {
-        instance: args.instance.clone(),
-        rt: args.rt,
+        instance: args.common.instance.clone(),
+        rt: args.common.rt,
         faults: args.faults.iter().cloned().enumerate().collect(),
     };
     let report = controller_rt::process::run::run(&cfg, &opts, &stop)?;
@@ -136,9 +87,7 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
         _ => {}
     }
     if let Some(dir) = &args.out {
-        let json = serde_json::to_string_pretty(&report)? + "\n";
-        std::fs::write(dir.join("controller.json"), json)
-            .map_err(|e| anyhow::anyhow!("writing controller.json: {e}"))?;
+        rt_process::write_json(dir, "controller.json", &report)?;
     }
     Ok(ExitCode::from(report.ended.exit_status()))
 }

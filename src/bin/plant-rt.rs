@@ -1,13 +1,15 @@
 //! `plant-rt`: the plant side of the real-time loop as its own process.
 
-use clap::{Parser, ValueEnum};
+mod rt_process;
+
+use clap::Parser;
 use plant_rt::process::config::PlantProcessConfig;
 use plant_rt::process::run::{EndReason, PlantOptions, PlantReport};
+use rt_process::LoopArgs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use testbench::closed_loop::Sample;
-use wire_contract::{LoopMode, WaitStrategy};
 
 /// The ACC benchmark plant as a real-time process: steps the plant every controller period
 /// on absolute CLOCK_MONOTONIC deadlines, publishes sensor samples over iceoryx2 and applies
@@ -28,24 +30,11 @@ use wire_contract::{LoopMode, WaitStrategy};
 #[derive(Parser)]
 #[command(name = "plant-rt", version, about, long_about, verbatim_doc_comment)]
 struct Args {
-    /// Instance name ([A-Za-z0-9_-], up to 64): selects the iceoryx2 services and shared memory.
-    #[arg(long)]
-    instance: String,
-    /// Run config (TOML).
-    #[arg(long)]
-    config: PathBuf,
-    /// Override [realtime].mode.
-    #[arg(long, value_enum)]
-    mode: Option<Mode>,
-    /// Override [realtime].wait (how the plant waits for answers).
-    #[arg(long, value_enum)]
-    wait: Option<Wait>,
+    #[command(flatten)]
+    common: LoopArgs,
     /// Write DIR/plant.json (report) and DIR/timeseries.csv (every step, as `testbench simulate`).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Ask for SCHED_FIFO ([realtime].rt_priority) and mlockall; falls back with a warning.
-    #[arg(long)]
-    rt: bool,
     /// Pin to this CPU (overrides [realtime].plant_cpu).
     #[arg(long)]
     cpu: Option<usize>,
@@ -58,64 +47,25 @@ struct Args {
     no_timeseries: bool,
 }
 
-/// Loop mode.
-#[derive(Clone, Copy, ValueEnum)]
-enum Mode {
-    /// Wall-clock ticks with deadlines.
-    Realtime,
-    /// Wait for each answer (deterministic).
-    Lockstep,
-}
-
-/// Wait strategy.
-#[derive(Clone, Copy, ValueEnum)]
-enum Wait {
-    /// Spin on the subscriber.
-    BusyPoll,
-    /// Block on the iceoryx2 event service.
-    Event,
-}
-
 /// Largest time series plant-rt keeps in memory, bytes.
 const MAX_TIMESERIES_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("plant-rt: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    rt_process::exit("plant-rt", run(&args))
 }
 
 fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    // Before any iceoryx2 node exists: our own SIGINT/SIGTERM handling.
-    let stop = plant_rt::process::os::stop_flag()?;
-    wire_contract::validate_instance(&args.instance)?;
-    let mut cfg = PlantProcessConfig::load(&args.config)?;
-    if let Some(m) = args.mode {
-        cfg.realtime.mode = match m {
-            Mode::Realtime => LoopMode::Realtime,
-            Mode::Lockstep => LoopMode::Lockstep,
-        };
-    }
-    if let Some(w) = args.wait {
-        cfg.realtime.wait = match w {
-            Wait::BusyPoll => WaitStrategy::BusyPoll,
-            Wait::Event => WaitStrategy::Event,
-        };
-    }
+    let stop = args.common.start()?;
+    let mut cfg = PlantProcessConfig::load(&args.common.config)?;
+    args.common.override_realtime(&mut cfg.realtime);
     if let Some(c) = args.cpu {
         cfg.realtime.plant_cpu = Some(c);
     }
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
-    }
+    rt_process::create_out_dir(args.out.as_deref())?;
     let opts = PlantOptions {
-        instance: args.instance.clone(),
-        rt: args.rt,
+        instance: args.common.instance.clone(),
+        rt: args.common.rt,
         await_recorder: args.await_recorder,
         record_steps: args.out.is_some() && !args.no_timeseries,
     };
@@ -126,7 +76,7 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
         anyhow::ensure!(
             bytes <= MAX_TIMESERIES_BYTES,
             "{}: run.duration_s: the time series of {steps:e} steps would hold {:.1} GiB in memory; expected at most {:.0} GiB (a shorter run, or --no-timeseries)",
-            args.config.display(),
+            args.common.config.display(),
             bytes / (1u64 << 30) as f64,
             MAX_TIMESERIES_BYTES / (1u64 << 30) as f64
         );
@@ -157,8 +107,7 @@ fn print_report(r: &PlantReport) {
 }
 
 fn write_outputs(dir: &Path, r: &PlantReport) -> anyhow::Result<()> {
-    let json = serde_json::to_string_pretty(r)? + "\n";
-    std::fs::write(dir.join("plant.json"), json).map_err(|e| anyhow::anyhow!("writing plant.json: {e}"))?;
+    rt_process::write_json(dir, "plant.json", r)?;
     if r.recorded.is_empty() {
         return Ok(());
     }
