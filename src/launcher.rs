@@ -358,6 +358,43 @@ fn check_faults(
     Ok(())
 }
 
+/// The roles the launcher does not start (`--no-plant`, `--no-controller`).
+fn external_roles(opts: &RunOptions) -> Vec<&'static str> {
+    [
+        (opts.no_plant, ports::NODE_PLANT),
+        (opts.no_controller, ports::NODE_CONTROLLER),
+    ]
+    .into_iter()
+    .filter_map(|(external, name)| external.then_some(name))
+    .collect()
+}
+
+/// Which of `roles` have a live node in the instance (none if the instance has no iceoryx2
+/// files yet).
+fn live_roles(instance: &str, roles: &[&'static str]) -> Vec<&'static str> {
+    let Ok(config) = wire_contract::instance::iceoryx_config(instance) else {
+        return Vec::new();
+    };
+    roles
+        .iter()
+        .copied()
+        .filter(|name| matches!(ports::peer_status(&config, name), Ok(ports::PeerStatus::Alive)))
+        .collect()
+}
+
+/// The external peers whose node is still alive after waiting up to `grace` for them to end.
+fn external_peers_alive(instance: &str, opts: &RunOptions, grace: Duration) -> Vec<&'static str> {
+    let roles = external_roles(opts);
+    let until = Instant::now() + grace;
+    loop {
+        let alive = live_roles(instance, &roles);
+        if alive.is_empty() || Instant::now() >= until {
+            return alive;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 fn publish_event(events: &Publisher<Ipc, Event, ()>, e: &Event) -> bool {
     match events.loan_uninit() {
         Ok(s) => s.write_payload(*e).send().is_ok(),
@@ -441,8 +478,31 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     std::fs::copy(&opts.config, &config_copy)
         .with_context(|| format!("copying {} to {}", opts.config.display(), config_copy.display()))?;
     // Leftovers of an earlier crash of the same instance name never prevent a start, and
-    // those of other crashed instances (no live node, files older than a minute) go too.
-    let _ = wire_contract::instance::remove_leftovers(&instance);
+    // those of other crashed instances (no live node, files older than a minute) go too. A
+    // live node of a role this run starts means the instance is in use; an external peer
+    // that is already up keeps its shared memory.
+    let all_roles = [
+        ports::NODE_PLANT,
+        ports::NODE_CONTROLLER,
+        ports::NODE_MONITOR,
+        NODE_LAUNCHER,
+    ];
+    let live = live_roles(&instance, &all_roles);
+    let external = external_roles(opts);
+    let in_use: Vec<&str> = live.iter().copied().filter(|r| !external.contains(r)).collect();
+    anyhow::ensure!(
+        in_use.is_empty(),
+        "instance {instance} is in use: a live {} node runs on it (another run?); choose another --instance",
+        in_use.join(" and ")
+    );
+    if live.is_empty() {
+        let _ = wire_contract::instance::remove_leftovers(&instance);
+    } else {
+        println!(
+            "the external {} is already up on {instance}: its shared memory is kept",
+            live.join(" and ")
+        );
+    }
     let stale = wire_contract::instance::remove_stale_instances(Duration::from_secs(60), &instance);
     if !stale.is_empty() {
         println!(
@@ -821,7 +881,18 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     drop(timing);
     drop(timing_service);
     drop(node);
-    let leftovers = wire_contract::instance::remove_leftovers(&instance)?;
+    // An external peer (`--no-plant`, `--no-controller`) may still hold its node: its shared
+    // memory is not ours to remove while it lives. Give it a moment to end, then leave it.
+    let external = external_peers_alive(&instance, opts, Duration::from_secs(3));
+    let leftovers = if external.is_empty() {
+        wire_contract::instance::remove_leftovers(&instance)?
+    } else {
+        println!(
+            "the external {} still runs: its shared memory is left to it (removed by the next run of this instance)",
+            external.join(" and ")
+        );
+        wire_contract::instance::Leftovers::default()
+    };
     seen.sort_by_key(|e| e.monotonic_ns);
     let end_states = ProcEnds {
         controller: controller.as_ref().map(|p| p.describe()),

@@ -10,6 +10,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+use wire_contract::ports::{self, NODE_PLANT, PeerStatus};
 
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
@@ -23,6 +24,20 @@ fn scratch(test: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("scratch dir");
     dir
+}
+
+/// Waits until a live node named `name` runs on the instance.
+fn wait_for_node(instance: &str, name: &str) {
+    let until = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < until {
+        if let Ok(config) = wire_contract::instance::iceoryx_config(instance)
+            && matches!(ports::peer_status(&config, name), Ok(PeerStatus::Alive))
+        {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("no live {name} node on {instance}");
 }
 
 #[test]
@@ -43,9 +58,21 @@ fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matc
 
     let out = dir.join("run");
     let plant_out = dir.join("plant");
+    // The "external" plant is up first (it waits for a controller): the launcher must keep
+    // its shared memory, and wait for it to end before cleaning up.
+    let mut plant = Command::new(env!("CARGO_BIN_EXE_plant-rt"))
+        .args(["--instance", &inst, "--mode", "lockstep", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&plant_out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("plant-rt");
+    wait_for_node(&inst, NODE_PLANT);
     // Lockstep: the plant waits (up to its lockstep timeout) for each answer, so the dropped
     // and corrupted answers are misses at exactly these steps, however loaded the machine.
-    let mut run = Command::new(env!("CARGO_BIN_EXE_testbench"))
+    let run = Command::new(env!("CARGO_BIN_EXE_testbench"))
         .arg("run")
         .arg(&cfg)
         .args(["--instance", &inst, "--mode", "lockstep", "--no-plant", "--out"])
@@ -56,39 +83,18 @@ fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matc
             "--fault",
             "corrupt:from=700,to=703,value=nan",
         ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("testbench run");
-    // The "external" plant: started by hand once the controller's services exist.
-    std::thread::sleep(Duration::from_millis(500));
-    let plant = Command::new(env!("CARGO_BIN_EXE_plant-rt"))
-        .args(["--instance", &inst, "--mode", "lockstep", "--config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&plant_out)
         .output()
-        .expect("plant-rt");
+        .expect("testbench run");
+    let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(
-        plant.status.success(),
-        "plant-rt: {}",
-        String::from_utf8_lossy(&plant.stderr)
+        run.status.success(),
+        "testbench run: {}\n{stdout}\n{}",
+        run.status,
+        String::from_utf8_lossy(&run.stderr)
     );
-    let until = Instant::now() + Duration::from_secs(60);
-    let status = loop {
-        if let Some(st) = run.try_wait().expect("wait") {
-            break st;
-        }
-        assert!(Instant::now() < until, "testbench run did not end");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let logs = run.wait_with_output().expect("output");
-    assert!(
-        status.success(),
-        "testbench run: {status}\n{}\n{}",
-        String::from_utf8_lossy(&logs.stdout),
-        String::from_utf8_lossy(&logs.stderr)
-    );
+    assert!(stdout.contains("the external plant is already up"), "{stdout}");
+    let plant_status = plant.wait().expect("plant-rt");
+    assert!(plant_status.success(), "plant-rt: {plant_status}");
 
     let s = json(&out.join("summary.json"));
     let p = json(&plant_out.join("plant.json"));
@@ -126,4 +132,42 @@ fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matc
         .filter_map(|f| Some((f["detected"]["step"].as_i64()?, f["misses"].as_i64()?)))
         .collect();
     assert_eq!(detected, [(300, 1), (700, 3)], "{}", s["faults"]);
+}
+
+#[test]
+fn a_run_on_an_instance_in_use_is_refused_before_anything_starts() {
+    let dir = scratch("in_use");
+    let inst = format!("ext_in_use_{}", std::process::id());
+    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenario1_comp1.toml");
+    let mut plant = Command::new(env!("CARGO_BIN_EXE_plant-rt"))
+        .args(["--instance", &inst, "--mode", "lockstep", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("plant"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("plant-rt");
+    wait_for_node(&inst, NODE_PLANT);
+    let run = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("run")
+        .arg(&cfg)
+        .args(["--instance", &inst, "--mode", "lockstep", "--out"])
+        .arg(dir.join("run"))
+        .output()
+        .expect("testbench run");
+    // The plant is still there, untouched; then it is stopped.
+    let alive = matches!(plant.try_wait(), Ok(None));
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(plant.id() as i32, libc::SIGINT) };
+    plant.wait().expect("plant-rt");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{}", String::from_utf8_lossy(&run.stdout));
+    assert!(
+        stderr.contains(&format!("instance {inst} is in use: a live plant node runs on it")),
+        "{stderr}"
+    );
+    assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+    assert!(alive, "the running plant was not disturbed");
+    let _ = wire_contract::instance::remove_leftovers(&inst);
 }
