@@ -331,7 +331,7 @@ impl Loop<'_> {
         }
     }
 
-    fn publish_sensor(&mut self, r: &SensorReading, t: &TrueState, flags: u32) -> u64 {
+    fn publish_sensor(&mut self, r: &SensorReading, flags: u32) -> u64 {
         let published = monotonic_ns();
         let sample = SensorSample {
             contract_version: CONTRACT_VERSION,
@@ -351,6 +351,20 @@ impl Loop<'_> {
             }
             Err(_) => self.publish_errors += 1,
         }
+        self.notify_calls += 1;
+        if let Err(NotifierNotifyError::MissedDeadline) = self.ports.sensor_ready.notify() {
+            // iceoryx2 measures the deadline from the service's creation: the first
+            // notification of a run may report a miss that is none.
+            if self.notify_calls > 1 {
+                self.overruns += 1;
+            }
+        }
+        published
+    }
+
+    /// Publishes the ground truth of a step: for recorders, off the sensor-to-actuator path
+    /// (after the answer is in, or its deadline passed).
+    fn publish_truth(&mut self, t: &TrueState) {
         let truth = GroundTruth {
             contract_version: CONTRACT_VERSION,
             flags: 0,
@@ -369,15 +383,6 @@ impl Loop<'_> {
             }
             Err(_) => self.publish_errors += 1,
         }
-        self.notify_calls += 1;
-        if let Err(NotifierNotifyError::MissedDeadline) = self.ports.sensor_ready.notify() {
-            // iceoryx2 measures the deadline from the service's creation: the first
-            // notification of a run may report a miss that is none.
-            if self.notify_calls > 1 {
-                self.overruns += 1;
-            }
-        }
-        published
     }
 
     /// Waits for the answer to step `n` until `until_ns`.
@@ -796,13 +801,14 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
         // Publish sensor sample n and wait for its answer.
         prev_reading = rig.reading();
         prev_truth = rig.true_state();
-        let published = lp.publish_sensor(&prev_reading, &prev_truth, 0);
+        let published = lp.publish_sensor(&prev_reading, 0);
         let until = if realtime {
             tick + lp.deadline_ns
         } else {
             published + lp.lockstep_timeout_ns
         };
         pending = lp.await_answer(n, published, until);
+        lp.publish_truth(&prev_truth);
         if pending.code == answer::ON_TIME {
             lp.last_valid_ns = published + pending.round_trip_ns;
             lp.next_liveness_ns = 0;
@@ -846,7 +852,8 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
     last.step = n;
     let mut last_truth = rig.true_state();
     last_truth.step = n;
-    lp.publish_sensor(&last, &last_truth, SENSOR_FLAG_END_OF_RUN);
+    lp.publish_truth(&last_truth);
+    lp.publish_sensor(&last, SENSOR_FLAG_END_OF_RUN);
     lp.event(event_kind::RUN_ENDED, n, end_ns, 0.0, "plant-rt ended the run");
 
     Ok(PlantReport {
