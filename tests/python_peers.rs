@@ -12,66 +12,38 @@
 //! period, realization or step protocol (an answer applied one period early or late) differs
 //! by many orders more.
 
+#[path = "support/processes.rs"]
+mod processes;
 #[path = "support/python.rs"]
 mod python;
 
+use processes::{json, read, repo, serial, wait};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
-/// Mixed runs spin on two cores: one at a time.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn repo(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
-}
-
+/// Kept under the target dir for a look after a failure.
 fn scratch(test: &str) -> PathBuf {
-    let dir = python::target_dir()
-        .join("test-output")
-        .join(format!("python_peers_{test}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+    processes::fresh_dir(
+        python::target_dir()
+            .join("test-output")
+            .join(format!("python_peers_{test}")),
+    )
 }
 
 fn instance(test: &str) -> String {
-    format!("py_{test}_{}", std::process::id())
+    processes::instance("py", test)
 }
 
 /// A copy of a config with some text replaced.
 fn config_variant(base: &str, dir: &Path, replace: &[(&str, &str)]) -> PathBuf {
-    let mut text = std::fs::read_to_string(repo(base)).expect("config");
-    for (a, b) in replace {
-        assert!(text.contains(a), "{a} in {base}");
-        text = text.replace(a, b);
-    }
-    let p = dir.join("config.toml");
-    std::fs::write(&p, text).expect("write config");
-    p
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .expect("valid json")
+    processes::config_variant(base, dir, replace, "")
 }
 
 /// The in-process run of a config: its timeseries.csv and summary.json.
 fn simulate(config: &Path, out: &Path) -> (Csv, Value) {
-    let st = Command::new(env!("CARGO_BIN_EXE_testbench"))
-        .arg("simulate")
-        .arg(config)
-        .arg("--out")
-        .arg(out)
-        .stdout(Stdio::null())
-        .status()
-        .expect("simulate runs");
-    assert!(st.success(), "testbench simulate {}", config.display());
+    processes::simulate(config, out);
     (Csv::read(&out.join("timeseries.csv")), json(&out.join("summary.json")))
 }
 
@@ -117,34 +89,11 @@ impl Csv {
     }
 }
 
-/// Waits for a child up to `timeout`; kills it and panics after that.
-fn wait(child: &mut Child, what: &str, timeout: Duration) -> ExitStatus {
-    let until = Instant::now() + timeout;
-    loop {
-        if let Some(st) = child.try_wait().expect("try_wait") {
-            return st;
-        }
-        if Instant::now() > until {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{what} did not end within {timeout:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).unwrap_or_default()
-}
-
-/// `testbench run CONFIG --no-monitor --instance INST --out DIR` plus `extra`, output to DIR/../testbench.out.
+/// `testbench run CONFIG --no-monitor --instance INST --out DIR` plus `extra`, output to DIR.out.
 fn testbench_run(config: &Path, inst: &str, out: &Path, extra: &[&str]) -> Child {
     let log = std::fs::File::create(out.with_extension("out")).expect("log");
-    Command::new(env!("CARGO_BIN_EXE_testbench"))
-        .arg("run")
-        .arg(config)
-        .args(["--no-monitor", "--instance", inst, "--out"])
-        .arg(out)
+    processes::testbench_run(config, inst, out)
+        .arg("--no-monitor")
         .args(extra)
         .stdout(log.try_clone().expect("log"))
         .stderr(log)
