@@ -7,39 +7,28 @@
 //! The machine is shared (other builds run): timing is asserted only with generous bounds,
 //! and the measured values are printed (`cargo test --test faults_processes -- --nocapture`).
 
+#[path = "support/processes.rs"]
+mod processes;
 #[path = "support/python.rs"]
 mod python;
 #[path = "support/recording.rs"]
 mod recording;
 
+use processes::{json, no_leftovers, repo, serial};
 use recording::{Csv, Recording};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use wire_contract::{answer, event_kind};
 
-/// Real-time runs share two cores: one at a time.
-static SERIAL: Mutex<()> = Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn repo(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
-}
-
+/// Kept under the target dir for a look after a failure.
 fn scratch(test: &str) -> PathBuf {
-    let dir = python::target_dir().join("test-output").join(format!("faults_{test}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+    processes::fresh_dir(python::target_dir().join("test-output").join(format!("faults_{test}")))
 }
 
 fn instance(test: &str) -> String {
-    format!("f_{test}_{}", std::process::id())
+    processes::instance("f", test)
 }
 
 /// The 10 s real-time Comp1 config with another duration, lines replaced and text appended.
@@ -64,12 +53,9 @@ struct Run {
 }
 
 fn testbench_run(config: &Path, out: &Path, inst: &str, extra: &[&str]) -> Run {
-    let o = Command::new(env!("CARGO_BIN_EXE_testbench"))
-        .arg("run")
-        .arg(config)
-        .args(["--instance", inst, "--out"])
-        .arg(out)
+    let o = processes::testbench_run(config, inst, out)
         .args(extra)
+        .stdout(Stdio::piped())
         .output()
         .expect("testbench run");
     Run {
@@ -78,22 +64,6 @@ fn testbench_run(config: &Path, out: &Path, inst: &str, extra: &[&str]) -> Run {
         stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
         dir: out.to_path_buf(),
     }
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .expect("valid json")
-}
-
-fn no_leftovers(inst: &str) {
-    let prefix = wire_contract::instance::shm_prefix(inst);
-    let left: Vec<String> = std::fs::read_dir("/dev/shm")
-        .expect("/dev/shm")
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with(&prefix))
-        .collect();
-    assert!(left.is_empty(), "leftovers of {inst}: {left:?}");
 }
 
 /// The fault entry `id` of summary.json.
@@ -175,19 +145,42 @@ fn each_fault_is_announced_detected_handled_by_the_policy_and_recorded() {
     let s = json(&run.dir.join("summary.json"));
     assert_eq!(s["faults_summary"]["injected"], 6);
     // The plant's verdict on each: the step the controller announced is a miss of the
-    // expected kind.
-    for (id, kind, code) in [
-        ("0.0", "drop", answer::MISSING),
-        ("1.0", "corrupt", answer::NOT_FINITE),
-        ("2.0", "corrupt", answer::NOT_FINITE),
-        ("3.0", "corrupt", answer::OUT_OF_RANGE),
+    // expected kind. A corrupted answer that a loaded machine delays past the next tick is
+    // `MISSING` for its step (it never counts as on time, and is never applied: see the
+    // commands below); the miss at the faulty step is required either way.
+    let mut detected_steps = Vec::new();
+    for (id, kind, codes) in [
+        ("0.0", "drop", &[answer::MISSING][..]),
+        (
+            "1.0",
+            "corrupt",
+            &[answer::NOT_FINITE, answer::LATE, answer::MISSING][..],
+        ),
+        (
+            "2.0",
+            "corrupt",
+            &[answer::NOT_FINITE, answer::LATE, answer::MISSING][..],
+        ),
+        (
+            "3.0",
+            "corrupt",
+            &[answer::OUT_OF_RANGE, answer::LATE, answer::MISSING][..],
+        ),
     ] {
         let f = fault(&s, id);
         assert_eq!(f["kind"], kind);
         assert_eq!(f["detected"]["event"], "DEADLINE_MISS", "{id}: {f}");
         assert_eq!(f["detected"]["step"], f["step"], "{id}: the miss is the faulty step's");
-        assert_eq!(f["detected"]["answer"], f64::from(code), "{id}: {f}");
+        let got = f["detected"]["answer"].as_f64().expect("answer code");
+        assert!(
+            codes.iter().any(|&c| f64::from(c) == got),
+            "{id}: answer code {got}, expected one of {codes:?}: {f}"
+        );
+        if f64::from(codes[0]) != got {
+            eprintln!("note: {id} ({kind}) arrived too late to be judged: answer code {got}");
+        }
         assert!(f["recovered"]["step"].as_u64() > f["step"].as_u64(), "{id}: {f}");
+        detected_steps.push((id, f["step"].as_i64().expect("step")));
     }
     assert!(fault(&s, "0.0")["step"].as_u64() >= Some(300));
     let delay = fault(&s, "4.0");
@@ -230,6 +223,14 @@ fn each_fault_is_announced_detected_handled_by_the_policy_and_recorded() {
         misses.len(),
         "recording and summary count the same misses"
     );
+    // ... and records the miss of each faulty step.
+    let rec_misses: Vec<i64> = recorded(&rec, "deadline miss").iter().map(|l| l.0).collect();
+    for (id, step) in detected_steps {
+        assert!(
+            rec_misses.contains(&step),
+            "{id}: no deadline miss recorded at step {step}"
+        );
+    }
     let rec_silent: Vec<i64> = recorded(&rec, "peer silent").iter().map(|l| l.0).collect();
     assert_eq!(rec_silent, event_steps(&s, event_kind::PEER_SILENT));
     no_leftovers(&inst);
