@@ -354,5 +354,6 @@ class Realtime:
         self.liveness_check_interval_s = number(cfg, path, "realtime.liveness_check_interval_s", 0.1)
 
     def event_deadline_s(self):
-        """The deadline property of sensor_ready/actuator_ready: period + deadline in real time."""
-        return self.period_s + self.deadline_s if self.mode == "realtime" else None
+        """The deadline property of sensor_ready/actuator_ready: period + deadline, in both modes
+        (a peer opening them needs the period and the deadline, not the plant's mode)."""
+        return self.period_s + self.deadline_s

@@ -163,7 +163,8 @@ def main() -> int:
         try:
             actuator_ready.notify()
         except iox2.NotifierNotifyError:
-            overruns += answered > 0  # MissedDeadline (the first one counts from creation)
+            # MissedDeadline (the first one counts from creation; in lockstep none is one)
+            overruns += answered > 0 and rt.mode == "realtime"
         answered += 1
         tele.sequence = newest.sequence
         tele.execution_ns = t_done - t_step

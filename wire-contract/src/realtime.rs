@@ -232,13 +232,12 @@ impl RealtimeConfig {
     }
 
     /// The deadline property of the `sensor_ready` and `actuator_ready` event services:
-    /// `period + deadline` in real-time mode (a notifier that stays silent longer has missed
-    /// it), none in lockstep mode.
-    pub fn event_service_deadline(&self, period_s: f64) -> Option<Duration> {
-        match self.mode {
-            LoopMode::Realtime => Some(Duration::from_secs_f64(period_s + self.deadline_s(period_s))),
-            LoopMode::Lockstep => None,
-        }
+    /// `period + deadline` (a notifier that stays silent longer has missed it), in both modes,
+    /// so that a peer needs the period and the deadline to open them, not the plant's mode
+    /// (iceoryx2 compares the property exactly). In lockstep mode a missed one means nothing
+    /// (the loop runs as fast as the answers come) and is not counted.
+    pub fn event_service_deadline(&self, period_s: f64) -> Duration {
+        Duration::from_secs_f64(period_s + self.deadline_s(period_s))
     }
 }
 
@@ -251,7 +250,13 @@ mod tests {
         let c = RealtimeConfig::default();
         c.validate(0.001).expect("valid");
         assert_eq!(c.deadline_s(0.001), 0.0005);
-        assert_eq!(c.event_service_deadline(0.001), Some(Duration::from_micros(1500)));
+        assert_eq!(c.event_service_deadline(0.001), Duration::from_micros(1500));
+        // The same in lockstep mode: a peer need not know the mode to open the services.
+        let lockstep = RealtimeConfig {
+            mode: LoopMode::Lockstep,
+            ..Default::default()
+        };
+        assert_eq!(lockstep.event_service_deadline(0.001), Duration::from_micros(1500));
     }
 
     #[test]

@@ -154,7 +154,8 @@ pub fn run(
     rule_names.truncate(MAX_RULES);
     let node = ports::create_node(instance, NODE_CONTROLLER)?;
     let iox_config = node.config().clone();
-    let ev_deadline = rt.event_service_deadline(period_s);
+    let ev_deadline = Some(rt.event_service_deadline(period_s));
+    let realtime = rt.mode == LoopMode::Realtime;
     // Order matters: the sensor subscriber (and listener) exist before the actuator
     // publisher, whose appearance tells the plant that it may start.
     let sensor_service = ports::open_stream::<SensorSample>(&node, instance, Stream::Sensor)?;
@@ -176,10 +177,14 @@ pub fn run(
     let scheduling = os::prepare("controller-rt", opts.rt, rt.rt_priority, rt.controller_cpu);
     // Silence longer than this makes the controller check the plant's liveness: the event
     // service's deadline in real-time mode, the liveness interval in lockstep.
-    let silence_ns = ev_deadline.map_or(s_to_ns(rt.liveness_check_interval_s), |d| d.as_nanos() as u64);
+    let silence_ns = if realtime {
+        s_to_ns(period_s + rt.deadline_s(period_s))
+    } else {
+        s_to_ns(rt.liveness_check_interval_s)
+    };
     let liveness_interval_ns = s_to_ns(rt.liveness_check_interval_s);
     let margin_ns = s_to_ns(rt.spin_margin_s);
-    let predictive_sleep = rt.mode == LoopMode::Realtime && rt.wait == WaitStrategy::BusyPoll;
+    let predictive_sleep = realtime && rt.wait == WaitStrategy::BusyPoll;
     let started = monotonic_ns();
     let no_plant_after_ns = started + 2 * s_to_ns(rt.startup_timeout_s);
 
@@ -361,8 +366,8 @@ pub fn run(
         notify_calls += 1;
         if let Err(NotifierNotifyError::MissedDeadline) = actuator_ready.notify() {
             // The deadline clock starts at the service's creation: the first notification
-            // may report a miss that is none.
-            if notify_calls > 1 {
+            // may report a miss that is none; in lockstep mode none is one.
+            if notify_calls > 1 && realtime {
                 overruns += 1;
             }
         }

@@ -354,8 +354,9 @@ impl Loop<'_> {
         self.notify_calls += 1;
         if let Err(NotifierNotifyError::MissedDeadline) = self.ports.sensor_ready.notify() {
             // iceoryx2 measures the deadline from the service's creation: the first
-            // notification of a run may report a miss that is none.
-            if self.notify_calls > 1 {
+            // notification of a run may report a miss that is none. In lockstep mode the
+            // pace is the answers', and a silence longer than the deadline is none either.
+            if self.notify_calls > 1 && self.mode == LoopMode::Realtime {
                 self.overruns += 1;
             }
         }
@@ -592,7 +593,7 @@ fn open_ports(
     cfg: &PlantProcessConfig,
 ) -> Result<(Ports, ports::PubSub<ActuatorSample>, ports::PubSub<GroundTruth>), PortError> {
     let period = cfg.run.controller_period_s;
-    let ev_deadline = cfg.realtime.event_service_deadline(period);
+    let ev_deadline = Some(cfg.realtime.event_service_deadline(period));
     let sensor = ports::open_stream::<SensorSample>(node, instance, Stream::Sensor)?;
     let actuator = ports::open_stream::<ActuatorSample>(node, instance, Stream::Actuator)?;
     let truth = ports::open_stream::<GroundTruth>(node, instance, Stream::GroundTruth)?;

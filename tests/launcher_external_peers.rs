@@ -1,7 +1,10 @@
-//! `testbench run --no-plant` against a plant it did not start (here plant-rt started by the
-//! test, standing in for a rig adapter): summary.json's plant side (steps, misses by kind,
+//! `testbench run` with peers it did not start. `--no-plant` against plant-rt started by the
+//! test (standing in for a rig adapter): summary.json's plant side (steps, misses by kind,
 //! round trip, controller execution, wake-up error) is built from the `timing` stream, and it
-//! agrees with the plant's own report. Faults make the miss counts non-trivial.
+//! agrees with the plant's own report (faults make the miss counts non-trivial); a plant that
+//! is up first keeps its shared memory; an instance in use is refused. `--no-controller` with
+//! a controller-rt configured for real time joining a lockstep run: it needs the period and
+//! the deadline, not the mode, and the run equals the in-process one bit for bit.
 
 #[path = "support/python.rs"]
 mod python;
@@ -170,4 +173,69 @@ fn a_run_on_an_instance_in_use_is_refused_before_anything_starts() {
     assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
     assert!(alive, "the running plant was not disturbed");
     let _ = wire_contract::instance::remove_leftovers(&inst);
+}
+
+#[test]
+fn a_controller_configured_for_real_time_joins_a_lockstep_run_bit_for_bit() {
+    let dir = scratch("mode");
+    let inst = format!("ext_mode_{}", std::process::id());
+    // No [realtime] section: the file's mode is the default, real time.
+    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenario1_comp1.toml");
+    assert!(!std::fs::read_to_string(&cfg).expect("config").contains("[realtime]"));
+    let sim = dir.join("sim");
+    let st = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("simulate")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&sim)
+        .stdout(Stdio::null())
+        .status()
+        .expect("simulate");
+    assert!(st.success());
+    let out = dir.join("run");
+    let mut run = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("run")
+        .arg(&cfg)
+        .args(["--instance", &inst, "--mode", "lockstep", "--no-controller", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("testbench run");
+    wait_for_node(&inst, NODE_PLANT);
+    // Told nothing about the mode: it opens the event services with period + deadline.
+    let controller = Command::new(env!("CARGO_BIN_EXE_controller-rt"))
+        .args(["--instance", &inst, "--config"])
+        .arg(&cfg)
+        .output()
+        .expect("controller-rt");
+    assert!(
+        controller.status.success(),
+        "controller-rt: {}\n{}",
+        controller.status,
+        String::from_utf8_lossy(&controller.stderr)
+    );
+    let until = Instant::now() + Duration::from_secs(60);
+    while matches!(run.try_wait(), Ok(None)) {
+        assert!(Instant::now() < until, "testbench run did not end");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let logs = run.wait_with_output().expect("testbench run");
+    assert!(
+        logs.status.success(),
+        "testbench run: {}\n{}",
+        String::from_utf8_lossy(&logs.stdout),
+        String::from_utf8_lossy(&logs.stderr)
+    );
+    let want = std::fs::read(sim.join("timeseries.csv")).expect("simulate csv");
+    let got = std::fs::read(out.join("timeseries.csv")).expect("run csv");
+    assert!(
+        got == want,
+        "the lockstep run with a real-time-configured controller differs from simulate"
+    );
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["misses"]["total"], 0);
+    assert_eq!(s["mode"], "lockstep");
+    let p = json(&out.join("plant.json"));
+    assert_eq!(p["timing"]["event_deadline_overruns"], 0, "not counted in lockstep");
 }
