@@ -163,7 +163,7 @@ fn a_run_on_an_instance_in_use_is_refused_before_anything_starts() {
     let alive = matches!(plant.try_wait(), Ok(None));
     // SAFETY: signalling our own child.
     unsafe { libc::kill(plant.id() as i32, libc::SIGINT) };
-    plant.wait().expect("plant-rt");
+    let st = plant.wait().expect("plant-rt");
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success(), "{}", String::from_utf8_lossy(&run.stdout));
     assert!(
@@ -172,6 +172,11 @@ fn a_run_on_an_instance_in_use_is_refused_before_anything_starts() {
     );
     assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
     assert!(alive, "the running plant was not disturbed");
+    assert_eq!(
+        st.code(),
+        Some(130),
+        "plant-rt interrupted while waiting for a controller"
+    );
     let _ = wire_contract::instance::remove_leftovers(&inst);
 }
 

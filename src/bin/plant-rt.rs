@@ -4,7 +4,7 @@ mod rt_process;
 
 use clap::Parser;
 use plant_rt::process::config::PlantProcessConfig;
-use plant_rt::process::run::{EndReason, PlantOptions, PlantReport};
+use plant_rt::process::run::{EndReason, PlantError, PlantOptions, PlantReport};
 use rt_process::LoopArgs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -81,7 +81,15 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
             MAX_TIMESERIES_BYTES / (1u64 << 30) as f64
         );
     }
-    let report = plant_rt::process::run::run(&cfg, &opts, &stop)?;
+    let report = match plant_rt::process::run::run(&cfg, &opts, &stop) {
+        Ok(r) => r,
+        Err(PlantError::Interrupted) => {
+            // Nothing ran: no report, and the exit status of an interruption.
+            eprintln!("plant-rt: {}", PlantError::Interrupted);
+            return Ok(ExitCode::from(130));
+        }
+        Err(e) => return Err(e.into()),
+    };
     print_report(&report);
     if let Some(dir) = &args.out {
         write_outputs(dir, &report)?;

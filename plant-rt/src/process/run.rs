@@ -211,6 +211,9 @@ pub enum PlantError {
     /// No peer joined in time.
     #[error("{0}")]
     Startup(String),
+    /// SIGINT or SIGTERM came before the run started.
+    #[error("stopped (SIGINT/SIGTERM) while waiting for peers")]
+    Interrupted,
     /// Publishing failed.
     #[error("publishing on {service}: {detail}")]
     Publish {
@@ -637,7 +640,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
             break;
         }
         if stop.load(Ordering::Relaxed) {
-            return Err(PlantError::Startup("stopped while waiting for peers".into()));
+            return Err(PlantError::Interrupted);
         }
         if monotonic_ns() > startup_deadline {
             let what = if controller {
