@@ -137,53 +137,108 @@ pub fn sig3(v: f64) -> String {
     }
 }
 
-/// Stable intervals of `stable(value)` over `[lo, hi]` (log grid of `points`, edges bisected
-/// in log space to a relative width of 1e-4, i.e. at least 3 significant digits).
-pub fn stable_intervals(stable: impl Fn(f64) -> bool, lo: f64, hi: f64, points: usize) -> Vec<StableInterval> {
-    let grid: Vec<f64> = (0..points)
+/// The log-spaced scan grid of [`stable_intervals`].
+pub fn scan_grid(lo: f64, hi: f64, points: usize) -> Vec<f64> {
+    (0..points)
         .map(|i| lo * (hi / lo).powf(i as f64 / (points - 1) as f64))
-        .collect();
-    let flags: Vec<bool> = grid.iter().map(|&v| stable(v)).collect();
-    let bisect = |mut inside: f64, mut outside: f64| {
-        while (inside / outside - 1.0).abs() > 1e-4 {
-            let mid = (inside * outside).sqrt();
-            if stable(mid) {
-                inside = mid;
-            } else {
-                outside = mid;
-            }
+        .collect()
+}
+
+/// Bisects one edge in log space from a stable `inside` and an unstable `outside` value to
+/// a relative width of 1e-4; returns the last stable value.
+pub fn bisect_edge(stable: impl Fn(f64) -> bool, mut inside: f64, mut outside: f64) -> f64 {
+    while (inside / outside - 1.0).abs() > 1e-4 {
+        let mid = (inside * outside).sqrt();
+        if stable(mid) {
+            inside = mid;
+        } else {
+            outside = mid;
         }
-        inside
-    };
+    }
+    inside
+}
+
+/// The runs of stable flags on the grid, as `(start, end)` index pairs.
+fn runs(flags: &[bool]) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
     let mut i = 0;
-    while i < points {
+    while i < flags.len() {
         if !flags[i] {
             i += 1;
             continue;
         }
         let start = i;
-        while i + 1 < points && flags[i + 1] {
+        while i + 1 < flags.len() && flags[i + 1] {
             i += 1;
         }
-        let end = i;
-        out.push(StableInterval {
-            low: if start == 0 {
-                grid[0]
-            } else {
-                bisect(grid[start], grid[start - 1])
-            },
-            high: if end == points - 1 {
-                grid[end]
-            } else {
-                bisect(grid[end], grid[end + 1])
-            },
-            low_is_scan_bound: start == 0,
-            high_is_scan_bound: end == points - 1,
-        });
+        out.push((start, i));
         i += 1;
     }
     out
+}
+
+/// The inner edges of the stable runs of `flags` on `grid`, in order, as the grid values
+/// `(inside, outside)` on both sides of each.
+fn edge_requests(grid: &[f64], runs: &[(usize, usize)]) -> Vec<(f64, f64)> {
+    let mut requests = Vec::new();
+    for &(start, end) in runs {
+        if start > 0 {
+            requests.push((grid[start], grid[start - 1]));
+        }
+        if end < grid.len() - 1 {
+            requests.push((grid[end], grid[end + 1]));
+        }
+    }
+    requests
+}
+
+/// The intervals of the stable runs, with the bisected inner edges in the order of
+/// [`edge_requests`].
+fn assemble(grid: &[f64], runs: &[(usize, usize)], edges: Vec<f64>) -> Vec<StableInterval> {
+    let points = grid.len();
+    let mut edges = edges.into_iter();
+    let mut next = || edges.next().unwrap_or(f64::NAN);
+    runs.iter()
+        .map(|&(start, end)| StableInterval {
+            low: if start == 0 { grid[0] } else { next() },
+            high: if end == points - 1 { grid[end] } else { next() },
+            low_is_scan_bound: start == 0,
+            high_is_scan_bound: end == points - 1,
+        })
+        .collect()
+}
+
+/// Stable intervals of `stable(value)` over `[lo, hi]` (log grid of `points`, edges bisected
+/// in log space to a relative width of 1e-4, i.e. at least 3 significant digits).
+pub fn stable_intervals(stable: impl Fn(f64) -> bool, lo: f64, hi: f64, points: usize) -> Vec<StableInterval> {
+    let grid = scan_grid(lo, hi, points);
+    let flags: Vec<bool> = grid.iter().map(|&v| stable(v)).collect();
+    let runs = runs(&flags);
+    let edges = edge_requests(&grid, &runs)
+        .into_iter()
+        .map(|(i, o)| bisect_edge(&stable, i, o))
+        .collect();
+    assemble(&grid, &runs, edges)
+}
+
+/// [`stable_intervals`] with the grid evaluated and the edges bisected on every core (each
+/// edge's bisection stays sequential): the same intervals, for a `stable` that is a pure
+/// function of its argument.
+pub fn stable_intervals_parallel(
+    stable: impl Fn(f64) -> bool + Sync,
+    lo: f64,
+    hi: f64,
+    points: usize,
+) -> Vec<StableInterval> {
+    use rayon::prelude::*;
+    let grid = scan_grid(lo, hi, points);
+    let flags: Vec<bool> = grid.par_iter().map(|&v| stable(v)).collect();
+    let runs = runs(&flags);
+    let edges = edge_requests(&grid, &runs)
+        .par_iter()
+        .map(|&(i, o)| bisect_edge(&stable, i, o))
+        .collect();
+    assemble(&grid, &runs, edges)
 }
 
 /// The stability of one config's linear loop.
@@ -277,6 +332,17 @@ mod tests {
         assert!((iv[0].high / 4.0 - 1.0).abs() < 2e-4);
         let iv = stable_intervals(|v| v > 3.0, 0.01, 1000.0, 101);
         assert!(iv[0].high_is_scan_bound && !iv[0].low_is_scan_bound);
+    }
+
+    #[test]
+    fn the_parallel_search_finds_the_same_intervals() {
+        let f =
+            |v: f64| (0.013..=0.02).contains(&v) || (0.5..=4.0).contains(&v) || (7.0..=9.5).contains(&v) || v > 300.0;
+        for points in [2, 7, 41, 101] {
+            let serial = stable_intervals(f, 0.01, 1000.0, points);
+            assert_eq!(serial, stable_intervals_parallel(f, 0.01, 1000.0, points), "{points}");
+        }
+        assert!(stable_intervals(f, 0.01, 1000.0, 101).len() >= 4);
     }
 
     #[test]

@@ -89,8 +89,42 @@ impl CompiledLti {
 
     /// One step: returns `y[n] = C x[n] + D u[n]` and advances `x` to `x[n+1]`.
     /// `input` must have [`inputs`](Self::inputs) elements; extra elements are ignored.
+    ///
+    /// The common sizes run a copy of the loop with the order and the input count known at
+    /// compile time (unrolled); every size performs the same operations in the same order,
+    /// so the result is bit for bit that of the general loop (tested).
     #[inline]
     pub fn step(&mut self, input: &[f64]) -> f64 {
+        let m = self.inputs.min(input.len());
+        macro_rules! sized {
+            ($($n:literal),*) => {
+                match (self.order, m) {
+                    $(($n, 1) => self.step_sized::<$n, 1>(input),
+                      ($n, 2) => self.step_sized::<$n, 2>(input),
+                      ($n, 4) => self.step_sized::<$n, 4>(input),)*
+                    _ => self.step_general(input),
+                }
+            };
+        }
+        sized!(0, 1, 2, 3, 4, 5, 6, 7, 8)
+    }
+
+    #[inline(always)]
+    fn step_sized<const N: usize, const M: usize>(&mut self, input: &[f64]) -> f64 {
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+        let mut x = [0.0; N];
+        x.copy_from_slice(&self.state[..N]);
+        let u = &input[..M];
+        let y = dot(&self.output_from_state[..N], &x) + dot(&self.output_from_input[..M], u);
+        for i in 0..N {
+            self.state[i] = dot(&self.state_from_state[i][..N], &x) + dot(&self.state_from_input[i][..M], u);
+        }
+        y
+    }
+
+    /// The loop for any size.
+    #[inline(never)]
+    fn step_general(&mut self, input: &[f64]) -> f64 {
         let n = self.order;
         let m = self.inputs.min(input.len());
         let x = &self.state[..n];
@@ -115,6 +149,7 @@ impl CompiledLti {
 mod tests {
     use super::*;
     use crate::TransferFunction;
+    use nalgebra::DMatrix;
 
     #[test]
     fn compiled_step_matches_matrix_form() {
@@ -128,6 +163,41 @@ mod tests {
             x = &d.a * &x + &d.b * u;
             let y = compiled.step(&[u]);
             assert!((y - y_ref).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_sized_steps_are_bit_for_bit_the_general_one() {
+        // Every specialised (order, inputs) and one beyond them, with values whose rounding
+        // depends on the order of the sums.
+        for order in 0..=9 {
+            for inputs in [1, 2, 3, 4] {
+                let a = DMatrix::from_fn(order, order, |i, j| ((i * 7 + j * 3) as f64).sin() * 0.3);
+                let b = DMatrix::from_fn(order, inputs, |i, j| ((i + 5 * j) as f64).cos() * 0.7);
+                let c = DMatrix::from_fn(1, order, |_, j| 1.0 / (j as f64 + 1.3));
+                let d = DMatrix::from_fn(1, inputs, |_, j| 0.1 * j as f64 - 0.05);
+                let sys = DiscreteSystem {
+                    a,
+                    b,
+                    c,
+                    d,
+                    dt_s: 0.001,
+                };
+                let mut sized = CompiledLti::new(&sys).expect("fits");
+                let mut general = sized.clone();
+                for n in 0..200 {
+                    let u: Vec<f64> = (0..inputs).map(|j| ((n * (j + 1)) as f64 * 0.37).sin() * 1e3).collect();
+                    let ys = sized.step(&u);
+                    let yg = general.step_general(&u);
+                    assert_eq!(ys.to_bits(), yg.to_bits(), "order {order}, inputs {inputs}, step {n}");
+                    let same = sized
+                        .state()
+                        .iter()
+                        .zip(general.state())
+                        .all(|(p, q)| p.to_bits() == q.to_bits());
+                    assert!(same, "order {order}, inputs {inputs}, step {n}");
+                }
+            }
         }
     }
 }

@@ -368,6 +368,9 @@ pub struct ReproduceArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Print what each experiment cost (simulations, simulated time, wall time of its jobs).
+    #[arg(long)]
+    pub timings: bool,
     /// The stability criterion for QRC.
     #[command(flatten)]
     pub criterion: CriterionArgs,
@@ -424,5 +427,19 @@ pub fn reproduce(args: ReproduceArgs) -> anyhow::Result<()> {
         rayon::current_num_threads()
     );
     println!("  wrote {} files into {}", files.len(), args.out.display());
+    if args.timings {
+        let mut t = reproduction.timings.clone();
+        t.sort_by(|a, b| b.job_wall_s.total_cmp(&a.job_wall_s));
+        println!(
+            "  {:<28} {:>5} {:>6} {:>12} {:>10}",
+            "experiment", "jobs", "runs", "simulated s", "job wall s"
+        );
+        for x in &t {
+            println!(
+                "  {:<28} {:>5} {:>6} {:>12.0} {:>10.2}",
+                x.experiment, x.jobs, x.runs, x.simulated_s, x.job_wall_s
+            );
+        }
+    }
     Ok(())
 }

@@ -174,6 +174,20 @@ impl EnvelopeTracker {
         self.seen[i] = true;
     }
 
+    /// Whether the verdict is already "not bounded" whatever comes later: the last window has
+    /// begun and its peak so far exceeds both the floor and `growth_limit` times the first
+    /// window's (final) peak. Peaks only grow, so [`Self::verdict`] can then only say
+    /// growing or diverged.
+    #[inline]
+    pub fn growing_for_sure(&self) -> bool {
+        let last = self.criterion.windows - 1;
+        if !(self.seen[0] && self.seen[last]) {
+            return false;
+        }
+        let p = self.peaks[last];
+        p > self.criterion.floor && p > self.criterion.growth_limit * self.peaks[0]
+    }
+
     /// The verdict, given whether the rig saw a divergence.
     pub fn verdict(&self, diverged: bool, diverged_at_s: Option<f64>) -> BoundedVerdict {
         let n = self.criterion.windows;

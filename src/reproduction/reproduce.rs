@@ -536,6 +536,9 @@ pub struct Reproduction {
     /// from run to run).
     #[serde(skip)]
     pub wall_s: f64,
+    /// What each experiment cost (not written, as `wall_s`).
+    #[serde(skip)]
+    pub timings: Vec<Timing>,
 }
 
 impl Reproduction {
@@ -593,8 +596,23 @@ enum Job {
 }
 
 enum JobResult {
-    Ranges(sweep::KRanges),
+    Ranges(sweep::KRanges, sweep::SearchStats),
     Run(Box<super::runner::PointRun>),
+}
+
+/// What one experiment cost (for `--timings`; not written into the report).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Timing {
+    /// `ranges <controller>` or `<used_in> <controller>`.
+    pub experiment: String,
+    /// Jobs.
+    pub jobs: u64,
+    /// Simulations.
+    pub runs: u64,
+    /// Simulated time, s.
+    pub simulated_s: f64,
+    /// Sum of the jobs' wall times, s (jobs of one experiment may overlap).
+    pub job_wall_s: f64,
 }
 
 struct Loaded {
@@ -702,11 +720,14 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
         &jobs,
         "reproduce",
         options.progress,
-        |job| -> anyhow::Result<JobResult> {
-            Ok(match job {
+        |job| -> anyhow::Result<(JobResult, f64)> {
+            let job_started = std::time::Instant::now();
+            let result = match job {
                 Job::Ranges(i) => {
                     let p = &loaded[*i].scenario1;
-                    JobResult::Ranges(sweep::k_ranges(p, &Point::of(&p.config), &criterion, 15.0, &scan, true))
+                    let (r, stats) =
+                        sweep::k_ranges_with_stats(p, &Point::of(&p.config), &criterion, 15.0, &scan, true);
+                    JobResult::Ranges(r, stats)
                 }
                 Job::Run {
                     controller,
@@ -721,15 +742,42 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                         .map_err(|e| anyhow::anyhow!("{}: {}: {}", l.spec.key, e.field, e.message))?;
                     JobResult::Run(Box::new(run))
                 }
-            })
+            };
+            Ok((result, job_started.elapsed().as_secs_f64()))
         },
     );
     let wall_s = started.elapsed().as_secs_f64();
     let mut ranges_found = BTreeMap::new();
     let mut points = Vec::new();
+    let mut timings: Vec<Timing> = Vec::new();
+    let mut time = |experiment: String, runs: u64, simulated_s: f64, wall_s: f64| match timings
+        .iter_mut()
+        .find(|t| t.experiment == experiment)
+    {
+        Some(t) => {
+            t.jobs += 1;
+            t.runs += runs;
+            t.simulated_s += simulated_s;
+            t.job_wall_s += wall_s;
+        }
+        None => timings.push(Timing {
+            experiment,
+            jobs: 1,
+            runs,
+            simulated_s,
+            job_wall_s: wall_s,
+        }),
+    };
     for (job, result) in jobs.iter().zip(results) {
-        match (job, result?) {
-            (Job::Ranges(i), JobResult::Ranges(r)) => {
+        let (result, job_wall_s) = result?;
+        match (job, result) {
+            (Job::Ranges(i), JobResult::Ranges(r, stats)) => {
+                time(
+                    format!("ranges {}", loaded[*i].spec.key),
+                    stats.runs,
+                    stats.simulated_s,
+                    job_wall_s,
+                );
                 ranges_found.insert(*i, r);
             }
             (
@@ -742,6 +790,12 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                 JobResult::Run(run),
             ) => {
                 let l = &loaded[*controller];
+                time(
+                    format!("{used_in} {}", l.spec.key),
+                    1,
+                    run.metrics.simulated_s,
+                    job_wall_s,
+                );
                 points.push(PointRecord {
                     controller: l.spec.key.into(),
                     config: if *step { l.spec.scenario4 } else { l.spec.scenario1 }.into(),
@@ -844,6 +898,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
         claims: Vec::new(),
         points,
         wall_s,
+        timings,
     };
     reproduction.claims = super::claims::evaluate(&reproduction);
     Ok(reproduction)

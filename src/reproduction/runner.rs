@@ -8,11 +8,12 @@
 //! they are bit for bit those of a `ClosedLoop` run of the overridden config (tested in
 //! `tests/sweep_runner.rs`).
 
-use super::criterion::{BoundedCriterion, BoundedVerdict, EnvelopeTracker};
+use super::criterion::{BoundedCriterion, BoundedVerdict, EnvelopeTracker, l_settles_within};
 use crate::closed_loop::BuildError;
 use crate::config::RunConfig;
 use controller_rt::{Controller, LinearModel};
 use plant_rt::metrics::Metrics;
+use plant_rt::rig::TrueState;
 use plant_rt::{Scenario, SimulatedRig, TwoMassSpring};
 use serde::{Deserialize, Serialize};
 
@@ -171,25 +172,63 @@ impl Prepared {
         crate::stability::spectral_radius(&point.apply(&self.config), model, point.plant())
     }
 
+    /// The rig of one point, with `run_duration_s` simulated.
+    fn rig(&self, config: &RunConfig, run_duration_s: f64) -> Result<SimulatedRig, BuildError> {
+        let mut run = config.run.clone();
+        run.duration_s = run_duration_s;
+        SimulatedRig::new(&run, &config.plant, config.scenario, &config.noise, config.metrics).map_err(|e| BuildError {
+            field: e.field,
+            message: e.message,
+        })
+    }
+
+    /// The lockstep loop of every point (the one of `ClosedLoop::run`): `observe` sees the
+    /// true state at each controller sample before the command is applied and returns
+    /// `false` to stop the run there. The metrics are captured once `metrics_samples`
+    /// samples have been answered (or at the end of the run). Returns the rig, those metrics
+    /// and the number of non-finite commands.
+    #[inline(always)]
+    fn simulate(
+        &self,
+        rig: &mut SimulatedRig,
+        metrics_samples: u64,
+        mut observe: impl FnMut(&TrueState) -> bool,
+    ) -> (Option<Metrics>, u64) {
+        let mut controller = self.controller.clone();
+        let mut last_finite = 0.0;
+        let mut non_finite = 0;
+        let mut metrics = None;
+        while !rig.finished() {
+            let reading = rig.reading();
+            let truth = rig.true_state();
+            let mut u = controller.step(&reading);
+            if !u.is_finite() {
+                non_finite += 1;
+                u = last_finite;
+            }
+            last_finite = u;
+            if !observe(&truth) {
+                break;
+            }
+            rig.advance(u);
+            if rig.sample() == metrics_samples {
+                metrics = Some(rig.metrics());
+            }
+        }
+        (metrics, non_finite)
+    }
+
     /// Runs one point.
     pub fn run(&self, point: &Point, options: &RunOptions) -> Result<PointRun, BuildError> {
         let config = point.apply(&self.config);
         let metrics_duration_s = options.duration_s.unwrap_or(config.run.duration_s);
         let period_s = config.run.controller_period_s;
         let metrics_samples = (metrics_duration_s / period_s).round() as u64;
-        let mut run = config.run.clone();
-        run.duration_s = match &options.bounded {
+        let run_duration_s = match &options.bounded {
             Some(b) => b.horizon_s.max(metrics_duration_s),
             None => metrics_duration_s,
         };
-        let mut rig =
-            SimulatedRig::new(&run, &config.plant, config.scenario, &config.noise, config.metrics).map_err(|e| {
-                BuildError {
-                    field: e.field,
-                    message: e.message,
-                }
-            })?;
-        let mut controller = self.controller.clone();
+        let mut rig = self.rig(&config, run_duration_s)?;
         let mut envelope = options
             .bounded
             .map(|b| EnvelopeTracker::new(b, point.plant(), config.scenario.reference_m(0.0)));
@@ -207,18 +246,7 @@ impl Prepared {
         });
         let mut cumulative = 0.0;
         let mut last_abs_u: Option<f64> = None;
-        let mut last_finite = 0.0;
-        let mut non_finite = 0;
-        let mut metrics = None;
-        while !rig.finished() {
-            let reading = rig.reading();
-            let truth = rig.true_state();
-            let mut u = controller.step(&reading);
-            if !u.is_finite() {
-                non_finite += 1;
-                u = last_finite;
-            }
-            last_finite = u;
+        let (metrics, non_finite) = self.simulate(&mut rig, metrics_samples, |truth| {
             if let Some(e) = envelope.as_mut() {
                 e.sample(truth.time_s, &truth.state);
             }
@@ -236,11 +264,8 @@ impl Prepared {
                     t.cumulative_abs_u_n_s.push(cumulative);
                 }
             }
-            rig.advance(u);
-            if rig.sample() == metrics_samples {
-                metrics = Some(rig.metrics());
-            }
-        }
+            true
+        });
         let metrics = metrics.unwrap_or_else(|| rig.metrics());
         let bounded = envelope.map(|e| e.verdict(rig.diverged(), rig.metrics().diverged_at_s));
         Ok(PointRun {
@@ -250,4 +275,76 @@ impl Prepared {
             non_finite_commands: non_finite,
         })
     }
+
+    /// The two verdicts of a range search at one point, with the run stopped as soon as the
+    /// verdicts asked for are decided; they are exactly those of [`Self::run`]
+    /// (`tests/sweep_early_stop.rs`):
+    /// - `bounded` (when `criterion` is given): the bounded-states verdict over the
+    ///   criterion's horizon. The run stops once the last window's envelope peak exceeds both
+    ///   the floor and `growth_limit` times the first window's peak (peaks only grow, so the
+    ///   verdict can only be "growing" or "diverged" from then on, both unbounded), or at a
+    ///   divergence; otherwise it runs the whole horizon.
+    /// - `l_settles`: `t_L <= l_within_s` over the config's duration. Without a criterion the
+    ///   run stops at the first controller sample later than `l_within_s` plus one period
+    ///   with `|L|` outside its band: any later entry into the band is later than
+    ///   `l_within_s`, so `t_L` cannot be `<= l_within_s`. With a criterion the verdict is
+    ///   read from the metrics at the config's duration, as in `run`.
+    pub fn judge(
+        &self,
+        point: &Point,
+        criterion: Option<&BoundedCriterion>,
+        l_within_s: f64,
+    ) -> Result<Verdicts, BuildError> {
+        let config = point.apply(&self.config);
+        let metrics_duration_s = config.run.duration_s;
+        let period_s = config.run.controller_period_s;
+        let metrics_samples = (metrics_duration_s / period_s).round() as u64;
+        let run_duration_s = match criterion {
+            Some(b) => b.horizon_s.max(metrics_duration_s),
+            None => metrics_duration_s,
+        };
+        let mut rig = self.rig(&config, run_duration_s)?;
+        let mut envelope = criterion.map(|b| EnvelopeTracker::new(*b, point.plant(), config.scenario.reference_m(0.0)));
+        let band = config.metrics.spring_band_m;
+        let l_decided_after_s = l_within_s + period_s;
+        let mut stopped_growing = false;
+        let mut stopped_unsettled = false;
+        let (metrics, _) = self.simulate(&mut rig, metrics_samples, |truth| match envelope.as_mut() {
+            Some(e) => {
+                e.sample(truth.time_s, &truth.state);
+                if truth.step >= metrics_samples && e.growing_for_sure() {
+                    stopped_growing = true;
+                    return false;
+                }
+                true
+            }
+            None => {
+                // Outside the band as the metrics see it (`|L| <= band` is inside; NaN is outside).
+                let inside = truth.spring_length_m.abs() <= band;
+                if truth.time_s > l_decided_after_s && !inside {
+                    stopped_unsettled = true;
+                    return false;
+                }
+                true
+            }
+        });
+        let l_settles = !stopped_unsettled && l_settles_within(&metrics.unwrap_or_else(|| rig.metrics()), l_within_s);
+        let bounded = envelope.map(|e| !stopped_growing && e.verdict(rig.diverged(), None).bounded);
+        Ok(Verdicts {
+            bounded,
+            l_settles,
+            simulated_s: rig.time_s(),
+        })
+    }
+}
+
+/// What [`Prepared::judge`] decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Verdicts {
+    /// Bounded states (when a criterion was given).
+    pub bounded: Option<bool>,
+    /// `t_L <= l_within_s`.
+    pub l_settles: bool,
+    /// Simulated time until the verdicts were decided, s (ordered, not bitwise: for stats).
+    pub simulated_s: f64,
 }

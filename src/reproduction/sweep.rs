@@ -10,12 +10,12 @@ use super::criterion::{BoundedCriterion, BoundedVerdict, l_settles_within};
 use super::grid::Axis;
 use super::parallel::par_map;
 use super::runner::{Point, Prepared, RunOptions, ScenarioChoice};
-use crate::stability::{StableInterval, stable_intervals};
+use crate::stability::StableInterval;
 use plant_rt::metrics::{Metrics, Settling};
 use serde::Serialize;
-use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Mutex;
 
 /// What a sweep covers.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -209,12 +209,31 @@ pub struct KRanges {
 /// than that, reuse a simulation instead of running a new one.
 pub const SIMULATED_EDGE_RESOLUTION: f64 = 1e-3;
 
+/// What a range search cost.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct SearchStats {
+    /// Simulations run.
+    pub runs: u64,
+    /// Simulated time of those runs, s (the runs stop once their verdicts are decided).
+    pub simulated_s: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Memo {
+    bounded: Option<bool>,
+    l_settles: Option<bool>,
+}
+
 /// The stable and the L-settling k-ranges around `point`, each scanned on `scan`'s log grid
-/// and bisected (`stability::stable_intervals`). One simulation per k serves both verdicts
-/// (its metrics are taken at the config's duration, so they are those of a run of the
-/// config), and each k is simulated once: the grid is shared by the two searches, and a
-/// simulated k is snapped to [`SIMULATED_EDGE_RESOLUTION`]. Eigenvalue verdicts are not
-/// snapped.
+/// and bisected (`stability::stable_intervals`). A simulated k is snapped to
+/// [`SIMULATED_EDGE_RESOLUTION`] and simulated at most once per verdict it is asked for
+/// (memoized): the grid points are simulated once for both verdicts (their metrics are
+/// taken at the config's duration, so they are those of a run of the config), a bisection
+/// step of the L-settling search runs only the config's duration, one of the stable search
+/// the criterion's horizon, and each stops once its verdict is decided
+/// ([`Prepared::judge`]). Eigenvalue verdicts are not snapped. The grid points and then all
+/// edges of the searches run on every core; each edge's bisection is sequential, so the
+/// intervals are those of the sequential search.
 pub fn k_ranges(
     prepared: &Prepared,
     point: &Point,
@@ -223,46 +242,90 @@ pub fn k_ranges(
     scan: &EdgeScan,
     simulate_linear: bool,
 ) -> KRanges {
+    k_ranges_with_stats(prepared, point, criterion, within_s, scan, simulate_linear).0
+}
+
+/// [`k_ranges`] and what it cost.
+pub fn k_ranges_with_stats(
+    prepared: &Prepared,
+    point: &Point,
+    criterion: &BoundedCriterion,
+    within_s: f64,
+    scan: &EdgeScan,
+    simulate_linear: bool,
+) -> (KRanges, SearchStats) {
+    use rayon::prelude::*;
     let linear = prepared.linear_model().is_some();
     let simulate = !linear || simulate_linear;
-    let options = RunOptions {
-        bounded: simulate.then_some(*criterion),
-        ..Default::default()
-    };
-    let cache: RefCell<HashMap<i64, (bool, bool)>> = RefCell::new(HashMap::new());
+    let memo: Mutex<HashMap<i64, Memo>> = Mutex::new(HashMap::new());
+    let stats: Mutex<SearchStats> = Mutex::new(SearchStats::default());
     let step = SIMULATED_EDGE_RESOLUTION.ln_1p();
-    let verdicts = |k: f64| -> (bool, bool) {
+    let lookup = |index: i64| {
+        memo.lock()
+            .map(|m| m.get(&index).copied().unwrap_or_default())
+            .unwrap_or_default()
+    };
+    // `bounded`: the stable search's verdict is wanted (and the L one comes with it).
+    let verdicts = |k: f64, bounded: bool| -> Memo {
         let index = (k.ln() / step).round() as i64;
-        if let Some(v) = cache.borrow().get(&index) {
-            return *v;
+        let known = lookup(index);
+        if known.l_settles.is_some() && (!bounded || known.bounded.is_some()) {
+            return known;
         }
         let k = (index as f64 * step).exp();
-        let v = match prepared.run(&point.with_k(k), &options) {
-            Ok(r) => (
-                r.bounded.is_some_and(|b| b.bounded),
-                l_settles_within(&r.metrics, within_s),
-            ),
-            Err(_) => (false, false),
+        let judged = prepared.judge(&point.with_k(k), bounded.then_some(criterion), within_s);
+        let found = match judged {
+            Ok(v) => {
+                if let Ok(mut s) = stats.lock() {
+                    s.runs += 1;
+                    s.simulated_s += v.simulated_s;
+                }
+                Memo {
+                    bounded: v.bounded.or(known.bounded),
+                    l_settles: Some(v.l_settles),
+                }
+            }
+            Err(_) => Memo {
+                bounded: Some(false),
+                l_settles: Some(false),
+            },
         };
-        cache.borrow_mut().insert(index, v);
-        v
+        if let Ok(mut m) = memo.lock() {
+            m.insert(index, found);
+        }
+        found
     };
-    let search = |f: &dyn Fn(f64) -> bool| stable_intervals(f, scan.k_low, scan.k_high, scan.points);
-    let l_settles = search(&|k| verdicts(k).1);
-    let simulated = simulate.then(|| search(&|k| verdicts(k).0));
-    if linear {
-        KRanges {
-            stable: search(&|k| eigen_verdict(prepared, &point.with_k(k)).is_some_and(|e| e.stable)),
+    // Every grid point once, for both verdicts, on every core.
+    let grid = crate::stability::scan_grid(scan.k_low, scan.k_high, scan.points);
+    grid.par_iter().for_each(|&k| {
+        verdicts(k, simulate);
+    });
+    let search = |f: &(dyn Fn(f64) -> bool + Sync)| {
+        crate::stability::stable_intervals_parallel(f, scan.k_low, scan.k_high, scan.points)
+    };
+    let ((l_settles, simulated), eigen) = rayon::join(
+        || {
+            rayon::join(
+                || search(&|k| verdicts(k, false).l_settles.unwrap_or(false)),
+                || simulate.then(|| search(&|k| verdicts(k, true).bounded.unwrap_or(false))),
+            )
+        },
+        || linear.then(|| search(&|k| eigen_verdict(prepared, &point.with_k(k)).is_some_and(|e| e.stable))),
+    );
+    let stats = stats.into_inner().unwrap_or_default();
+    let ranges = match eigen {
+        Some(stable) => KRanges {
+            stable,
             stable_simulated: simulated,
             l_settles,
-        }
-    } else {
-        KRanges {
+        },
+        None => KRanges {
             stable: simulated.unwrap_or_default(),
             stable_simulated: None,
             l_settles,
-        }
-    }
+        },
+    };
+    (ranges, stats)
 }
 
 /// Runs a sweep of `config_file`.
