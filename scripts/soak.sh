@@ -10,6 +10,37 @@
 # Output: OUT_DIR/soak.csv (t_s, step, misses, rss_*_kib) and the run folder OUT_DIR/run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+# scripts/soak.sh --feeder [SECONDS] [CONFIG] [OUT_CSV]: the monitor alone, fed at 1 kHz on
+# every stream by monitor/examples/feed_1khz.rs (default the QRC B config, 27 rules, 150 s),
+# its VmRSS sampled every 10 s (docs/monitor.md, "Memory: the footer"). Set
+# MONITOR_FOOTER_MAX_CHUNKS to try another footer bound.
+if [ "${1:-}" = "--feeder" ]; then
+  seconds="${2:-150}"
+  config="${3:-configs/scenario1_qrc_b_pfi.toml}"
+  csv="${4:-target/soak-monitor.csv}"
+  cargo build --release -p testbench --bin monitor -p monitor --example feed_1khz >/dev/null
+  target/release/examples/feed_1khz "$config" "$seconds" >"$csv.log" 2>&1 &
+  feeder=$!
+  mon=""
+  for _ in $(seq 100); do
+    mon=$(pgrep -P "$feeder" | head -1 || true)
+    [ -n "$mon" ] && break
+    sleep 0.1
+  done
+  [ -n "$mon" ] || { echo "the feeder started no monitor" >&2; exit 1; }
+  echo "t_s,rss_monitor_kib" >"$csv"
+  t=0
+  while kill -0 "$mon" 2>/dev/null; do
+    echo "$t,$(awk '/^VmRSS:/ {print $2}' "/proc/$mon/status" 2>/dev/null || echo 0)" >>"$csv"
+    sleep 10
+    t=$((t + 10))
+  done
+  wait "$feeder" || { echo "feeder exited with status $?" >&2; cat "$csv.log" >&2; exit 1; }
+  cat "$csv.log"
+  cat "$csv"
+  exit 0
+fi
 seconds="${1:-600}"
 out="${2:-target/soak}"
 rm -rf "$out"

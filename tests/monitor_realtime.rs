@@ -479,7 +479,7 @@ fn a_monitor_killed_with_sigkill_leaves_a_readable_partial_file() {
     // Contiguous from step 0: nothing lost but the tail.
     assert_eq!(steps, (0..recorded as i64).collect::<Vec<_>>());
     // Steps the plant had published when the monitor was killed (tick n at t0 + n ms): the
-    // file misses at most the last second of them (flush every 0.5 s, SDK tick 0.2 s).
+    // file misses at most the last second of them (windows flushed every 0.8 s).
     let t0 = plant_report["events"]
         .as_array()
         .expect("events")

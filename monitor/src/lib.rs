@@ -1,7 +1,7 @@
 //! The testbench monitor: every signal of a run recorded into a Rerun `.rrd` file.
 //!
 //! - [`recorder`]: wire-contract samples in, an `.rrd` file out (batched columnar sends,
-//!   flushed at least every half second, static run info, default blueprint). Used by the
+//!   flushed at least every 0.8 s, static run info, default blueprint). Used by the
 //!   monitor process and by `testbench simulate --rrd`, so both write the same entity paths.
 //! - [`paths`]: the entity paths, timelines, series names and colours.
 //! - [`blueprint`]: the default layout.
@@ -19,5 +19,6 @@ pub mod listener;
 pub mod paths;
 pub mod recorder;
 pub mod rules;
+pub mod sink;
 
 pub use recorder::{NoteLevel, Recorder, RecorderError, RecorderOptions, RecorderStats, RunInfo, Source};

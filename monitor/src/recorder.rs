@@ -10,11 +10,13 @@
 use crate::blueprint::{Panels, default_blueprint};
 use crate::clock;
 use crate::paths::{self, Series};
+use crate::sink::{BoundedFileSink, FooterPolicy, SinkState};
 use rerun::components::{Color, MediaType, Text, TextLogLevel};
 use rerun::{
     AnyValues, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TextDocument, TextLog, TimeColumn,
 };
 use std::path::Path;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 use wire_contract::{
     ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SensorSample, StepTiming,
@@ -84,13 +86,17 @@ pub struct RecorderOptions {
     pub batch_rows: usize,
     /// Wall time after which every window is sent and the file flushed.
     pub flush_interval: Duration,
+    /// When the file's footer (chunk manifest, about 1 KiB of memory per chunk until the
+    /// end) is given up to bound memory.
+    pub footer: FooterPolicy,
 }
 
 impl Default for RecorderOptions {
     fn default() -> Self {
         Self {
             batch_rows: 1000,
-            flush_interval: Duration::from_millis(500),
+            flush_interval: Duration::from_millis(800),
+            footer: FooterPolicy::default(),
         }
     }
 }
@@ -112,6 +118,9 @@ pub enum RecorderError {
     /// Flushing to the file failed.
     #[error("flushing the recording: {0}")]
     Flush(String),
+    /// Creating or writing the file failed.
+    #[error("{0}")]
+    File(String),
 }
 
 /// Counts of what was recorded.
@@ -133,6 +142,8 @@ pub struct RecorderStats {
     pub deadline_misses: u64,
     /// Chunks sent (one per entity per window).
     pub chunks: u64,
+    /// The footer was given up to bound memory ([`FooterPolicy`]): the file has none.
+    pub footer_dropped: bool,
 }
 
 /// Time columns of a run of rows.
@@ -319,6 +330,8 @@ pub struct Recorder {
     rules_announced: usize,
     last_flush: Instant,
     stats: RecorderStats,
+    sink: Arc<SinkState>,
+    last_sensor_step: u64,
 }
 
 struct EventBuf {
@@ -413,7 +426,13 @@ impl Recorder {
         if let Some(name) = &info.name {
             builder = builder.recording_name(name.clone());
         }
-        let rec = builder.save(path)?;
+        // Our own file sink: Rerun's keeps the footer's per-chunk manifest in memory without
+        // bound (see `crate::sink`). The static data and blueprint sent while the stream is
+        // buffered go to the file first when the sink is set.
+        let sink = BoundedFileSink::new(path, options.footer).map_err(RecorderError::File)?;
+        let sink_state = sink.state();
+        let rec = builder.buffered()?;
+        rec.set_sink(Box::new(sink));
         let rows = options.batch_rows.max(1);
 
         let mut sensor_cols = dense(&sensor_series());
@@ -454,6 +473,8 @@ impl Recorder {
             rules_announced: 0,
             last_flush: Instant::now(),
             stats: RecorderStats::default(),
+            sink: sink_state,
+            last_sensor_step: 0,
         };
         me.telemetry.active = FIRST_RULE;
         me.write_static(info)?;
@@ -521,6 +542,11 @@ impl Recorder {
                 .with_colors(rgb.iter().map(|c| Color::from_rgb(c[0], c[1], c[2]))),
         )?;
         Ok(())
+    }
+
+    /// The newest step seen on the sensor stream (0 before any).
+    fn sensor_last_step(&self) -> u64 {
+        self.last_sensor_step
     }
 
     /// Counts so far.
@@ -596,6 +622,7 @@ impl Recorder {
         if let Some(c) = b.columns.get_mut(2) {
             c.values.extend_from_slice(&s.state_measured);
         }
+        self.last_sensor_step = self.last_sensor_step.max(s.sequence);
         self.stats.sensor += 1;
         self.after_push(StreamId::Sensor)
     }
@@ -821,8 +848,28 @@ impl Recorder {
         Ok(())
     }
 
+    /// Once the sink has given up the footer: a `monitor/log` line saying so.
+    fn note_footer_dropped(&mut self) {
+        if self.sink.footer_dropped() && !self.stats.footer_dropped {
+            self.stats.footer_dropped = true;
+            let step = self.sensor_last_step();
+            let text = format!(
+                "file footer given up after {} chunks to bound memory (about 1 KiB per chunk until the end): \
+                 the file will be closed without its chunk manifest; `rerun rrd optimize` adds one",
+                self.options.footer.max_chunks
+            );
+            let at = At {
+                step,
+                sim_ns: self.sim_ns_of(step),
+                wall_ns: self.clock.now_ns(),
+            };
+            push_event(&mut self.monitor_log, at, text, TextLogLevel::WARN);
+        }
+    }
+
     /// Sends every window and asks the SDK to write everything to the file (not waiting).
     pub fn flush(&mut self) -> Result<(), RecorderError> {
+        self.note_footer_dropped();
         for id in StreamId::ALL {
             self.send_stream(id)?;
         }
@@ -833,6 +880,9 @@ impl Recorder {
             .flush_async()
             .map_err(|e| RecorderError::Flush(e.to_string()))?;
         self.last_flush = Instant::now();
+        if let Some(e) = self.sink.error() {
+            return Err(RecorderError::File(e));
+        }
         Ok(())
     }
 
@@ -850,9 +900,22 @@ impl Recorder {
         self.rec
             .flush_with_timeout(Duration::from_secs(30))
             .map_err(|e| RecorderError::Flush(e.to_string()))?;
-        let stats = self.stats;
+        if self.sink.footer_dropped() && !self.stats.footer_dropped {
+            // Given up by the writer during the last flush: say so in the file too.
+            self.flush()?;
+            self.rec
+                .flush_with_timeout(Duration::from_secs(30))
+                .map_err(|e| RecorderError::Flush(e.to_string()))?;
+        }
+        let mut stats = self.stats;
+        let sink = Arc::clone(&self.sink);
+        // Dropping the last handle closes the sink: its writer writes the footer and ends.
         drop(self.rec);
-        Ok(stats)
+        stats.footer_dropped = sink.footer_dropped();
+        match sink.error() {
+            Some(e) => Err(RecorderError::File(e)),
+            None => Ok(stats),
+        }
     }
 }
 

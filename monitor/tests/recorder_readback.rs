@@ -55,12 +55,66 @@ const RULES: usize = 5;
 
 #[test]
 fn small_windows_read_back_exactly() {
+    let opts = RecorderOptions {
+        batch_rows: 7,
+        flush_interval: Duration::from_secs(3600),
+        ..RecorderOptions::default()
+    };
+    let (stats, path) = record_and_check("small", opts);
+    assert!(!stats.footer_dropped, "{} chunks", stats.chunks);
+    rrd_verify(&path, true);
+}
+
+/// A footer bound below the recording's chunk count: the footer is given up (its memory
+/// freed), the file closes without one, and reads back just the same.
+#[test]
+fn a_footer_given_up_to_bound_memory_leaves_the_same_data() {
+    let opts = RecorderOptions {
+        batch_rows: 7,
+        flush_interval: Duration::from_secs(3600),
+        footer: monitor::sink::FooterPolicy { max_chunks: 50 },
+    };
+    let (stats, path) = record_and_check("no_footer", opts);
+    assert!(stats.chunks > 50, "{} chunks", stats.chunks);
+    assert!(stats.footer_dropped);
+    rrd_verify(&path, false);
+    let r = Recording::read(&path, false);
+    assert!(
+        r.logs["/monitor/log"]
+            .iter()
+            .any(|e| e.text.starts_with("file footer given up after 50 chunks")),
+        "the monitor log says why the footer is missing"
+    );
+}
+
+/// `rerun rrd verify` of the venv's rerun-sdk, with or without its footer check.
+fn rrd_verify(rrd: &std::path::Path, footer: bool) {
+    let out = std::process::Command::new(python::python().with_file_name("rerun"))
+        .args([
+            "rrd",
+            "verify",
+            "--check-footers",
+            if footer { "true" } else { "false" },
+        ])
+        .arg(rrd)
+        .output()
+        .expect("rerun rrd verify");
+    assert!(
+        out.status.success(),
+        "rerun rrd verify {}:\n{}\n{}",
+        rrd.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStats, std::path::PathBuf) {
     let dir = python::target_dir()
         .join("test-output")
         .join("monitor_recorder_readback");
-    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("dir");
-    let path = dir.join("small.rrd");
+    let path = dir.join(format!("{name}.rrd"));
+    let _ = std::fs::remove_file(&path);
     let mut info = RunInfo::new(Source::Ipc {
         instance: "readback".into(),
     });
@@ -68,10 +122,6 @@ fn small_windows_read_back_exactly() {
     info.controller_period_s = Some(0.001);
     info.rule_names = vec!["spring/r01 negative".into(), "spring/r02".into(), "behavior/r01".into()];
     info.config_text = Some("[run]\nseed = 42\n".into());
-    let opts = RecorderOptions {
-        batch_rows: 7,
-        flush_interval: Duration::from_secs(3600),
-    };
     let mut rec = Recorder::create(&path, &info, opts).expect("create");
     let mut misses = 0u64;
     for k in 0..STEPS {
@@ -263,4 +313,5 @@ fn small_windows_read_back_exactly() {
     }
     assert_eq!(r.statics["/run/info"]["seed"], "42");
     assert_eq!(r.statics["/run/config"]["TextDocument:text"], "[run]\nseed = 42\n");
+    (stats, path)
 }

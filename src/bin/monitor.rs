@@ -17,7 +17,7 @@ use std::time::Duration;
 ///
 /// It ends when the run ends, when the plant's node disappears, or on SIGINT/SIGTERM, and
 /// closes the file. Killed with SIGKILL it leaves a readable file missing at most the last
-/// half second.
+/// 0.8 s.
 ///
 /// Exit status: 0 the run ended (or SIGINT/SIGTERM), 1 error, 3 the plant disappeared before
 /// the end of the run, 4 no plant within --startup-timeout-s.
@@ -42,7 +42,16 @@ struct Args {
     /// Write a JSON report (counts, drops, CPU time, file size) to this file at the end.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Chunks after which the file's footer (its chunk manifest, about 1 KiB of memory per
+    /// chunk until the end) is given up to bound memory; the file then closes without one
+    /// (`rerun rrd optimize` adds it). Default 20000 (about 6 min of a 1 kHz QRC run), or the
+    /// environment variable MONITOR_FOOTER_MAX_CHUNKS.
+    #[arg(long)]
+    footer_max_chunks: Option<u64>,
 }
+
+/// Environment fallback of `--footer-max-chunks` (for monitors started by `testbench run`).
+const FOOTER_ENV: &str = "MONITOR_FOOTER_MAX_CHUNKS";
 
 fn main() -> ExitCode {
     let args = Args::parse();
@@ -69,12 +78,24 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
         );
         opts.startup_timeout = Some(Duration::from_secs_f64(s));
     }
+    let footer_max = match (args.footer_max_chunks, std::env::var(FOOTER_ENV)) {
+        (Some(n), _) => Some(n),
+        (None, Ok(v)) => Some(
+            v.trim()
+                .parse::<u64>()
+                .map_err(|_| anyhow::anyhow!("{FOOTER_ENV}: expected a number of chunks, got {v:?}"))?,
+        ),
+        (None, Err(_)) => None,
+    };
+    if let Some(n) = footer_max {
+        opts.recorder.footer.max_chunks = n;
+    }
     let r = listener::run(&opts, &stop)?;
     let cpu = listener::process_cpu_time();
     let s = &r.stats;
     println!(
         "monitor: {}; recorded {} sensor, {} ground truth, {} actuator, {} telemetry, {} timing samples, {} events \
-         ({} deadline misses); dropped {}, refused {}; largest backlog {}; cpu {:.3} s in {:.1} s; {} bytes in {}",
+         ({} deadline misses); dropped {}, refused {}; largest backlog {}; cpu {:.3} s in {:.1} s; {} bytes in {}{}",
         r.ended.describe(),
         s.sensor,
         s.ground_truth,
@@ -89,7 +110,12 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
         cpu.as_secs_f64(),
         r.elapsed.as_secs_f64(),
         r.file_bytes,
-        args.out.display()
+        args.out.display(),
+        if s.footer_dropped {
+            " (no footer: given up to bound memory, `rerun rrd optimize` adds one)"
+        } else {
+            ""
+        }
     );
     if let Some(path) = &args.report {
         let report = serde_json::json!({
@@ -104,6 +130,7 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 "deadline_misses": s.deadline_misses,
                 "chunks": s.chunks,
             },
+            "footer": !s.footer_dropped,
             "dropped": {
                 "sensor": r.drops.sensor,
                 "ground_truth": r.drops.ground_truth,
