@@ -305,20 +305,21 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
         None => None,
     };
     let mut write_error = None;
-    let outcome = lp.run(|s| {
+    let write_csv = |s: &testbench::closed_loop::Sample| {
         if let Some(w) = writer.as_mut()
             && write_error.is_none()
             && let Err(e) = testbench::timeseries::write_row(w, s)
         {
             write_error = Some(e);
         }
-        if let Some(r) = recorder.as_mut()
-            && record_error.is_none()
-            && let Err(e) = record_in_process(r, s)
-        {
-            record_error = Some(e);
+    };
+    let outcome = match recorder.as_mut() {
+        None => lp.run(write_csv),
+        Some(r) => {
+            drop(lp);
+            run_recorded(&config, &path, r, &mut record_error, write_csv)?
         }
-    });
+    };
     if let Some(e) = write_error {
         return Err(e).context("writing timeseries.csv");
     }
@@ -372,11 +373,102 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
     Ok(())
 }
 
+/// `ClosedLoop::run` with the recording: the same rig and controller, stepped the same way
+/// (tests/monitor_offline.rs checks that the time series equals a run without `--rrd` bit for
+/// bit), and after each step the controller's telemetry as controller-rt builds it
+/// (`Controller::introspection`) and its execution time, measured around its step.
+// TODO(lead): a `ClosedLoop::run` that also hands the callback the reading and the
+// controller would remove this copy of its loop (src/closed_loop.rs is not mine to edit).
+fn run_recorded(
+    config: &RunConfig,
+    path: &std::path::Path,
+    r: &mut monitor::Recorder,
+    record_error: &mut Option<monitor::RecorderError>,
+    mut record: impl FnMut(&testbench::closed_loop::Sample),
+) -> anyhow::Result<testbench::closed_loop::RunOutcome> {
+    use wire_contract::{ControllerTelemetry, MAX_RULES, StepTiming, answer};
+    let build = |field: String, message: String| anyhow::anyhow!("{}: {field}: {message}", path.display());
+    let mut rig = plant_rt::SimulatedRig::new(
+        &config.run,
+        &config.plant,
+        config.scenario,
+        &config.noise,
+        config.metrics,
+    )
+    .map_err(|e| build(e.field, e.message))?;
+    let mut controller = controller_rt::Controller::from_config(&config.controller, config.run.controller_period_s)
+        .map_err(|e| build(e.field, e.message))?;
+    let mut last_finite = 0.0;
+    let mut non_finite = 0;
+    while !rig.finished() {
+        let reading = rig.reading();
+        let truth = rig.true_state();
+        let t0 = std::time::Instant::now();
+        let mut u = controller.step(&reading);
+        let exec_ns = u64::try_from(t0.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        if !u.is_finite() {
+            non_finite += 1;
+            u = last_finite;
+        }
+        last_finite = u;
+        let s = testbench::closed_loop::Sample {
+            step: reading.step,
+            time_s: reading.time_s,
+            reference_m: reading.reference_m,
+            y_measured_m: reading.y_m,
+            state: truth.state,
+            spring_length_m: truth.spring_length_m,
+            u_command_n: u,
+            u_applied_n: truth.u_applied_n,
+        };
+        record(&s);
+        if record_error.is_none() {
+            let intro = controller.introspection();
+            let rules = intro.rule_firing.len().min(MAX_RULES);
+            let mut rule_firing = [0.0; MAX_RULES];
+            rule_firing[..rules].copy_from_slice(&intro.rule_firing[..rules]);
+            let telemetry = ControllerTelemetry {
+                contract_version: wire_contract::CONTRACT_VERSION,
+                rule_count: rules as u32,
+                sequence: reading.step,
+                estimate: intro.estimate.unwrap_or([f64::NAN; 4]),
+                q_l: intro.q_l.unwrap_or(f64::NAN),
+                execution_ns: exec_ns,
+                rule_firing,
+            };
+            let timing = StepTiming {
+                contract_version: wire_contract::CONTRACT_VERSION,
+                answer: answer::ON_TIME,
+                sequence: reading.step,
+                tick_monotonic_ns: 0,
+                wakeup_error_ns: 0,
+                round_trip_ns: 0,
+                controller_execution_ns: exec_ns,
+                misses_total: 0,
+            };
+            if let Err(e) = record_in_process(r, &s, &reading.state_measured)
+                .and_then(|()| r.telemetry(&telemetry))
+                .and_then(|()| r.timing(&timing))
+            {
+                *record_error = Some(e);
+            }
+        }
+        rig.advance(u);
+    }
+    Ok(testbench::closed_loop::RunOutcome {
+        metrics: rig.metrics(),
+        controller_steps: rig.sample(),
+        plant_steps: rig.plant_steps(),
+        non_finite_commands: non_finite,
+    })
+}
+
 /// One in-process sample as the wire samples a monitor would receive for that step (what
 /// the in-process loop does not know is left out by the recorder for `Source::InProcess`).
 fn record_in_process(
     r: &mut monitor::Recorder,
     s: &testbench::closed_loop::Sample,
+    state_measured: &[f64; 4],
 ) -> Result<(), monitor::RecorderError> {
     use wire_contract::{ActuatorSample, CONTRACT_VERSION, GroundTruth, SensorSample};
     r.sensor(&SensorSample {
@@ -386,7 +478,7 @@ fn record_in_process(
         sim_time_s: s.time_s,
         published_monotonic_ns: 0,
         y_measured_m: s.y_measured_m,
-        state_measured: [f64::NAN; 4],
+        state_measured: *state_measured,
         reference_m: s.reference_m,
     })?;
     r.ground_truth(&GroundTruth {

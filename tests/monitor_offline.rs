@@ -19,24 +19,128 @@ fn out_dir(name: &str) -> PathBuf {
 
 fn simulate(config: &Path, dir: &Path, seed: u64) -> PathBuf {
     let rrd = dir.join("run.rrd");
-    let out = Command::new(env!("CARGO_BIN_EXE_testbench"))
-        .arg("simulate")
+    simulate_to(config, dir, seed, Some(&rrd));
+    rrd
+}
+
+fn simulate_to(config: &Path, dir: &Path, seed: u64, rrd: Option<&Path>) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_testbench"));
+    cmd.arg("simulate")
         .arg(config)
         .arg("--out")
         .arg(dir)
         .arg("--seed")
-        .arg(seed.to_string())
-        .arg("--rrd")
-        .arg(&rrd)
-        .output()
-        .expect("running testbench simulate");
+        .arg(seed.to_string());
+    if let Some(rrd) = rrd {
+        cmd.arg("--rrd").arg(rrd);
+    }
+    let out = cmd.output().expect("running testbench simulate");
     assert!(
         out.status.success(),
         "testbench simulate failed:\n{}\n{}",
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    rrd
+}
+
+/// A QRC run in-process: the controller telemetry (Q_L, the estimate, every rule by name) and
+/// the controller's execution time are recorded one row per step under the monitor's paths,
+/// equal to the config's controller replayed on the run's time series; the recorded run is the
+/// run without `--rrd`, bit for bit.
+#[test]
+fn simulate_recording_has_the_controller_telemetry() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let config = root.join("configs/scenario1_qrc_b_pfi.toml");
+    let dir = out_dir("monitor_offline_qrc");
+    let rrd = simulate(&config, &dir, 11);
+    let plain = out_dir("monitor_offline_qrc_plain");
+    simulate_to(&config, &plain, 11, None);
+    assert!(!plain.join("run.rrd").exists());
+    let a = std::fs::read(dir.join("timeseries.csv")).expect("timeseries.csv");
+    let b = std::fs::read(plain.join("timeseries.csv")).expect("timeseries.csv");
+    assert!(a == b, "recording changed the run: the time series differ");
+
+    let rec = Recording::read(&rrd, true);
+    let csv = Csv::read(&dir.join("timeseries.csv"));
+    let steps = csv.rows() as u64;
+    assert!(steps >= 10_000, "{steps} steps");
+
+    let mut controller = monitor::rules::controller_from_config(&config).expect("QRC config");
+    let names = controller.rule_names();
+    assert_eq!(names.len(), 27, "{names:?}");
+    let parts = monitor::recorder::rule_path_parts(&names);
+    let measured = rec.rows("/plant/measured_state");
+    assert_eq!(measured.step.len() as u64, steps, "measured_state: one row per step");
+    let mut state: Vec<(i64, Vec<f64>)> = measured.step.iter().copied().zip(measured.values.clone()).collect();
+    state.sort_by_key(|s| s.0);
+    let q_l = rec.dense_series("/controller/q_l", steps);
+    let estimate: Vec<_> = ["x1", "x2", "x1_dot", "x2_dot"]
+        .iter()
+        .map(|c| rec.dense_series(&format!("/controller/estimate/{c}"), steps))
+        .collect();
+    let rules: Vec<Vec<f64>> = parts
+        .iter()
+        .take(names.len())
+        .map(|p| rec.sparse_series(&format!("/controller/rules/{p}"), steps))
+        .collect();
+    let times = csv.column("time_s");
+    let y = csv.column("y_measured_m");
+    let reference = csv.column("reference_m");
+    let u_cmd = csv.column("u_command_n");
+    let mut fired = vec![false; names.len()];
+    for k in 0..steps as usize {
+        assert_eq!(state[k].0, k as i64);
+        let sm = &state[k].1;
+        let reading = plant_rt::SensorReading {
+            step: k as u64,
+            time_s: times[k],
+            y_m: y[k],
+            state_measured: [sm[0], sm[1], sm[2], sm[3]],
+            reference_m: reference[k],
+        };
+        let u = controller.step(&reading);
+        assert!(
+            recording::same(u, u_cmd[k]),
+            "u at step {k}: replay {u:?}, csv {:?}",
+            u_cmd[k]
+        );
+        let intro = controller.introspection();
+        assert!(
+            recording::same(intro.q_l.expect("QRC has Q_L"), q_l.values[k]),
+            "q_l at step {k}"
+        );
+        let e = intro.estimate.expect("QRC has an estimate");
+        for c in 0..4 {
+            assert!(recording::same(e[c], estimate[c].values[k]), "estimate {c} at step {k}");
+        }
+        for (r, series) in rules.iter().enumerate() {
+            assert!(
+                recording::same(intro.rule_firing[r], series[k]),
+                "rule {} at step {k}: replay {:?}, recorded {:?}",
+                names[r],
+                intro.rule_firing[r],
+                series[k]
+            );
+            fired[r] |= series[k] > 0.0;
+        }
+    }
+    assert!(
+        fired.iter().filter(|f| **f).count() >= 10,
+        "rules that fired: {fired:?}"
+    );
+    assert_eq!(
+        rec.statics[&format!("/controller/rules/{}", parts[0])]["SeriesLines:names"],
+        names[0].as_str()
+    );
+    // The one timing path in-process: the controller's step, measured around it.
+    let exec = rec.dense_series("/timing/controller_exec_us", steps);
+    assert!(exec.values.iter().all(|v| v.is_finite() && *v >= 0.0));
+    assert!(exec.values.iter().any(|v| *v > 0.0), "no execution time measured");
+    assert!(
+        rec.views.iter().any(|v| v == "Q_L and rule activity"),
+        "{:?}",
+        rec.views
+    );
 }
 
 #[test]
@@ -85,11 +189,13 @@ fn simulate_recording_equals_the_csv_time_series() {
             assert_eq!(got, (t * 1e9).round() as i64, "{path}: sim_time at step {k}");
         }
     }
-    // The in-process run has no telemetry, timing or measured full state.
+    // The in-process run has no held command and of the timing only the controller's
+    // execution time: nothing travels, waits or can be late.
     for absent in [
-        "/controller/q_l",
+        "/actuator/u_held",
         "/timing/round_trip_us",
-        "/plant/measured_state",
+        "/timing/wakeup_error_us",
+        "/timing/misses_total",
         "/plant/x2",
     ] {
         assert!(

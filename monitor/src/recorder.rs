@@ -30,9 +30,11 @@ pub const APPLICATION_ID: &str = "acc_hil_testbench";
 /// Where the samples of a recording come from; decides which streams exist.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Source {
-    /// `testbench simulate`: the in-process lockstep loop. It has sensor, actuator and ground
-    /// truth data but no measured full state, no held command, no controller telemetry and no
-    /// timing.
+    /// `testbench simulate`: the in-process lockstep loop. It has sensor (the measured full
+    /// state included), actuator, ground truth and controller telemetry, and of the timing
+    /// only the controller's execution time (measured around its step); no held command (the
+    /// command is applied as computed), no round trip, wake-up error or misses (nothing
+    /// travels, nothing waits, nothing can be late).
     InProcess,
     /// The monitor process listening to a testbench instance over iceoryx2: every stream.
     Ipc {
@@ -376,13 +378,17 @@ fn telemetry_series() -> Vec<Series> {
     v
 }
 
-fn timing_series() -> Vec<Series> {
-    vec![
-        paths::ROUND_TRIP_US,
-        paths::WAKEUP_ERROR_US,
-        paths::CONTROLLER_EXEC_US,
-        paths::MISSES_TOTAL,
-    ]
+fn timing_series(source: &Source) -> Vec<Series> {
+    if has_full_streams(source) {
+        vec![
+            paths::ROUND_TRIP_US,
+            paths::WAKEUP_ERROR_US,
+            paths::CONTROLLER_EXEC_US,
+            paths::MISSES_TOTAL,
+        ]
+    } else {
+        vec![paths::CONTROLLER_EXEC_US]
+    }
 }
 
 fn dense(series: &[Series]) -> Vec<(String, Kind)> {
@@ -414,8 +420,8 @@ impl Recorder {
     pub fn create(path: &Path, info: &RunInfo, options: RecorderOptions) -> Result<Self, RecorderError> {
         let full = has_full_streams(&info.source);
         let panels = Panels {
-            telemetry: full,
-            timing: full,
+            telemetry: true,
+            timing: true,
         };
         // `RERUN=off` in the environment disables the SDK, and the 0.36.3 SDK then panics while
         // building the blueprint: refuse with a message instead.
@@ -436,17 +442,15 @@ impl Recorder {
         let rows = options.batch_rows.max(1);
 
         let mut sensor_cols = dense(&sensor_series());
-        if full {
-            sensor_cols.push((paths::MEASURED_STATE.path.to_string(), Kind::Dense { width: 4 }));
-        }
+        sensor_cols.push((paths::MEASURED_STATE.path.to_string(), Kind::Dense { width: 4 }));
         let mut telemetry_cols = dense(&telemetry_series());
         telemetry_cols.extend(
             rule_path_parts(&info.rule_names)
                 .iter()
                 .map(|p| (format!("{}/{p}", paths::RULES_PREFIX), Kind::Sparse)),
         );
-        let mut timing_cols = dense(&timing_series());
-        if let Some(misses) = timing_cols.last_mut() {
+        let mut timing_cols = dense(&timing_series(&info.source));
+        if full && let Some(misses) = timing_cols.last_mut() {
             misses.1 = Kind::Sparse;
         }
 
@@ -516,21 +520,16 @@ impl Recorder {
                 &TextDocument::new(text.as_str()).with_media_type(MediaType::plain_text()),
             )?;
         }
-        let full = has_full_streams(&info.source);
         let mut series = sensor_series();
         series.extend(truth_series(&info.source));
         series.push(paths::U_CMD);
-        if full {
-            series.extend(telemetry_series());
-            series.extend(timing_series());
-        }
+        series.extend(telemetry_series());
+        series.extend(timing_series(&info.source));
         for s in &series {
             self.log_series_style(s.path, &[s.name], &[s.rgb])?;
         }
-        if full {
-            let g = paths::MEASURED_STATE;
-            self.log_series_style(g.path, &g.names, &g.rgb)?;
-        }
+        let g = paths::MEASURED_STATE;
+        self.log_series_style(g.path, &g.names, &g.rgb)?;
         Ok(())
     }
 
@@ -723,10 +722,15 @@ impl Recorder {
         };
         let b = &mut self.timing;
         b.times.push(at);
-        b.columns[0].values.push(t.round_trip_ns as f64 / 1e3);
-        b.columns[1].values.push(t.wakeup_error_ns as f64 / 1e3);
-        b.columns[2].values.push(t.controller_execution_ns as f64 / 1e3);
-        b.columns[3].push_sparse(at, t.misses_total as f64);
+        if let [exec] = b.columns.as_mut_slice() {
+            // In-process: only the controller's execution time exists.
+            exec.values.push(t.controller_execution_ns as f64 / 1e3);
+        } else {
+            b.columns[0].values.push(t.round_trip_ns as f64 / 1e3);
+            b.columns[1].values.push(t.wakeup_error_ns as f64 / 1e3);
+            b.columns[2].values.push(t.controller_execution_ns as f64 / 1e3);
+            b.columns[3].push_sparse(at, t.misses_total as f64);
+        }
         self.stats.timing += 1;
         self.after_push(StreamId::Timing)
     }
