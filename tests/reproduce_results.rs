@@ -175,3 +175,36 @@ fn the_committed_reproduction_matches_the_simulator_where_its_configs_are_unchan
         );
     }
 }
+
+#[test]
+fn the_monte_carlo_section_is_what_testbench_montecarlo_finds_on_the_same_draw() {
+    use testbench::reproduction::montecarlo::{self, MonteCarloSpec};
+    let mut o = options(&["comp1", "qrc_b_fsfb"]);
+    o.ranges = false;
+    let spec = MonteCarloSpec::reproduction(6, 3);
+    o.montecarlo = Some(spec.clone());
+    let r = reproduce::run(&o, "test").expect("runs");
+    let section = r.montecarlo.as_ref().expect("a Monte Carlo section");
+    assert_eq!(section.controllers.len(), 2);
+    for (key, file) in [
+        ("comp1", "scenario1_comp1.toml"),
+        ("qrc_b_fsfb", "scenario1_qrc_b_fsfb.toml"),
+    ] {
+        let direct = montecarlo::run(&[root().join("configs").join(file)], &spec, false).expect("runs");
+        let d = &direct.controllers[0];
+        let row = section
+            .controllers
+            .iter()
+            .find(|c| c.controller == key)
+            .expect("row of the controller");
+        assert_eq!(row.p_unstable, d.p_unstable, "{key}");
+        assert_eq!(row.p_t_y_exceeds, d.p_t_y_exceeds, "{key}");
+        assert_eq!(row.p_u_exceeds, d.p_u_exceeds, "{key}");
+        assert_eq!(row.p_unstable.samples, 6);
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    reproduce::write(&r, dir.path()).expect("writes");
+    let report = std::fs::read_to_string(dir.path().join("report.md")).expect("report");
+    assert!(report.contains("## Stochastic robustness (Monte Carlo)"));
+    assert!(report.contains("log-uniform on [0.5, 2)") && report.contains("uniform on [0.8, 1.2)"));
+}

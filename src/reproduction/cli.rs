@@ -371,6 +371,13 @@ pub struct ReproduceArgs {
     /// Print what each experiment cost (simulations, simulated time, wall time of its jobs).
     #[arg(long)]
     pub timings: bool,
+    /// Samples per controller of the stochastic-robustness (Monte Carlo) section; 0 leaves
+    /// it out.
+    #[arg(long, default_value_t = reproduce::MONTECARLO_SAMPLES)]
+    pub mc_samples: usize,
+    /// Seed of the Monte Carlo draws.
+    #[arg(long, default_value_t = 1)]
+    pub mc_seed: u64,
     /// The stability criterion for QRC.
     #[command(flatten)]
     pub criterion: CriterionArgs,
@@ -385,6 +392,11 @@ pub fn reproduce(args: ReproduceArgs) -> anyhow::Result<()> {
     options.scan = parse_scan(&args.edge_scan)?;
     options.criterion = args.criterion.criterion()?;
     options.progress = show_progress(args.quiet);
+    options.montecarlo = (args.mc_samples > 0).then(|| {
+        let mut spec = MonteCarloSpec::reproduction(args.mc_samples, args.mc_seed);
+        spec.criterion = options.criterion;
+        spec
+    });
     let mut command = format!("testbench reproduce --out {}", args.out.display());
     if args.configs.as_path() != std::path::Path::new("configs") {
         command += &format!(" --configs {}", args.configs.display());
@@ -400,6 +412,12 @@ pub fn reproduce(args: ReproduceArgs) -> anyhow::Result<()> {
     }
     if args.quick {
         command += " --quick";
+    }
+    if args.mc_samples != reproduce::MONTECARLO_SAMPLES {
+        command += &format!(" --mc-samples {}", args.mc_samples);
+    }
+    if args.mc_seed != 1 {
+        command += &format!(" --mc-seed {}", args.mc_seed);
     }
     if args.edge_scan != "0.01:1000:41" {
         command += &format!(" --edge-scan {}", args.edge_scan);

@@ -73,6 +73,19 @@ impl MonteCarloSpec {
     }
 }
 
+impl MonteCarloSpec {
+    /// The draw of `testbench reproduce`'s stochastic-robustness section: k log-uniform on
+    /// [0.5, 2) (the benchmark's range), m1 and m2 uniform on [0.8, 1.2) (+-20 % about the
+    /// nominal 1 kg), each config's noise, Scenario 1.
+    pub fn reproduction(samples: usize, seed: u64) -> Self {
+        Self {
+            m1: ParameterDistribution::Uniform { low: 0.8, high: 1.2 },
+            m2: ParameterDistribution::Uniform { low: 0.8, high: 1.2 },
+            ..Self::new(samples, seed)
+        }
+    }
+}
+
 /// One drawn plant.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Sample {
@@ -283,8 +296,7 @@ fn run_one(
         .into_iter()
         .collect::<anyhow::Result<Vec<_>>>()?;
     let wall_s = started.elapsed().as_secs_f64();
-    let n = outcomes.len();
-    let count = |f: fn(&SampleOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
+    let [p_unstable, p_t_y_exceeds, p_u_exceeds] = estimates(&outcomes, spec.z);
     Ok(ControllerEstimates {
         config_file: path.display().to_string(),
         name,
@@ -293,12 +305,23 @@ fn run_one(
         } else {
             "bounded states over the criterion's horizon".into()
         },
-        p_unstable: wilson(count(|o| o.unstable), n, spec.z),
-        p_t_y_exceeds: wilson(count(|o| o.t_y_exceeds), n, spec.z),
-        p_u_exceeds: wilson(count(|o| o.u_exceeds), n, spec.z),
+        p_unstable,
+        p_t_y_exceeds,
+        p_u_exceeds,
         wall_s,
         outcomes,
     })
+}
+
+/// P(unstable), P(t_y > limit) and P(|u| > limit) of some outcomes, Wilson intervals at `z`.
+pub fn estimates(outcomes: &[SampleOutcome], z: f64) -> [Estimate; 3] {
+    let n = outcomes.len();
+    let count = |f: fn(&SampleOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
+    [
+        wilson(count(|o| o.unstable), n, z),
+        wilson(count(|o| o.t_y_exceeds), n, z),
+        wilson(count(|o| o.u_exceeds), n, z),
+    ]
 }
 
 #[derive(Debug, Serialize)]

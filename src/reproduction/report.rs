@@ -283,6 +283,60 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
     }
     let _ = writeln!(s);
 
+    if let Some(mc) = &r.montecarlo {
+        let spec = &mc.spec;
+        let _ = writeln!(s, "## Stochastic robustness (Monte Carlo)\n");
+        let _ = writeln!(
+            s,
+            "In the sense of Marrison and Stengel: {} plants drawn once (seed {}; k {}, m1 {}, m2 {}, each with its \
+             own noise seed) and every controller run on the same plants (common random numbers), Scenario 1 with \
+             the config's noise. Per plant: **unstable** by the eigenvalues of the sampled loop (linear) or the \
+             bounded-states criterion above (fuzzy); **t_y > {} s** when y is not inside its band from {} s to the \
+             end of a {} s run; **|u| > {} N** when the largest force on m1 over that run exceeds it. An unstable \
+             plant counts as missing both specifications. Probabilities in percent with {} % Wilson score intervals \
+             (`src/reproduction/montecarlo.rs`); {} samples per controller keep the whole command within its time \
+             budget, so the intervals are wide: rerun with `--mc-samples` for narrower ones, or use \
+             `testbench montecarlo`.\n",
+            spec.samples,
+            spec.seed,
+            spec.k.describe(),
+            spec.m1.describe(),
+            spec.m2.describe(),
+            spec.t_y_limit_s,
+            spec.t_y_limit_s,
+            spec.duration_s.unwrap_or(40.0),
+            spec.u_limit_n,
+            if (spec.z - 1.96).abs() < 1e-9 {
+                "95".to_string()
+            } else {
+                format!("z = {}", spec.z)
+            },
+            spec.samples
+        );
+        let _ = writeln!(
+            s,
+            "| controller | feedback | unstable by | P(unstable) | P(t_y > {} s) | P(\\|u\\| > {} N) |",
+            spec.t_y_limit_s, spec.u_limit_n
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|");
+        let pct = |e: &super::montecarlo::Estimate| {
+            format!("{:.0} [{:.0}, {:.0}]", 100.0 * e.p, 100.0 * e.low, 100.0 * e.high)
+        };
+        for row in &mc.controllers {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} |",
+                label(r, &row.controller),
+                feedback(r.controller(&row.controller)),
+                row.stability_by,
+                pct(&row.p_unstable),
+                pct(&row.p_t_y_exceeds),
+                pct(&row.p_u_exceeds)
+            );
+        }
+        let _ = writeln!(s);
+    }
+
     let _ = writeln!(s, "## Figures 5 to 9\n");
     let mut drawn = std::collections::BTreeSet::new();
     for f in &r.families {

@@ -15,6 +15,7 @@
 
 use super::compare::{self, RangeComparison};
 use super::criterion::BoundedCriterion;
+use super::montecarlo::{self, Estimate, MonteCarloSpec};
 use super::parallel::par_map;
 use super::runner::{Point, Prepared, RunOptions, Trace};
 use super::sweep::{self, EdgeScan};
@@ -375,7 +376,13 @@ pub struct ReproduceOptions {
     pub trace_every: u64,
     /// Show progress bars.
     pub progress: bool,
+    /// The stochastic-robustness section (`None`: left out).
+    pub montecarlo: Option<MonteCarloSpec>,
 }
+
+/// Samples of the Monte Carlo section by default: 40 per controller fit the 30 s budget of
+/// the whole reproduction on two cores (a fuzzy sample is a 120 s run for the criterion).
+pub const MONTECARLO_SAMPLES: usize = 40;
 
 impl ReproduceOptions {
     /// The full reproduction from `configs_dir` and `published`.
@@ -390,6 +397,7 @@ impl ReproduceOptions {
             criterion: BoundedCriterion::default(),
             trace_every: 50,
             progress: false,
+            montecarlo: Some(MonteCarloSpec::reproduction(MONTECARLO_SAMPLES, 1)),
         }
     }
 }
@@ -504,6 +512,30 @@ pub struct Claim {
     pub verdict: &'static str,
 }
 
+/// One controller's stochastic robustness.
+#[derive(Debug, Clone, Serialize)]
+pub struct MonteCarloRow {
+    /// Controller key.
+    pub controller: String,
+    /// How instability was judged.
+    pub stability_by: String,
+    /// P(unstable).
+    pub p_unstable: Estimate,
+    /// P(t_y > limit).
+    pub p_t_y_exceeds: Estimate,
+    /// P(|u| > limit).
+    pub p_u_exceeds: Estimate,
+}
+
+/// The stochastic-robustness section: every controller on the same drawn plants.
+#[derive(Debug, Clone, Serialize)]
+pub struct MonteCarloSection {
+    /// What was drawn and judged.
+    pub spec: MonteCarloSpec,
+    /// One row per controller.
+    pub controllers: Vec<MonteCarloRow>,
+}
+
 /// Everything a reproduction measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct Reproduction {
@@ -530,6 +562,8 @@ pub struct Reproduction {
     pub families: Vec<FamilySpec>,
     /// The claims.
     pub claims: Vec<Claim>,
+    /// The stochastic-robustness section.
+    pub montecarlo: Option<MonteCarloSection>,
     /// Every reported simulated point.
     pub points: Vec<PointRecord>,
     /// Wall time of the simulations, s (not written: the committed report stays the same
@@ -587,6 +621,10 @@ pub fn published_range<'a>(published: &'a Published, c: &ControllerSpec, kind: &
 
 enum Job {
     Ranges(usize),
+    Sample {
+        controller: usize,
+        sample: usize,
+    },
     Run {
         controller: usize,
         step: bool,
@@ -597,6 +635,7 @@ enum Job {
 
 enum JobResult {
     Ranges(sweep::KRanges, sweep::SearchStats),
+    Sample(montecarlo::SampleOutcome),
     Run(Box<super::runner::PointRun>),
 }
 
@@ -671,6 +710,18 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
         order.sort_by_key(|&i| loaded[i].scenario1.linear_model().is_some());
         jobs.extend(order.into_iter().map(Job::Ranges));
     }
+    let samples = options.montecarlo.as_ref().map(montecarlo::draw).unwrap_or_default();
+    if let Some(spec) = &options.montecarlo {
+        spec.criterion
+            .validate()
+            .map_err(|e| anyhow::anyhow!("Monte Carlo stability criterion: {e}"))?;
+        // The fuzzy loops' samples (120 s runs) before the linear ones (eigenvalues and 40 s).
+        let mut order: Vec<usize> = (0..loaded.len()).collect();
+        order.sort_by_key(|&i| loaded[i].scenario1.linear_model().is_some());
+        for i in order {
+            jobs.extend((0..samples.len()).map(|sample| Job::Sample { controller: i, sample }));
+        }
+    }
     for (i, l) in loaded.iter().enumerate() {
         for k in TABLE_K {
             jobs.push(Job::Run {
@@ -729,6 +780,16 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                         sweep::k_ranges_with_stats(p, &Point::of(&p.config), &criterion, 15.0, &scan, true);
                     JobResult::Ranges(r, stats)
                 }
+                Job::Sample { controller, sample } => {
+                    let l = &loaded[*controller];
+                    let spec = options
+                        .montecarlo
+                        .as_ref()
+                        .ok_or_else(|| anyhow::anyhow!("no Monte Carlo spec"))?;
+                    let outcome = montecarlo::evaluate(&l.scenario1, &samples[*sample], spec)
+                        .map_err(|e| anyhow::anyhow!("{}: {e}", l.spec.key))?;
+                    JobResult::Sample(outcome)
+                }
                 Job::Run {
                     controller,
                     step,
@@ -768,9 +829,27 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
             job_wall_s: wall_s,
         }),
     };
+    let mut outcomes: BTreeMap<usize, Vec<montecarlo::SampleOutcome>> = BTreeMap::new();
     for (job, result) in jobs.iter().zip(results) {
         let (result, job_wall_s) = result?;
         match (job, result) {
+            (Job::Sample { controller, .. }, JobResult::Sample(o)) => {
+                let simulated_s = match (o.t_y, loaded[*controller].scenario1.linear_model()) {
+                    (None, _) => 0.0,
+                    (Some(_), Some(_)) => options
+                        .montecarlo
+                        .as_ref()
+                        .map_or(0.0, |s| s.duration_s.unwrap_or(40.0)),
+                    (Some(_), None) => criterion.horizon_s,
+                };
+                time(
+                    format!("montecarlo {}", loaded[*controller].spec.key),
+                    u64::from(o.t_y.is_some()),
+                    simulated_s,
+                    job_wall_s,
+                );
+                outcomes.entry(*controller).or_default().push(o);
+            }
             (Job::Ranges(i), JobResult::Ranges(r, stats)) => {
                 time(
                     format!("ranges {}", loaded[*i].spec.key),
@@ -884,6 +963,26 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
             })
         })
         .collect();
+    let montecarlo = options.montecarlo.as_ref().map(|spec| MonteCarloSection {
+        spec: spec.clone(),
+        controllers: outcomes
+            .iter()
+            .map(|(&i, o)| {
+                let [p_unstable, p_t_y_exceeds, p_u_exceeds] = montecarlo::estimates(o, spec.z);
+                MonteCarloRow {
+                    controller: loaded[i].spec.key.into(),
+                    stability_by: if loaded[i].scenario1.linear_model().is_some() {
+                        "eigenvalues".into()
+                    } else {
+                        "bounded states".into()
+                    },
+                    p_unstable,
+                    p_t_y_exceeds,
+                    p_u_exceeds,
+                }
+            })
+            .collect(),
+    });
     let mut reproduction = Reproduction {
         command: command.into(),
         configs_dir: options.configs_dir.display().to_string(),
@@ -896,6 +995,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
         table,
         families,
         claims: Vec::new(),
+        montecarlo,
         points,
         wall_s,
         timings,
