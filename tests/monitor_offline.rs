@@ -81,7 +81,7 @@ fn simulate_recording_has_the_controller_telemetry() {
     let rules: Vec<Vec<f64>> = parts
         .iter()
         .take(names.len())
-        .map(|p| rec.sparse_series(&format!("/controller/rules/{p}"), steps))
+        .map(|p| rec.dense_series(&format!("/controller/rules/{p}"), steps).values)
         .collect();
     let times = csv.column("time_s");
     let y = csv.column("y_measured_m");

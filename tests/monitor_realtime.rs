@@ -290,7 +290,7 @@ fn lockstep_run_recording_equals_the_plant_time_series_and_has_every_stream() {
     assert!(round_trip.values.iter().all(|v| *v > 0.0), "every step answered");
     rec.dense_series("/timing/wakeup_error_us", steps);
     rec.dense_series("/timing/controller_exec_us", steps);
-    let misses = rec.sparse_series("/timing/misses_total", steps);
+    let misses = rec.dense_series("/timing/misses_total", steps).values;
     assert!(misses.iter().all(|m| *m == 0.0));
     assert_eq!(summary["misses"]["total"], 0);
     assert_eq!(rec.deadline_miss_events(), 0);
@@ -380,8 +380,8 @@ fn realtime_run_with_injected_misses_records_each_miss_at_its_step() {
             .filter(|e| e.text.starts_with("deadline miss"))
             .all(|e| e.level == "WARN")
     );
-    // The miss counter, written where it changes, reads as the plant's at every step.
-    let counter = rec.sparse_series("/timing/misses_total", steps);
+    // The miss counter: one row per step, the plant's count at every step.
+    let counter = rec.dense_series("/timing/misses_total", steps).values;
     assert_eq!(counter[steps as usize - 1], misses as f64);
     for (k, m) in counter.iter().enumerate() {
         let upto = recorded.iter().filter(|&&s| s <= k as i64).count();
@@ -400,26 +400,23 @@ fn realtime_run_with_injected_misses_records_each_miss_at_its_step() {
     for (s, v) in q.step.iter().zip(&q.values) {
         assert!(same(v[0], q_l_of(*s as u64)), "q_l at step {s}");
     }
-    // Rules are named rule_NN without names in the config, written where they change, and
-    // read back exactly at every answered step.
+    // Rules are named rule_NN without names in the config, one row per answered step (the
+    // steps with telemetry), exact values.
     for (r, name) in ["rule_01", "rule_02", "rule_03"].iter().enumerate() {
         let path = format!("/controller/rules/{name}");
         let rows = rec.rows(&path);
         let mut pairs: Vec<(i64, f64)> = rows.step.iter().zip(&rows.values).map(|(s, v)| (*s, v[0])).collect();
         pairs.sort_by_key(|p| p.0);
-        for &s in &answered {
-            let at = pairs.partition_point(|p| p.0 <= s as i64);
-            assert!(at > 0, "{path}: no row at or before step {s}");
-            assert!(same(pairs[at - 1].1, rules_of(s)[r]), "{path} at step {s}");
+        assert_eq!(
+            pairs.iter().map(|p| p.0).collect::<Vec<_>>(),
+            answered_steps,
+            "{path}: one row per answered step"
+        );
+        for (s, v) in &pairs {
+            assert!(same(*v, rules_of(*s as u64)[r]), "{path} at step {s}");
         }
         assert_eq!(rec.statics[&path]["SeriesLines:names"], *name);
     }
-    let constant = rec.rows("/controller/rules/rule_03");
-    assert!(
-        constant.step.len() <= 2,
-        "a constant rule is two rows, got {}",
-        constant.step.len()
-    );
 }
 
 #[test]
@@ -571,7 +568,7 @@ fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
     let rules: Vec<Vec<f64>> = parts
         .iter()
         .take(names.len())
-        .map(|p| rec.sparse_series(&format!("/controller/rules/{p}"), steps))
+        .map(|p| rec.dense_series(&format!("/controller/rules/{p}"), steps).values)
         .collect();
     let times = csv.column("time_s");
     for k in 0..steps as usize {
@@ -672,7 +669,7 @@ fn testbench_run_with_injected_faults_records_every_miss_and_fault() {
             "the fault at step {step} is a recorded miss"
         );
     }
-    let counter = rec.sparse_series("/timing/misses_total", steps);
+    let counter = rec.dense_series("/timing/misses_total", steps).values;
     assert_eq!(counter[steps as usize - 1], misses as f64);
     // The faults themselves are events at their steps.
     let events = &rec.logs["/events"];

@@ -199,17 +199,12 @@ impl Times {
     }
 }
 
-/// How a series is written.
+/// How a series is written: one row per sample, `width` values per row, sharing the
+/// stream's time columns (every series has one row per step it has a sample for).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
-    /// One row per sample, `width` values per row, sharing the stream's time columns.
+    /// `width` values per row.
     Dense { width: usize },
-    /// Written only where the value changes: the first sample, every sample whose value
-    /// differs (bit for bit) from the previous sample's, the sample just before each such
-    /// change, and the last sample. The value at any step is the latest row at or before
-    /// it, and lines drawn between rows are exact. For piecewise-constant signals (rule
-    /// firing strengths are 0 most of the time, the miss counter rarely moves).
-    Sparse,
 }
 
 /// One entity's buffered values.
@@ -217,64 +212,15 @@ struct Column {
     path: String,
     kind: Kind,
     values: Vec<f64>,
-    /// Sparse only: the rows' own times.
-    times: Times,
-    /// Sparse only: the previous sample and whether it was written.
-    last: Option<(At, f64)>,
-    last_written: bool,
 }
 
 impl Column {
     fn new(path: String, kind: Kind, rows: usize) -> Self {
-        let width = match kind {
-            Kind::Dense { width } => width,
-            Kind::Sparse => 1,
-        };
+        let Kind::Dense { width } = kind;
         Self {
             path,
             kind,
             values: Vec::with_capacity(rows * width),
-            times: Times::with_capacity(if kind == Kind::Sparse { rows } else { 0 }),
-            last: None,
-            last_written: false,
-        }
-    }
-
-    #[inline]
-    fn push_sparse(&mut self, at: At, v: f64) {
-        match self.last {
-            Some((_, prev_v)) if prev_v.to_bits() == v.to_bits() => {
-                // Keep the newest sample of the constant run as `last`, unwritten.
-                self.last_written = false;
-                self.last = Some((at, v));
-            }
-            Some((prev_at, prev_v)) => {
-                if !self.last_written {
-                    self.times.push(prev_at);
-                    self.values.push(prev_v);
-                }
-                self.times.push(at);
-                self.values.push(v);
-                self.last_written = true;
-                self.last = Some((at, v));
-            }
-            None => {
-                self.times.push(at);
-                self.values.push(v);
-                self.last_written = true;
-                self.last = Some((at, v));
-            }
-        }
-    }
-
-    /// Sparse only: writes the last sample if it was not (end of the recording).
-    fn close_sparse(&mut self) {
-        if let Some((at, v)) = self.last
-            && !self.last_written
-        {
-            self.times.push(at);
-            self.values.push(v);
-            self.last_written = true;
         }
     }
 }
@@ -297,13 +243,9 @@ impl StreamBuf {
         }
     }
 
-    /// Rows waiting in the fullest buffer of this stream.
+    /// Rows waiting in this stream's window.
     fn pending(&self) -> usize {
-        self.columns
-            .iter()
-            .filter(|c| c.kind == Kind::Sparse)
-            .map(|c| c.times.len())
-            .fold(self.times.len(), usize::max)
+        self.times.len()
     }
 }
 
@@ -418,7 +360,6 @@ const FIRST_RULE: usize = 5;
 impl Recorder {
     /// Creates `path` and writes the static data and the default blueprint.
     pub fn create(path: &Path, info: &RunInfo, options: RecorderOptions) -> Result<Self, RecorderError> {
-        let full = has_full_streams(&info.source);
         let panels = Panels {
             telemetry: true,
             timing: true,
@@ -447,12 +388,9 @@ impl Recorder {
         telemetry_cols.extend(
             rule_path_parts(&info.rule_names)
                 .iter()
-                .map(|p| (format!("{}/{p}", paths::RULES_PREFIX), Kind::Sparse)),
+                .map(|p| (format!("{}/{p}", paths::RULES_PREFIX), DENSE)),
         );
-        let mut timing_cols = dense(&timing_series(&info.source));
-        if full && let Some(misses) = timing_cols.last_mut() {
-            misses.1 = Kind::Sparse;
-        }
+        let timing_cols = dense(&timing_series(&info.source));
 
         let mut me = Self {
             rec,
@@ -675,6 +613,9 @@ impl Recorder {
         };
         let rules = (t.rule_count as usize).min(MAX_RULES);
         if rules > self.rules_announced {
+            // The new rule columns start with this row: close the window first, so every
+            // column of the next one has a value for each of its rows.
+            self.send_stream(StreamId::Telemetry)?;
             self.announce_rules(rules)?;
         }
         let b = &mut self.telemetry;
@@ -687,7 +628,7 @@ impl Recorder {
         // fixed) read as NaN.
         for r in 0..self.rules_announced {
             let v = if r < rules { t.rule_firing[r] } else { f64::NAN };
-            b.columns[FIRST_RULE + r].push_sparse(at, v);
+            b.columns[FIRST_RULE + r].values.push(v);
         }
         self.stats.telemetry += 1;
         self.after_push(StreamId::Telemetry)
@@ -729,7 +670,7 @@ impl Recorder {
             b.columns[0].values.push(t.round_trip_ns as f64 / 1e3);
             b.columns[1].values.push(t.wakeup_error_ns as f64 / 1e3);
             b.columns[2].values.push(t.controller_execution_ns as f64 / 1e3);
-            b.columns[3].push_sparse(at, t.misses_total as f64);
+            b.columns[3].values.push(t.misses_total as f64);
         }
         self.stats.timing += 1;
         self.after_push(StreamId::Timing)
@@ -793,29 +734,15 @@ impl Recorder {
         let dense_times = (b.times.len() > 0).then(|| b.times.columns());
         let rows = b.times.len();
         for c in b.columns.iter_mut().take(b.active) {
-            match c.kind {
-                Kind::Dense { width } => {
-                    if let Some(times) = &dense_times {
-                        let lengths = std::iter::repeat_n(width, rows);
-                        rec.send_columns(
-                            c.path.as_str(),
-                            times.clone(),
-                            Scalars::new(c.values.iter().copied()).columns(lengths)?,
-                        )?;
-                        chunks += 1;
-                    }
-                }
-                Kind::Sparse => {
-                    if c.times.len() > 0 {
-                        rec.send_columns(
-                            c.path.as_str(),
-                            c.times.columns(),
-                            Scalars::new(c.values.iter().copied()).columns_of_unit_batches()?,
-                        )?;
-                        c.times.clear();
-                        chunks += 1;
-                    }
-                }
+            let Kind::Dense { width } = c.kind;
+            if let Some(times) = &dense_times {
+                let lengths = std::iter::repeat_n(width, rows);
+                rec.send_columns(
+                    c.path.as_str(),
+                    times.clone(),
+                    Scalars::new(c.values.iter().copied()).columns(lengths)?,
+                )?;
+                chunks += 1;
             }
             c.values.clear();
         }
@@ -890,16 +817,8 @@ impl Recorder {
         Ok(())
     }
 
-    /// Sends everything (the last sample of every sparse series included), waits until it
-    /// is in the file, and closes it with its footer.
+    /// Sends everything, waits until it is in the file, and closes it with its footer.
     pub fn finish(mut self) -> Result<RecorderStats, RecorderError> {
-        for id in StreamId::ALL {
-            for c in &mut self.stream(id).columns {
-                if c.kind == Kind::Sparse {
-                    c.close_sparse();
-                }
-            }
-        }
         self.flush()?;
         self.rec
             .flush_with_timeout(Duration::from_secs(30))

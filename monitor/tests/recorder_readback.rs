@@ -242,8 +242,8 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
         assert!(same(*v, value(*k, 12)));
     }
 
-    // Rules: named from the info (made path-safe), written where they change, exact under
-    // latest-at at every answered step; a rule that never changes is one row... plus the last.
+    // Rules: named from the info (made path-safe), one row per answered step (the steps with
+    // telemetry), exact values, constant or not.
     let names = [
         "spring/r01_negative",
         "spring/r02",
@@ -256,31 +256,13 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
         let rows = r.rows(&p);
         let mut pairs: Vec<(i64, f64)> = rows.step.iter().zip(&rows.values).map(|(s, v)| (*s, v[0])).collect();
         pairs.sort_by_key(|p| p.0);
-        let steps: Vec<i64> = pairs.iter().map(|p| p.0).collect();
-        let mut dedup = steps.clone();
-        dedup.dedup();
-        assert_eq!(steps, dedup, "{p}: one row per step at most");
-        for &k in &answered {
-            let at = pairs.partition_point(|p| p.0 <= k as i64);
-            assert!(at > 0, "{p}: nothing at or before step {k}");
-            let (_, v) = pairs[at - 1];
-            assert!(
-                same(v, firing(k, rule)),
-                "{p} at step {k}: {v:?} vs {:?}",
-                firing(k, rule)
-            );
+        let steps: Vec<u64> = pairs.iter().map(|p| p.0 as u64).collect();
+        assert_eq!(steps, answered, "{p}: one row per answered step");
+        for (k, v) in &pairs {
+            let want = firing(*k as u64, rule);
+            assert!(same(*v, want), "{p} at step {k}: {v:?} vs {want:?}");
         }
-        assert!(
-            !pairs.iter().any(|(s, _)| !answered.contains(&(*s as u64))),
-            "{p}: a row at a step without telemetry"
-        );
     }
-    assert_eq!(
-        r.rows("/controller/rules/spring/r01_negative").step.len(),
-        2,
-        "constant: first and last"
-    );
-    assert!(r.rows("/controller/rules/rule_05").step.len() as u64 >= answered.len() as u64 - 1);
     assert_eq!(
         r.statics["/controller/rules/spring/r01_negative"]["SeriesLines:names"],
         "spring/r01 negative"
@@ -292,7 +274,7 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
 
     // Misses: one event per skipped step, the counter exact at every step.
     assert_eq!(r.deadline_miss_events() as u64, misses);
-    let counter = r.sparse_series("/timing/misses_total", STEPS);
+    let counter = r.dense_series("/timing/misses_total", STEPS).values;
     let mut m = 0;
     for (k, c) in counter.iter().enumerate() {
         if k % 11 == 4 {
