@@ -48,6 +48,9 @@ fn clipped_line(k: &[f64; 4], h: f64, p: f64, q: f64) -> (f64, f64) {
 /// Exact centroid of the clipped, max-aggregated piecewise-linear terms `knots[j] = [a, b, c,
 /// d]` (see [`MembershipFunction::Trapezoid`]) with clip heights `heights[j]` over `[lo, hi]`.
 /// `knots.len() == heights.len() <= MAX_OUTPUT_TERMS`. No allocation.
+///
+/// This is the reference form: it gathers and sorts every breakpoint on each call. The hot
+/// path uses [`ExactCentroid`], compiled once per rule base, which gives the same bits.
 pub fn exact_centroid(knots: &[[f64; 4]], heights: &[f64], lo: f64, hi: f64) -> Option<f64> {
     let mut active = [0usize; MAX_OUTPUT_TERMS];
     let mut n_active = 0;
@@ -86,10 +89,26 @@ pub fn exact_centroid(knots: &[[f64; 4]], heights: &[f64], lo: f64, hi: f64) -> 
     let points = &mut points[..n];
     points.sort_unstable_by(f64::total_cmp);
     let origin = 0.5 * (lo + hi);
+    let (area, moment) = integrate::<MAX_OUTPUT_TERMS>(points, knots, heights, &active[..n_active], origin);
+    if area > 0.0 { Some(origin + moment / area) } else { None }
+}
+
+/// Area and moment about `origin` of the aggregate on the ascending `points` (consecutive
+/// equal points are skipped), with `active` the terms whose clip height is positive. `M`
+/// bounds `active.len()`.
+#[inline(always)]
+fn integrate<const M: usize>(
+    points: &[f64],
+    knots: &[[f64; 4]],
+    heights: &[f64],
+    active: &[usize],
+    origin: f64,
+) -> (f64, f64) {
+    let n_active = active.len().min(M);
     let mut area = 0.0;
     let mut moment = 0.0;
-    let mut vp = [0.0f64; MAX_OUTPUT_TERMS];
-    let mut slope = [0.0f64; MAX_OUTPUT_TERMS];
+    let mut vp = [0.0f64; M];
+    let mut slope = [0.0f64; M];
     for w in points.windows(2) {
         let (p, q) = (w[0], w[1]);
         if q <= p {
@@ -139,7 +158,132 @@ pub fn exact_centroid(knots: &[[f64; 4]], heights: &[f64], lo: f64, hi: f64) -> 
             }
         }
     }
-    if area > 0.0 { Some(origin + moment / area) } else { None }
+    (area, moment)
+}
+
+/// Points buffer of the small form of [`ExactCentroid`] (most rule bases fit).
+const SMALL_POINTS: usize = 48;
+/// Output terms of the small form.
+const SMALL_TERMS: usize = 16;
+
+/// The exact centroid of [`exact_centroid`] for one fixed set of output terms, with the
+/// parts that do not depend on the clip heights done once at load: the terms' breakpoints
+/// inside the universe are sorted and de-duplicated, each tagged with the terms it belongs to.
+/// A call then keeps the breakpoints of the terms that fired (already in order), sorts only
+/// the few clip points and merges them in. The merged list holds the same distinct values in
+/// the same order as the reference's full sort (`f64::total_cmp`), and the integration is
+/// the same code, so the result is bit for bit the reference's (unit test below).
+#[derive(Debug, Clone)]
+pub(crate) struct ExactCentroid {
+    knots: Vec<[f64; 4]>,
+    lo: f64,
+    hi: f64,
+    /// Distinct breakpoints strictly inside `(lo, hi)`, ascending by `total_cmp`, with the
+    /// bit mask of the terms having each.
+    breakpoints: Vec<(f64, u32)>,
+}
+
+impl ExactCentroid {
+    /// `knots.len() <= MAX_OUTPUT_TERMS` (checked by the caller at load).
+    pub(crate) fn new(knots: &[[f64; 4]], lo: f64, hi: f64) -> Self {
+        let mut all: Vec<(f64, u32)> = Vec::new();
+        for (j, k) in knots.iter().enumerate().take(MAX_OUTPUT_TERMS) {
+            for &x in k {
+                if x > lo && x < hi {
+                    all.push((x, 1u32 << j));
+                }
+            }
+        }
+        all.sort_by(|p, q| p.0.total_cmp(&q.0));
+        let mut breakpoints: Vec<(f64, u32)> = Vec::with_capacity(all.len());
+        for (x, mask) in all {
+            match breakpoints.last_mut() {
+                Some(last) if last.0.to_bits() == x.to_bits() => last.1 |= mask,
+                _ => breakpoints.push((x, mask)),
+            }
+        }
+        Self {
+            knots: knots.iter().take(MAX_OUTPUT_TERMS).copied().collect(),
+            lo,
+            hi,
+            breakpoints,
+        }
+    }
+
+    /// The centroid for clip heights `heights` (one per term), or `None` for zero area.
+    #[inline]
+    pub(crate) fn centroid(&self, heights: &[f64]) -> Option<f64> {
+        if self.knots.len() <= SMALL_TERMS && 2 + self.breakpoints.len() + 2 * self.knots.len() <= SMALL_POINTS {
+            self.centroid_in::<SMALL_POINTS, SMALL_TERMS>(heights)
+        } else {
+            self.centroid_in::<MAX_POINTS, MAX_OUTPUT_TERMS>(heights)
+        }
+    }
+
+    /// `N` bounds the number of points, `M` the number of terms.
+    #[inline(always)]
+    fn centroid_in<const N: usize, const M: usize>(&self, heights: &[f64]) -> Option<f64> {
+        let (lo, hi) = (self.lo, self.hi);
+        let mut active = [0usize; M];
+        let mut n_active = 0;
+        let mut mask = 0u32;
+        let mut clips = [0.0f64; N];
+        let mut n_clips = 0;
+        for (j, (k, &h)) in self.knots.iter().zip(heights).take(M).enumerate() {
+            if h.is_nan() || h <= 0.0 {
+                continue;
+            }
+            active[n_active] = j;
+            n_active += 1;
+            mask |= 1 << j;
+            if h < 1.0 {
+                let [a, b, c, d] = *k;
+                for (edge, x) in [(b > a, a + h * (b - a)), (d > c, d - h * (d - c))] {
+                    if edge && x > lo && x < hi && n_clips < N {
+                        // insertion into the ascending clip list
+                        let mut i = n_clips;
+                        while i > 0 && clips[i - 1].total_cmp(&x).is_gt() {
+                            clips[i] = clips[i - 1];
+                            i -= 1;
+                        }
+                        clips[i] = x;
+                        n_clips += 1;
+                    }
+                }
+            }
+        }
+        if n_active == 0 {
+            return None;
+        }
+        let mut points = [0.0f64; N];
+        points[0] = lo;
+        let mut n = 1;
+        let mut c = 0;
+        for &(x, owners) in &self.breakpoints {
+            if owners & mask == 0 {
+                continue;
+            }
+            while c < n_clips && clips[c].total_cmp(&x).is_lt() && n < N - 1 {
+                points[n] = clips[c];
+                n += 1;
+                c += 1;
+            }
+            if n < N - 1 {
+                points[n] = x;
+                n += 1;
+            }
+        }
+        while c < n_clips && n < N - 1 {
+            points[n] = clips[c];
+            n += 1;
+            c += 1;
+        }
+        points[n] = hi;
+        n += 1;
+        let origin = 0.5 * (lo + hi);
+        let (area, moment) = integrate::<M>(&points[..n], &self.knots, heights, &active[..n_active], origin);
+        if area > 0.0 { Some(origin + moment / area) } else { None }
+    }
 }
 
 /// Midpoint-rule centroid on `intervals` equal cells of `[lo, hi]`, and the area it found
@@ -190,4 +334,71 @@ pub fn grid_error_bound(lo: f64, hi: f64, intervals: usize, max_slope: f64, jump
     let h = width / intervals as f64;
     let r = 0.5 * width;
     (width * h * (2.0 * r * max_slope + 1.0) / 4.0 + jumps as f64 * h * (2.0 * r + h)) / area_h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The compiled centroid against the reference on random terms and heights, bit for bit;
+    /// heights of exactly 0, 1 and shared breakpoints (a term's foot on another's peak, the
+    /// universe edges) are drawn often, as they are where the point lists could differ.
+    #[test]
+    fn the_compiled_centroid_is_bit_identical_to_the_reference() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let grid = [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0];
+        let mut fired = 0;
+        for case in 0..20_000 {
+            let n_terms = 1 + (case % 20);
+            let (lo, hi) = (-1.0, 1.0);
+            let mut knots = Vec::new();
+            for _ in 0..n_terms {
+                let mut k = [0.0; 4];
+                for x in &mut k {
+                    *x = if rnd() < 0.6 {
+                        grid[(rnd() * grid.len() as f64) as usize % grid.len()]
+                    } else {
+                        -1.3 + 2.6 * rnd()
+                    };
+                }
+                k.sort_by(f64::total_cmp);
+                if rnd() < 0.1 {
+                    k[0] = f64::NEG_INFINITY;
+                    k[1] = f64::NEG_INFINITY;
+                } else if rnd() < 0.1 {
+                    k[2] = f64::INFINITY;
+                    k[3] = f64::INFINITY;
+                }
+                if k[0] == k[3] {
+                    k[3] = k[0] + 0.1;
+                }
+                knots.push(k);
+            }
+            let compiled = ExactCentroid::new(&knots, lo, hi);
+            for _ in 0..5 {
+                let heights: Vec<f64> = (0..n_terms)
+                    .map(|_| match (rnd() * 5.0) as usize {
+                        0 => 0.0,
+                        1 => 1.0,
+                        _ => rnd(),
+                    })
+                    .collect();
+                let want = exact_centroid(&knots, &heights, lo, hi);
+                let got = compiled.centroid(&heights);
+                assert_eq!(
+                    want.map(f64::to_bits),
+                    got.map(f64::to_bits),
+                    "{knots:?} {heights:?}: {want:?} vs {got:?}"
+                );
+                fired += usize::from(want.is_some());
+            }
+        }
+        assert!(fired > 50_000, "{fired}");
+    }
 }

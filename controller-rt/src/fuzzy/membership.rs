@@ -273,6 +273,8 @@ impl MembershipFunction {
 
 /// `mu(x)` of the trapezoid `[a, b, c, d]` (shoulders have infinite `a = b` or `c = d`).
 /// Never divides by zero: each ratio is reached only when its denominator is positive.
+/// (A branch-free form with one division always taken measured slower on the QRC step:
+/// most terms are 0 or 1 at a given input, so the branches skip most divisions.)
 #[inline(always)]
 pub(crate) fn trapezoid_degree(a: f64, b: f64, c: f64, d: f64, x: f64) -> f64 {
     if x < a || x > d || x.is_nan() {

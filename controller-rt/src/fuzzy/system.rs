@@ -3,13 +3,16 @@
 use std::collections::HashSet;
 
 use super::FuzzyError;
-use super::centroid::{self, MAX_OUTPUT_TERMS};
+use super::centroid::{self, ExactCentroid, MAX_OUTPUT_TERMS};
 use super::config::{AndOperator, FuzzySystemConfig, InferenceKind, SugenoAggregation, TermConfig};
 use super::membership::MembershipFunction;
 use super::rule::{is_identifier, parse_rule};
 
 /// The largest total number of input terms of a system (a stack buffer in the hot path).
 pub const MAX_INPUT_TERMS: usize = 64;
+
+/// Input-term buffer of the small evaluation form (most rule bases fit).
+const SMALL_INPUT_TERMS: usize = 16;
 
 /// The largest accepted `centroid_grid_intervals`.
 pub const MAX_GRID_INTERVALS: usize = 1_000_000;
@@ -72,8 +75,8 @@ enum OutputModel {
         lo: f64,
         hi: f64,
         terms: Vec<MembershipFunction>,
-        /// `[a, b, c, d]` of each term when all are piecewise linear (exact centroid).
-        knots: Vec<[f64; 4]>,
+        /// The exact centroid compiled for the terms when all are piecewise linear.
+        exact: Option<ExactCentroid>,
         /// `Some(n)`: midpoint grid of `n` cells; `None`: exact.
         grid_intervals: Option<usize>,
         /// For the grid error bound.
@@ -332,10 +335,11 @@ impl FuzzySystem {
                         ));
                     }
                 };
-                let knots: Vec<[f64; 4]> = if all_linear {
-                    mfs.iter().map(MembershipFunction::knots).collect()
+                let exact = if all_linear {
+                    let knots: Vec<[f64; 4]> = mfs.iter().map(MembershipFunction::knots).collect();
+                    Some(ExactCentroid::new(&knots, lo, hi))
                 } else {
-                    Vec::new()
+                    None
                 };
                 // every output term must have positive area inside the universe, else a rule
                 // concluding it would leave the aggregate empty
@@ -362,7 +366,7 @@ impl FuzzySystem {
                     max_slope: mfs.iter().map(MembershipFunction::max_slope).fold(0.0, f64::max),
                     jumps: mfs.iter().map(MembershipFunction::jump_count).sum(),
                     terms: mfs,
-                    knots,
+                    exact,
                     grid_intervals,
                 }
             }
@@ -682,7 +686,22 @@ impl FuzzySystem {
             firing.fill(0.0);
             return fallback(EvaluationStatus::NonFiniteInput);
         }
-        let mut degree = [0.0f64; MAX_INPUT_TERMS];
+        if self.terms.len() <= SMALL_INPUT_TERMS {
+            self.evaluate_in::<SMALL_INPUT_TERMS>(inputs, firing)
+        } else {
+            self.evaluate_in::<MAX_INPUT_TERMS>(inputs, firing)
+        }
+    }
+
+    /// The evaluation proper, on checked slices; `T` bounds the number of input terms (a
+    /// stack buffer, so a small rule base does not clear the large one on every call).
+    #[inline(always)]
+    fn evaluate_in<const T: usize>(&self, inputs: &[f64], firing: &mut [f64]) -> Evaluation {
+        let fallback = |status| Evaluation {
+            output: self.default_output,
+            status,
+        };
+        let mut degree = [0.0f64; T];
         for (input, &x) in self.inputs.iter().zip(inputs) {
             if let Some((lo, hi)) = input.universe {
                 let x = x.clamp(lo, hi);
@@ -710,7 +729,7 @@ impl FuzzySystem {
                 lo,
                 hi,
                 terms,
-                knots,
+                exact,
                 grid_intervals,
                 ..
             } => {
@@ -720,9 +739,11 @@ impl FuzzySystem {
                     *h = h.max(w);
                 }
                 let heights = &heights[..terms.len()];
-                match grid_intervals {
-                    None => centroid::exact_centroid(knots, heights, *lo, *hi),
-                    Some(n) => centroid::grid_centroid(terms, heights, *lo, *hi, *n).map(|(c, _)| c),
+                match (exact, grid_intervals) {
+                    (Some(exact), None) => exact.centroid(heights),
+                    (_, Some(n)) => centroid::grid_centroid(terms, heights, *lo, *hi, *n).map(|(c, _)| c),
+                    // not built: a system without exact form has a grid
+                    (None, None) => None,
                 }
             }
             OutputModel::Sugeno {
