@@ -458,9 +458,16 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
         std::thread::sleep(opts.poll_interval);
     };
 
-    // Whatever is still queued belongs to the run.
+    // Whatever is still queued belongs to the run. The plant publishes its end-of-run sample
+    // and exits: a poll can find its node gone before it drains that sample, so an end found
+    // here is still a normal end.
+    let mut end_in_last_drain = false;
     drain(&subs.sensor, &mut counters, |s| {
         seq_sensor.see(s.sequence);
+        last_step = last_step.max(s.sequence);
+        if s.flags & SENSOR_FLAG_END_OF_RUN != 0 {
+            end_in_last_drain = true;
+        }
         rec.sensor(s)
     })
     .map_err(rec_err)?;
@@ -476,7 +483,18 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
         rec.timing(t)
     })
     .map_err(rec_err)?;
-    drain(&subs.events, &mut counters, |e| rec.event(e)).map_err(rec_err)?;
+    drain(&subs.events, &mut counters, |e| {
+        if e.kind == event_kind::RUN_ENDED {
+            end_in_last_drain = true;
+        }
+        rec.event(e)
+    })
+    .map_err(rec_err)?;
+    let ended = if ended == EndReason::PlantGone && end_in_last_drain {
+        EndReason::RunEnded
+    } else {
+        ended
+    };
 
     let drops = Drops {
         sensor: seq_sensor.dropped,

@@ -192,6 +192,12 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
     }
     rec.event(&Event::new(event_kind::PEER_DEAD, 321, 0, 0.5, "controller died"))
         .expect("event");
+    rec.event(&Event::new(event_kind::FAULT_CLEARED, 100, 0, 0.0, "#0 drop"))
+        .expect("event");
+    rec.event(&Event::new(event_kind::PROCESS_RESTARTED, 200, 0, 1.0, "controller-rt"))
+        .expect("event");
+    rec.event(&Event::new(99, 300, 0, 2.0, "from a newer contract"))
+        .expect("event");
     let stats = rec.finish().expect("finish");
     assert_eq!(stats.sensor, STEPS);
     assert_eq!(stats.deadline_misses, misses);
@@ -289,6 +295,18 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
     assert_eq!(dead.len(), 1);
     assert_eq!(dead[0].step, 321);
     assert_eq!(dead[0].level, "ERROR");
+    // Kinds 10 and 11 by name, an unknown kind by its number.
+    let line = |step: i64| {
+        r.logs["/events"]
+            .iter()
+            .find(|e| e.step == step)
+            .unwrap_or_else(|| panic!("no event at step {step}"))
+    };
+    assert_eq!(line(100).text, "fault cleared: #0 drop (value 0)");
+    assert_eq!(line(100).level, "INFO");
+    assert_eq!(line(200).text, "process restarted: controller-rt (value 1)");
+    assert_eq!(line(200).level, "WARN");
+    assert_eq!(line(300).text, "event kind 99: from a newer contract (value 2)");
     let rt = r.dense_series("/timing/round_trip_us", STEPS);
     for (k, v) in rt.values.iter().enumerate() {
         assert_eq!(*v, (1234 + k) as f64 / 1e3);

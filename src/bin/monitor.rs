@@ -149,6 +149,13 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
             .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
     }
+    if r.ended == EndReason::PlantGone {
+        eprintln!(
+            "monitor: the plant disappeared before the end of the run (after {} sensor samples, no end-of-run \
+             sample or event): the recording ends there; exit status 3",
+            s.sensor
+        );
+    }
     Ok(match r.ended {
         EndReason::RunEnded | EndReason::Stopped => ExitCode::SUCCESS,
         EndReason::PlantGone => ExitCode::from(3),
