@@ -59,6 +59,9 @@ struct Rule {
     /// Index of the output term.
     consequent: usize,
     weight: f64,
+    /// The first two antecedents' term indices inline (the second repeats the first for a
+    /// one-clause rule), read when `count <= 2` without going through `antecedents`.
+    pair: [u16; 2],
 }
 
 /// A Sugeno output function `y = constant + sum(c_i input_i)`.
@@ -531,11 +534,14 @@ impl FuzzySystem {
                     ),
                 ));
             };
+            let own = &antecedents[first..];
+            let pair = [own[0] as u16, own[own.len().min(2) - 1] as u16];
             rules.push(Rule {
                 first,
                 count: parsed.antecedents.len(),
                 consequent,
                 weight: parsed.weight,
+                pair,
             });
             rule_names.push(name);
         }
@@ -713,10 +719,21 @@ impl FuzzySystem {
         }
         let mut any = false;
         for (rule, w) in self.rules.iter().zip(firing.iter_mut()) {
-            let ante = &self.antecedents[rule.first..rule.first + rule.count];
-            let strength = match self.and {
-                AndOperator::Min => ante.iter().fold(1.0f64, |acc, &t| acc.min(degree[t])),
-                AndOperator::Product => ante.iter().fold(1.0f64, |acc, &t| acc * degree[t]),
+            // The same fold as the general case, spelled out for one and two clauses (the
+            // operations and their order are the fold's, so the bits are too).
+            let [t0, t1] = rule.pair.map(usize::from);
+            let strength = match (self.and, rule.count) {
+                (AndOperator::Min, 1) => 1.0f64.min(degree[t0]),
+                (AndOperator::Min, 2) => 1.0f64.min(degree[t0]).min(degree[t1]),
+                (AndOperator::Product, 1) => 1.0f64 * degree[t0],
+                (AndOperator::Product, 2) => 1.0f64 * degree[t0] * degree[t1],
+                (and, _) => {
+                    let ante = &self.antecedents[rule.first..rule.first + rule.count];
+                    match and {
+                        AndOperator::Min => ante.iter().fold(1.0f64, |acc, &t| acc.min(degree[t])),
+                        AndOperator::Product => ante.iter().fold(1.0f64, |acc, &t| acc * degree[t]),
+                    }
+                }
             };
             *w = strength * rule.weight;
             any |= *w > 0.0;
