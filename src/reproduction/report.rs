@@ -116,6 +116,153 @@ fn feedback(c: Option<&ControllerSpec>) -> &'static str {
     c.map_or("", |c| c.feedback.label())
 }
 
+/// What a disagreement is about.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Disagreement {
+    /// The stable k-range.
+    Stable,
+    /// The `|L| < 0.05 after 15 s` k-range.
+    LSettles,
+    /// A Scenario 1 table row at this k.
+    Table(f64),
+}
+
+/// The measured cause or the correction behind a disagreement, as one sentence and the doc
+/// (file, section) that writes it up. Written from those docs: it must be updated with them.
+fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'static str)> {
+    use Disagreement::*;
+    const CORR: &str = "paper-corrections.md";
+    const QRC: &str = "qrc.md";
+    const LIN: &str = "linear-references.md";
+    Some(match (key, what) {
+        ("comp1", Stable) => (
+            "Comp1 is the corrected compensator (zero at s + 0.57; as printed, s + 5.7, it is stable for no k), whose \
+             eigenvalue edges are 0.44 and 5.75 (5.76 on the finer grid of linear-references.md); the paper's [0.5, 5.5] lies within 12 % of them, inside, as if \
+             rounded inward (the correction: paper-corrections.md, 2).",
+            LIN,
+            "Stable ranges",
+        ),
+        ("lqr", Stable) => (
+            "The printed K_LQR destabilizes the nominal plant (stable only for k <= 0.0512) and none of its \
+             reorderings or single sign flips reproduces the published range, so the LQR here is computed from \
+             Q = C'C, R = 1 and is stable over the whole scan; the paper's two LQR ranges also contradict each \
+             other at k = 0.5.",
+            CORR,
+            "5. The printed LQR gain",
+        ),
+        ("lqr", LSettles) => (
+            "The computed LQR (R = 1) is weakly damped at the spring mode (poles -0.156 ± 1.457j) and settles L \
+             within 15 s only from k = 16.6; the family J = ∫ y² + R u² measured in qrc.md M3b gives 0.42 - 1.35 \
+             at R = 0.3, near the paper's 0.5 - 1.6, so the paper's (unprinted) weights were likely different.",
+            QRC,
+            "M3b. LQR family",
+        ),
+        ("lqg_pfi", Stable) => (
+            "The LQG uses the computed LQR (the printed K_LQR is unusable); with the plain Kalman filter its range \
+             [0.810, 1.39] matches the paper's [0.8, 1.4], while the PFI filter, whose fading gain K_F the paper \
+             does not give and this project chose, narrows it.",
+            CORR,
+            "6. LQG",
+        ),
+        ("stability_fsfb", LSettles) => (
+            "At soft springs the first pulse (t = 0) stops the spring about 0.26 m from neutral (k = 0.15), where \
+             the spring force (0.04 N) is too weak to bring it back against the small braking pulses within 15 s \
+             (L settles in 18 s).",
+            QRC,
+            "What still differs",
+        ),
+        ("stability_pfi", LSettles) => (
+            "The edges are within 15 % of the paper's; the spring-model membership functions and the PFI fading \
+             gain, which set them, are this project's choices because the paper shows the functions only as a \
+             figure and does not give K_F.",
+            QRC,
+            "5. The fading gain K_F and 7. Spring model membership functions",
+        ),
+        ("qrc_a_fsfb", Stable) => (
+            "Stable here means bounded states (limit cycles and slow decays count), a weaker test than settling: \
+             qrc.md M1, demanding settling into the bands over the last 50 s of 200 s, measures 0.35 - >=1000 \
+             against the paper's 0.2 - 1000; the paper does not state its criterion.",
+            QRC,
+            "M1. k-ranges",
+        ),
+        ("qrc_a_pfi", Stable) => (
+            "Bounded states reach up to 23.5 (limit cycles count), settling reaches 0.49 - 3.11 (qrc.md M1); \
+             below about 0.4 the nominal-model filter sees too little of the slow spring (gain L_hat / L 0.52 at \
+             k = 0.5, qrc.md E1), and the paper's own A range (0.1 - 3.0) is wider than its L range, which \
+             suggests a weaker criterion.",
+            QRC,
+            "What still differs (lower edge of QRC A) and E1",
+        ),
+        ("qrc_a_pfi", LSettles) => (
+            "The lower edge is set by the PFI filter's view of soft springs (it underestimates L: gain 0.52 at \
+             k = 0.5, qrc.md E1) and the upper by the chosen membership functions and fading gain, which the \
+             paper does not give.",
+            QRC,
+            "E1. Estimator",
+        ),
+        ("qrc_b_pfi", Stable) => (
+            "The upper edge is 36 % above the paper's also with a settling criterion (2.83 in qrc.md M1), so it \
+             comes from B's membership functions and large-error terms, which are this project's choices (the \
+             paper shows them only as a figure).",
+            QRC,
+            "9. Position-error terms and M1",
+        ),
+        ("comp3", Table(k)) if (k - 1.0).abs() < 1e-9 => (
+            "Not explained: Comp3 at k = 1 has a lightly damped pole pair at -0.043 ± 1.052j, so its y settling \
+             is sensitive, but the 25 % lower first peak published is reached before noise matters; t_L, the \
+             effort and all of k = 2 agree.",
+            CORR,
+            "8. Published figures that the corrected controllers do not reproduce",
+        ),
+        ("qrc_a_pfi", Table(k)) if (k - 1.0).abs() < 1e-9 => (
+            "Traced: the PFI filter's transient spoils the first two spring crossings (a false stretching crossing \
+             at 0.7 - 1.1 s pushes m1 forward, the real compression crossing at 1.90 s is seen 0.17 s late), so \
+             the brake stops the spring past neutral with both masses moving; with full-state feedback the peak \
+             is 1.80 m.",
+            QRC,
+            "What still differs (QRC A's peak)",
+        ),
+        ("qrc_a_pfi", Table(_)) => (
+            "Not traced at this k; at k = 1 the peak and t_L are set by the PFI filter's transient at the first \
+             spring crossings, and at k = 0.5 the filter underestimates the soft spring (gain 0.52, qrc.md E1).",
+            QRC,
+            "What still differs (QRC A's peak) and E1",
+        ),
+        ("qrc_b_pfi", Table(k)) if (k - 0.5).abs() < 1e-9 => (
+            "k = 0.5 lies just below B's stable range with the PFI filter (lower edge 0.523 here, 0.55 in \
+             qrc.md M1), so the loop diverges where the paper's stays bounded.",
+            QRC,
+            "What still differs (QRC B at k = 0.5)",
+        ),
+        ("qrc_b_pfi", Table(_)) => (
+            "The last 0.1 - 0.2 m of error is handled by B's small-error PD (slow pole about 0.1 1/s, halved by \
+             rule 3), so whether y dips under its band early is sensitive: t_y ranges over 7.7 - 19.7 s across \
+             B's variants (qrc.md T2).",
+            QRC,
+            "What still differs (QRC B's settling time) and T2",
+        ),
+        _ => return None,
+    })
+}
+
+fn why_line(r: &Reproduction, key: &str, what: Disagreement, subject: &str, link: &dyn Fn(&str) -> String) -> String {
+    match why(key, what) {
+        Some((sentence, file, section)) => format!(
+            "- **{}, {subject}**: {sentence} ([{file}]({}), {section})\n",
+            label(r, key),
+            link(file)
+        ),
+        None => format!(
+            "- **{}, {subject}**: no measured cause written up yet (see the section at the end).\n",
+            label(r, key)
+        ),
+    }
+}
+
+fn differs(rr: &RangeResult) -> bool {
+    rr.comparison.as_ref().is_some_and(|c| c.verdict() != "agrees")
+}
+
 /// Renders report.md; `out` is the folder it is written to (for relative links).
 pub fn render(r: &Reproduction, out: &Path) -> String {
     let docs = Path::new(&r.published).parent().unwrap_or(Path::new(".")).to_path_buf();
@@ -213,6 +360,24 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
             );
         }
         let _ = writeln!(s);
+        let mut reasons = String::new();
+        for cr in &r.ranges {
+            if differs(&cr.stable) {
+                reasons += &why_line(r, &cr.controller, Disagreement::Stable, "stable k", &link);
+            }
+            if differs(&cr.l_settles) {
+                reasons += &why_line(
+                    r,
+                    &cr.controller,
+                    Disagreement::LSettles,
+                    "|L| < 0.05 after 15 s",
+                    &link,
+                );
+            }
+        }
+        if !reasons.is_empty() {
+            let _ = writeln!(s, "Why each range differs:\n\n{reasons}");
+        }
     }
 
     let _ = writeln!(s, "## Scenario 1 at k = 0.5, 1, 2 (the paper's table)\n");
@@ -246,6 +411,21 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
             row.metrics.effort_signed_n_s,
             table_verdict(row)
         );
+    }
+    let mut reasons = String::new();
+    for row in &r.table {
+        if row.verdicts.iter().any(|v| v == "differs") {
+            reasons += &why_line(
+                r,
+                &row.controller,
+                Disagreement::Table(row.k),
+                &format!("k = {}", row.k),
+                &link,
+            );
+        }
+    }
+    if !reasons.is_empty() {
+        let _ = writeln!(s, "\nWhy each row differs:\n\n{}", reasons.trim_end());
     }
     for row in &r.table {
         if let Some(note) = row.published.as_ref().and_then(|p| p.note.as_ref()) {
@@ -386,7 +566,7 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
         let _ = writeln!(s);
     }
 
-    let _ = writeln!(s, "## Where measured and published numbers differ\n");
+    let _ = writeln!(s, "## Where measured and published numbers differ, in general\n");
     let _ = writeln!(
         s,
         "- **QRC (A, B, stability behavior alone).** The paper gives the membership functions only as a figure \
