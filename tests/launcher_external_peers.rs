@@ -6,28 +6,15 @@
 //! a controller-rt configured for real time joining a lockstep run: it needs the period and
 //! the deadline, not the mode, and the run equals the in-process one bit for bit.
 
-#[path = "support/python.rs"]
-mod python;
+#[path = "support/processes.rs"]
+mod processes;
 
-use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use processes::{
+    config_variant, controller_rt, instance, json, plant_rt, repo, scratch, simulate, testbench_run, wait,
+};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 use wire_contract::ports::{self, NODE_PLANT, PeerStatus};
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .expect("valid json")
-}
-
-fn scratch(test: &str) -> PathBuf {
-    let dir = python::target_dir()
-        .join("test-output")
-        .join(format!("external_{test}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
-}
 
 /// Waits until a live node named `name` runs on the instance.
 fn wait_for_node(instance: &str, name: &str) {
@@ -43,60 +30,54 @@ fn wait_for_node(instance: &str, name: &str) {
     panic!("no live {name} node on {instance}");
 }
 
+/// Standard output and error of a finished process, for assertion messages.
+fn logs(o: &Output) -> String {
+    format!(
+        "{}\n{}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
 #[test]
 fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matches_the_plant() {
-    let dir = scratch("timing_stream");
-    let inst = format!("ext_plant_{}", std::process::id());
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenario1_comp1.toml"))
-        .expect("config");
-    let cfg = dir.join("config.toml");
+    let dir = scratch("external_timing_stream");
+    let inst = instance("ext", "timing_stream");
     // A dropped answer costs the lockstep timeout: a short one.
-    let text = text.replace("duration_s = 60.0", "duration_s = 2.0") + "\n[realtime]\nlockstep_timeout_s = 0.2\n";
-    std::fs::write(&cfg, text).expect("write config");
-    assert!(
-        std::fs::read_to_string(&cfg)
-            .expect("config")
-            .contains("duration_s = 2.0")
+    let cfg = config_variant(
+        "configs/scenario1_comp1.toml",
+        &dir,
+        &[("duration_s = 60.0", "duration_s = 2.0")],
+        "\n[realtime]\nlockstep_timeout_s = 0.2\n",
     );
-
     let out = dir.join("run");
     let plant_out = dir.join("plant");
     // The "external" plant is up first (it waits for a controller): the launcher must keep
     // its shared memory, and wait for it to end before cleaning up.
-    let mut plant = Command::new(env!("CARGO_BIN_EXE_plant-rt"))
-        .args(["--instance", &inst, "--mode", "lockstep", "--config"])
-        .arg(&cfg)
-        .arg("--out")
+    let mut plant = plant_rt(&inst, &cfg)
+        .args(["--mode", "lockstep", "--out"])
         .arg(&plant_out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
         .spawn()
         .expect("plant-rt");
     wait_for_node(&inst, NODE_PLANT);
     // Lockstep: the plant waits (up to its lockstep timeout) for each answer, so the dropped
     // and corrupted answers are misses at exactly these steps, however loaded the machine.
-    let run = Command::new(env!("CARGO_BIN_EXE_testbench"))
-        .arg("run")
-        .arg(&cfg)
-        .args(["--instance", &inst, "--mode", "lockstep", "--no-plant", "--out"])
-        .arg(&out)
+    let run = testbench_run(&cfg, &inst, &out)
+        .args(["--mode", "lockstep", "--no-plant"])
         .args([
             "--fault",
             "drop:step=300",
             "--fault",
             "corrupt:from=700,to=703,value=nan",
         ])
+        .stdout(Stdio::piped())
         .output()
         .expect("testbench run");
+    assert!(run.status.success(), "testbench run: {}", logs(&run));
     let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(
-        run.status.success(),
-        "testbench run: {}\n{stdout}\n{}",
-        run.status,
-        String::from_utf8_lossy(&run.stderr)
-    );
     assert!(stdout.contains("the external plant is already up"), "{stdout}");
-    let plant_status = plant.wait().expect("plant-rt");
+    let plant_status = wait(&mut plant, "plant-rt", Duration::from_secs(30));
     assert!(plant_status.success(), "plant-rt: {plant_status}");
 
     let s = json(&out.join("summary.json"));
@@ -108,11 +89,7 @@ fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matc
     assert_eq!(s["timing_samples_lost"], 0);
     assert!(s["metrics"].is_null(), "the external plant's metrics are its own");
     // The same misses, kind by kind: one dropped answer, three not finite.
-    assert_eq!(
-        s["misses"], p["misses"],
-        "summary {} plant {}",
-        s["misses"], p["misses"]
-    );
+    assert_eq!(s["misses"], p["misses"]);
     assert_eq!(s["misses"]["missing"], 1);
     assert_eq!(s["misses"]["not_finite"], 3);
     assert_eq!(s["misses"]["max_consecutive"], 3);
@@ -139,33 +116,27 @@ fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matc
 
 #[test]
 fn a_run_on_an_instance_in_use_is_refused_before_anything_starts() {
-    let dir = scratch("in_use");
-    let inst = format!("ext_in_use_{}", std::process::id());
-    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenario1_comp1.toml");
-    let mut plant = Command::new(env!("CARGO_BIN_EXE_plant-rt"))
-        .args(["--instance", &inst, "--mode", "lockstep", "--config"])
-        .arg(&cfg)
-        .arg("--out")
+    let dir = scratch("external_in_use");
+    let inst = instance("ext", "in_use");
+    let cfg = repo("configs/scenario1_comp1.toml");
+    let mut plant = plant_rt(&inst, &cfg)
+        .args(["--mode", "lockstep", "--out"])
         .arg(dir.join("plant"))
-        .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .expect("plant-rt");
     wait_for_node(&inst, NODE_PLANT);
-    let run = Command::new(env!("CARGO_BIN_EXE_testbench"))
-        .arg("run")
-        .arg(&cfg)
-        .args(["--instance", &inst, "--mode", "lockstep", "--out"])
-        .arg(dir.join("run"))
+    let run = testbench_run(&cfg, &inst, &dir.join("run"))
+        .args(["--mode", "lockstep"])
         .output()
         .expect("testbench run");
     // The plant is still there, untouched; then it is stopped.
     let alive = matches!(plant.try_wait(), Ok(None));
     // SAFETY: signalling our own child.
     unsafe { libc::kill(plant.id() as i32, libc::SIGINT) };
-    let st = plant.wait().expect("plant-rt");
+    let st = wait(&mut plant, "plant-rt", Duration::from_secs(10));
     let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(!run.status.success(), "{}", String::from_utf8_lossy(&run.stdout));
+    assert!(!run.status.success(), "{}", logs(&run));
     assert!(
         stderr.contains(&format!("instance {inst} is in use: a live plant node runs on it")),
         "{stderr}"
@@ -182,56 +153,30 @@ fn a_run_on_an_instance_in_use_is_refused_before_anything_starts() {
 
 #[test]
 fn a_controller_configured_for_real_time_joins_a_lockstep_run_bit_for_bit() {
-    let dir = scratch("mode");
-    let inst = format!("ext_mode_{}", std::process::id());
-    // No [realtime] section: the file's mode is the default, real time.
-    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/scenario1_comp1.toml");
+    let dir = scratch("external_mode");
+    let inst = instance("ext", "mode");
+    // No [realtime] section: the file's mode is the default, real time. A controller in
+    // real-time mode sleeps until a period after each sample: the run goes at about 1 kHz.
+    let cfg = config_variant(
+        "configs/scenario1_comp1.toml",
+        &dir,
+        &[("duration_s = 60.0", "duration_s = 5.0")],
+        "",
+    );
     assert!(!std::fs::read_to_string(&cfg).expect("config").contains("[realtime]"));
     let sim = dir.join("sim");
-    let st = Command::new(env!("CARGO_BIN_EXE_testbench"))
-        .arg("simulate")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&sim)
-        .stdout(Stdio::null())
-        .status()
-        .expect("simulate");
-    assert!(st.success());
+    simulate(&cfg, &sim);
     let out = dir.join("run");
-    let mut run = Command::new(env!("CARGO_BIN_EXE_testbench"))
-        .arg("run")
-        .arg(&cfg)
-        .args(["--instance", &inst, "--mode", "lockstep", "--no-controller", "--out"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
+    let mut run = testbench_run(&cfg, &inst, &out)
+        .args(["--mode", "lockstep", "--no-controller"])
         .spawn()
         .expect("testbench run");
     wait_for_node(&inst, NODE_PLANT);
     // Told nothing about the mode: it opens the event services with period + deadline.
-    let controller = Command::new(env!("CARGO_BIN_EXE_controller-rt"))
-        .args(["--instance", &inst, "--config"])
-        .arg(&cfg)
-        .output()
-        .expect("controller-rt");
-    assert!(
-        controller.status.success(),
-        "controller-rt: {}\n{}",
-        controller.status,
-        String::from_utf8_lossy(&controller.stderr)
-    );
-    let until = Instant::now() + Duration::from_secs(60);
-    while matches!(run.try_wait(), Ok(None)) {
-        assert!(Instant::now() < until, "testbench run did not end");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let logs = run.wait_with_output().expect("testbench run");
-    assert!(
-        logs.status.success(),
-        "testbench run: {}\n{}",
-        String::from_utf8_lossy(&logs.stdout),
-        String::from_utf8_lossy(&logs.stderr)
-    );
+    let controller = controller_rt(&inst, &cfg).output().expect("controller-rt");
+    assert!(controller.status.success(), "controller-rt: {}", logs(&controller));
+    let st = wait(&mut run, "testbench run", Duration::from_secs(60));
+    assert!(st.success(), "testbench run: {st}");
     let want = std::fs::read(sim.join("timeseries.csv")).expect("simulate csv");
     let got = std::fs::read(out.join("timeseries.csv")).expect("run csv");
     assert!(
