@@ -43,6 +43,26 @@ fn simulate_to(config: &Path, dir: &Path, seed: u64, rrd: Option<&Path>) {
     );
 }
 
+/// The two rule bases of a QRC controller, each one entity whose legend is its rules' names in
+/// telemetry order, and no other rule entity.
+fn check_rule_bases(rec: &Recording, groups: &[monitor::paths::RuleGroup]) {
+    let sizes: Vec<(&str, usize)> = groups.iter().map(|g| (g.path.as_str(), g.rules.len())).collect();
+    assert_eq!(
+        sizes,
+        [("controller/rules/spring_model", 17), ("controller/rules/behavior", 10)]
+    );
+    for g in groups {
+        let legend = &rec.statics[&format!("/{}", g.path)]["SeriesLines:names"];
+        assert_eq!(*legend, serde_json::json!(g.names), "{}: legend", g.path);
+    }
+    let recorded: Vec<&String> = rec
+        .scalars
+        .keys()
+        .filter(|k| k.starts_with("/controller/rules"))
+        .collect();
+    assert_eq!(recorded.len(), groups.len(), "{recorded:?}");
+}
+
 /// A QRC run in-process: the controller telemetry (Q_L, the estimate, every rule by name) and
 /// the controller's execution time are recorded one row per step under the monitor's paths,
 /// equal to the config's controller replayed on the run's time series; the recorded run is the
@@ -68,7 +88,7 @@ fn simulate_recording_has_the_controller_telemetry() {
     let mut controller = monitor::rules::controller_from_config(&config).expect("QRC config");
     let names = controller.rule_names();
     assert_eq!(names.len(), 27, "{names:?}");
-    let parts = monitor::recorder::rule_path_parts(&names);
+    let groups = monitor::paths::rule_groups(&names, names.len());
     let measured = rec.rows("/plant/measured_state");
     assert_eq!(measured.step.len() as u64, steps, "measured_state: one row per step");
     let mut state: Vec<(i64, Vec<f64>)> = measured.step.iter().copied().zip(measured.values.clone()).collect();
@@ -78,11 +98,8 @@ fn simulate_recording_has_the_controller_telemetry() {
         .iter()
         .map(|c| rec.dense_series(&format!("/controller/estimate/{c}"), steps))
         .collect();
-    let rules: Vec<Vec<f64>> = parts
-        .iter()
-        .take(names.len())
-        .map(|p| rec.dense_series(&format!("/controller/rules/{p}"), steps).values)
-        .collect();
+    // One entity per rule base, one row per step holding all its rules.
+    let rules = rec.rule_series(&groups, steps);
     let times = csv.column("time_s");
     let y = csv.column("y_measured_m");
     let reference = csv.column("reference_m");
@@ -128,10 +145,7 @@ fn simulate_recording_has_the_controller_telemetry() {
         fired.iter().filter(|f| **f).count() >= 10,
         "rules that fired: {fired:?}"
     );
-    assert_eq!(
-        rec.statics[&format!("/controller/rules/{}", parts[0])]["SeriesLines:names"],
-        names[0].as_str()
-    );
+    check_rule_bases(&rec, &groups);
     // The one timing path in-process: the controller's step, measured around it.
     let exec = rec.dense_series("/timing/controller_exec_us", steps);
     assert!(exec.values.iter().all(|v| v.is_finite() && *v >= 0.0));

@@ -400,23 +400,29 @@ fn realtime_run_with_injected_misses_records_each_miss_at_its_step() {
     for (s, v) in q.step.iter().zip(&q.values) {
         assert!(same(v[0], q_l_of(*s as u64)), "q_l at step {s}");
     }
-    // Rules are named rule_NN without names in the config, one row per answered step (the
-    // steps with telemetry), exact values.
-    for (r, name) in ["rule_01", "rule_02", "rule_03"].iter().enumerate() {
-        let path = format!("/controller/rules/{name}");
-        let rows = rec.rows(&path);
-        let mut pairs: Vec<(i64, f64)> = rows.step.iter().zip(&rows.values).map(|(s, v)| (*s, v[0])).collect();
-        pairs.sort_by_key(|p| p.0);
-        assert_eq!(
-            pairs.iter().map(|p| p.0).collect::<Vec<_>>(),
-            answered_steps,
-            "{path}: one row per answered step"
+    // Rules without names in the config are rule_NN, in one `unnamed` rule-base entity: one
+    // row per answered step (the steps with telemetry) holding the three, exact values.
+    let path = "/controller/rules/unnamed";
+    let rules = rec.rows(path);
+    let mut pairs: Vec<(i64, Vec<f64>)> = rules.step.iter().copied().zip(rules.values.clone()).collect();
+    pairs.sort_by_key(|p| p.0);
+    assert_eq!(
+        pairs.iter().map(|p| p.0).collect::<Vec<_>>(),
+        answered_steps,
+        "{path}: one row per answered step"
+    );
+    for (s, v) in &pairs {
+        let want = rules_of(*s as u64);
+        assert_eq!(v.len(), want.len(), "{path} at step {s}: one value per rule");
+        assert!(
+            v.iter().zip(want).all(|(a, b)| same(*a, b)),
+            "{path} at step {s}: {v:?} vs {want:?}"
         );
-        for (s, v) in &pairs {
-            assert!(same(*v, rules_of(*s as u64)[r]), "{path} at step {s}");
-        }
-        assert_eq!(rec.statics[&path]["SeriesLines:names"], *name);
     }
+    assert_eq!(
+        rec.statics[path]["SeriesLines:names"],
+        serde_json::json!(["rule_01", "rule_02", "rule_03"])
+    );
 }
 
 #[test]
@@ -553,7 +559,7 @@ fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
     let mut controller = monitor::rules::controller_from_config(&cfg).expect("QRC config");
     let names = controller.rule_names();
     assert!(names.len() > 17, "{names:?}");
-    let parts = monitor::recorder::rule_path_parts(&names);
+    let groups = monitor::paths::rule_groups(&names, names.len());
     let y = rec.dense_series("/plant/y_measured", steps + 1);
     let r = rec.dense_series("/plant/reference", steps + 1);
     let measured = rec.rows("/plant/measured_state");
@@ -565,11 +571,8 @@ fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
         .iter()
         .map(|c| rec.dense_series(&format!("/controller/estimate/{c}"), steps))
         .collect();
-    let rules: Vec<Vec<f64>> = parts
-        .iter()
-        .take(names.len())
-        .map(|p| rec.dense_series(&format!("/controller/rules/{p}"), steps).values)
-        .collect();
+    // One entity per rule base, one row per step holding all its rules.
+    let rules = rec.rule_series(&groups, steps);
     let times = csv.column("time_s");
     for k in 0..steps as usize {
         let sm = &state[k].1;
@@ -601,10 +604,12 @@ fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
             );
         }
     }
-    assert_eq!(
-        rec.statics[&format!("/controller/rules/{}", parts[0])]["SeriesLines:names"],
-        names[0].as_str()
-    );
+    let bases: Vec<&str> = groups.iter().map(|g| g.path.as_str()).collect();
+    assert_eq!(bases, ["controller/rules/spring_model", "controller/rules/behavior"]);
+    for g in &groups {
+        let legend = &rec.statics[&format!("/{}", g.path)]["SeriesLines:names"];
+        assert_eq!(*legend, serde_json::json!(g.names), "{}: legend", g.path);
+    }
 }
 
 #[test]

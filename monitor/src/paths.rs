@@ -19,8 +19,9 @@ pub const EVENTS: &str = "events";
 /// Text log: what the monitor itself has to say (start, falling behind, drops, end).
 pub const MONITOR_LOG: &str = "monitor/log";
 
-/// Prefix of the per-rule firing-strength series (each written when it changes, see
-/// [`crate::recorder`]).
+/// Prefix of the rule-activity entities: one entity per rule base (`controller/rules/spring_model`,
+/// `controller/rules/behavior`), each with one row per step holding the firing strength of every
+/// rule of that base in telemetry order, the rule names as its legend (see [`rule_groups`]).
 pub const RULES_PREFIX: &str = "controller/rules";
 
 /// One scalar series: entity path, legend name and colour.
@@ -108,7 +109,7 @@ pub const ROUND_TRIP_US: Series = s("timing/round_trip_us", "round trip [us]", B
 pub const WAKEUP_ERROR_US: Series = s("timing/wakeup_error_us", "wake-up error [us]", ORANGE);
 /// Timing: controller execution time.
 pub const CONTROLLER_EXEC_US: Series = s("timing/controller_exec_us", "controller execution [us]", GREEN);
-/// Timing: misses counted since the start of the run (written when it changes).
+/// Timing: misses counted since the start of the run (one row per step, like every series).
 pub const MISSES_TOTAL: Series = s("timing/misses_total", "misses since start", RED);
 
 /// Colours cycled over the rule series.
@@ -117,6 +118,58 @@ pub const RULE_COLORS: [[u8; 3]; 10] = [BLUE, ORANGE, GREEN, RED, PURPLE, BROWN,
 /// The fallback name of rule `index` (0-based): `rule_01`, `rule_02`, ...
 pub fn fallback_rule_name(index: usize) -> String {
     format!("rule_{:02}", index + 1)
+}
+
+/// The entity name of a rule base: the controller names its rules `<base>/<rule>`
+/// ([`controller_rt::Controller::rule_names`]: `spring/...` for the spring process model,
+/// `behavior/...` for the behaviors). `spring` is spelled out as `spring_model`; other bases
+/// are made safe as a path part; a name without a base is `ungrouped`.
+pub fn rule_base_part(rule_name: &str) -> String {
+    match rule_name.split_once('/') {
+        Some(("spring", _)) => "spring_model".to_string(),
+        Some((base, _)) if !base.trim().is_empty() => rule_path_part(base, 0),
+        _ => "ungrouped".to_string(),
+    }
+}
+
+/// Rule-base entity of the rules the config does not name (`rule_NN`).
+pub const UNNAMED_RULES: &str = "unnamed";
+
+/// The rules of one rule base: one entity, one value per rule in each row.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RuleGroup {
+    /// Entity path, `controller/rules/<base>`.
+    pub path: String,
+    /// Legend names: the rule names as the controller gives them, in value order.
+    pub names: Vec<String>,
+    /// Telemetry index of each value of a row.
+    pub rules: Vec<usize>,
+}
+
+/// The first `count` telemetry rules grouped by rule base, groups in order of their first
+/// rule, rules in telemetry order within a group. A rule without a (non-empty) name is
+/// `rule_NN` in the `unnamed` group.
+pub fn rule_groups(names: &[String], count: usize) -> Vec<RuleGroup> {
+    let mut groups: Vec<RuleGroup> = Vec::new();
+    for r in 0..count {
+        let (base, name) = match names.get(r).filter(|n| !n.trim().is_empty()) {
+            Some(n) => (rule_base_part(n), n.clone()),
+            None => (UNNAMED_RULES.to_string(), fallback_rule_name(r)),
+        };
+        let path = format!("{RULES_PREFIX}/{base}");
+        match groups.iter_mut().find(|g| g.path == path) {
+            Some(g) => {
+                g.names.push(name);
+                g.rules.push(r);
+            }
+            None => groups.push(RuleGroup {
+                path,
+                names: vec![name],
+                rules: vec![r],
+            }),
+        }
+    }
+    groups
 }
 
 /// A rule name made safe as entity-path parts: `/` separates parts (`spring/r01_...`), other
@@ -158,5 +211,30 @@ mod tests {
         assert_eq!(rule_path_part("/a b//c/", 0), "a_b/c");
         assert_eq!(rule_path_part("  ", 4), "rule_05");
         assert_eq!(fallback_rule_name(11), "rule_12");
+    }
+
+    #[test]
+    fn rules_group_by_their_base_in_telemetry_order() {
+        let names: Vec<String> = ["spring/a", "spring/b", "behavior/c", "x", "", "behavior/d"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let g = rule_groups(&names, 8);
+        let paths: Vec<&str> = g.iter().map(|g| g.path.as_str()).collect();
+        assert_eq!(
+            paths,
+            [
+                "controller/rules/spring_model",
+                "controller/rules/behavior",
+                "controller/rules/ungrouped",
+                "controller/rules/unnamed"
+            ]
+        );
+        assert_eq!(g[0].names, ["spring/a", "spring/b"]);
+        assert_eq!(g[1].rules, [2, 5]);
+        assert_eq!(g[2].names, ["x"]);
+        assert_eq!(g[3].names, ["rule_05", "rule_07", "rule_08"]);
+        assert_eq!(g[3].rules, [4, 6, 7]);
+        assert!(rule_groups(&names, 0).is_empty());
     }
 }

@@ -272,6 +272,8 @@ pub struct Recorder {
     monitor_log: EventBuf,
     rule_names: Vec<String>,
     rules_announced: usize,
+    /// Telemetry rule indices of each rule-group column (`FIRST_RULE + g`), in value order.
+    rule_groups: Vec<Vec<usize>>,
     last_flush: Instant,
     stats: RecorderStats,
     sink: Arc<SinkState>,
@@ -337,24 +339,7 @@ fn dense(series: &[Series]) -> Vec<(String, Kind)> {
     series.iter().map(|s| (s.path.to_string(), DENSE)).collect()
 }
 
-/// Rule names in telemetry order for all [`MAX_RULES`] slots: the given names, made safe
-/// and unique as path parts, then `rule_NN`.
-pub fn rule_path_parts(names: &[String]) -> Vec<String> {
-    let mut out: Vec<String> = Vec::with_capacity(MAX_RULES);
-    for i in 0..MAX_RULES {
-        let mut part = match names.get(i) {
-            Some(n) => paths::rule_path_part(n, i),
-            None => paths::fallback_rule_name(i),
-        };
-        if out.contains(&part) {
-            part = format!("{part}_{:02}", i + 1);
-        }
-        out.push(part);
-    }
-    out
-}
-
-/// Index of the first rule column in the telemetry stream.
+/// Index of the first rule-group column in the telemetry stream.
 const FIRST_RULE: usize = 5;
 
 impl Recorder {
@@ -384,12 +369,8 @@ impl Recorder {
 
         let mut sensor_cols = dense(&sensor_series());
         sensor_cols.push((paths::MEASURED_STATE.path.to_string(), Kind::Dense { width: 4 }));
-        let mut telemetry_cols = dense(&telemetry_series());
-        telemetry_cols.extend(
-            rule_path_parts(&info.rule_names)
-                .iter()
-                .map(|p| (format!("{}/{p}", paths::RULES_PREFIX), DENSE)),
-        );
+        // The rule groups are added by the first telemetry that carries rules.
+        let telemetry_cols = dense(&telemetry_series());
         let timing_cols = dense(&timing_series(&info.source));
 
         let mut me = Self {
@@ -413,12 +394,12 @@ impl Recorder {
             monitor_log: EventBuf::new(),
             rule_names: info.rule_names.clone(),
             rules_announced: 0,
+            rule_groups: Vec::new(),
             last_flush: Instant::now(),
             stats: RecorderStats::default(),
             sink: sink_state,
             last_sensor_step: 0,
         };
-        me.telemetry.active = FIRST_RULE;
         me.write_static(info)?;
         Ok(me)
     }
@@ -624,31 +605,43 @@ impl Recorder {
         for k in 0..4 {
             b.columns[1 + k].values.push(t.estimate[k]);
         }
-        // Rules beyond this sample's count (never, for a controller whose rule base is
-        // fixed) read as NaN.
-        for r in 0..self.rules_announced {
-            let v = if r < rules { t.rule_firing[r] } else { f64::NAN };
-            b.columns[FIRST_RULE + r].values.push(v);
+        // One row per rule base, its rules in telemetry order. Rules beyond this sample's
+        // count (never, for a controller whose rule base is fixed) read as NaN.
+        for (g, group) in self.rule_groups.iter().enumerate() {
+            let values = &mut b.columns[FIRST_RULE + g].values;
+            for &r in group {
+                values.push(if r < rules { t.rule_firing[r] } else { f64::NAN });
+            }
         }
         self.stats.telemetry += 1;
         self.after_push(StreamId::Telemetry)
     }
 
-    /// First telemetry with more rules than before: style their series and write them from
-    /// now on. Rare (once per run), so it may allocate.
+    /// First telemetry with more rules than before (its window already sent): group them by
+    /// rule base ([`paths::rule_groups`]), one entity per base with one value per rule in each
+    /// row, style each with the rule names, and write them from now on. Rare (once per run),
+    /// so it may allocate.
     fn announce_rules(&mut self, rules: usize) -> Result<(), RecorderError> {
-        for r in self.rules_announced..rules {
-            let name = self
-                .rule_names
-                .get(r)
-                .cloned()
-                .unwrap_or_else(|| paths::fallback_rule_name(r));
-            let rgb = paths::RULE_COLORS[r % paths::RULE_COLORS.len()];
-            let path = self.telemetry.columns[FIRST_RULE + r].path.clone();
-            self.log_series_style(&path, &[name.as_str()], &[rgb])?;
+        let groups = paths::rule_groups(&self.rule_names, rules);
+        let rows = self.options.batch_rows;
+        self.telemetry.columns.truncate(FIRST_RULE);
+        for g in &groups {
+            // Colours by telemetry index, so the rules of different bases in the one panel
+            // differ where the palette allows.
+            let rgb: Vec<[u8; 3]> = g
+                .rules
+                .iter()
+                .map(|&r| paths::RULE_COLORS[r % paths::RULE_COLORS.len()])
+                .collect();
+            let names: Vec<&str> = g.names.iter().map(String::as_str).collect();
+            self.log_series_style(&g.path, &names, &rgb)?;
+            self.telemetry
+                .columns
+                .push(Column::new(g.path.clone(), Kind::Dense { width: g.rules.len() }, rows));
         }
+        self.rule_groups = groups.into_iter().map(|g| g.rules).collect();
         self.rules_announced = rules;
-        self.telemetry.active = FIRST_RULE + rules;
+        self.telemetry.active = self.telemetry.columns.len();
         Ok(())
     }
 

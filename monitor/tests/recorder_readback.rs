@@ -248,34 +248,50 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
         assert!(same(*v, value(*k, 12)));
     }
 
-    // Rules: named from the info (made path-safe), one row per answered step (the steps with
-    // telemetry), exact values, constant or not.
-    let names = [
-        "spring/r01_negative",
-        "spring/r02",
-        "behavior/r01",
-        "rule_04",
-        "rule_05",
+    // Rules: one entity per rule base (spring model, behavior, and the two the info does not
+    // name), each row holding every rule of the base in telemetry order, one row per answered
+    // step (the steps with telemetry), exact values, constant or not.
+    let groups: [(&str, &[usize], &[&str]); 3] = [
+        (
+            "/controller/rules/spring_model",
+            &[0, 1],
+            &["spring/r01 negative", "spring/r02"],
+        ),
+        ("/controller/rules/behavior", &[2], &["behavior/r01"]),
+        ("/controller/rules/unnamed", &[3, 4], &["rule_04", "rule_05"]),
     ];
-    for (rule, name) in names.iter().enumerate() {
-        let p = format!("/controller/rules/{name}");
-        let rows = r.rows(&p);
-        let mut pairs: Vec<(i64, f64)> = rows.step.iter().zip(&rows.values).map(|(s, v)| (*s, v[0])).collect();
-        pairs.sort_by_key(|p| p.0);
-        let steps: Vec<u64> = pairs.iter().map(|p| p.0 as u64).collect();
+    for (p, rules, names) in groups {
+        let rows = r.rows(p);
+        let mut order: Vec<usize> = (0..rows.step.len()).collect();
+        order.sort_by_key(|&i| rows.step[i]);
+        let steps: Vec<u64> = order.iter().map(|&i| rows.step[i] as u64).collect();
         assert_eq!(steps, answered, "{p}: one row per answered step");
-        for (k, v) in &pairs {
-            let want = firing(*k as u64, rule);
-            assert!(same(*v, want), "{p} at step {k}: {v:?} vs {want:?}");
+        for &i in &order {
+            let k = rows.step[i] as u64;
+            assert_eq!(rows.values[i].len(), rules.len(), "{p} at step {k}: one value per rule");
+            for (j, &rule) in rules.iter().enumerate() {
+                let want = firing(k, rule);
+                assert!(
+                    same(rows.values[i][j], want),
+                    "{p} rule {rule} at step {k}: {:?} vs {want:?}",
+                    rows.values[i][j]
+                );
+            }
         }
+        let legend = &r.statics[p]["SeriesLines:names"];
+        let want: serde_json::Value = if names.len() == 1 {
+            names[0].into()
+        } else {
+            (*names).into()
+        };
+        assert_eq!(*legend, want, "{p}: legend names");
     }
+    let rule_entities = r.scalars.keys().filter(|k| k.starts_with("/controller/rules/")).count();
     assert_eq!(
-        r.statics["/controller/rules/spring/r01_negative"]["SeriesLines:names"],
-        "spring/r01 negative"
-    );
-    assert!(
-        !r.scalars.contains_key("/controller/rules/rule_06"),
-        "only the rules in use"
+        rule_entities,
+        groups.len(),
+        "one entity per rule base: {:?}",
+        r.scalars.keys().collect::<Vec<_>>()
     );
 
     // Misses: one event per skipped step, the counter exact at every step.

@@ -181,6 +181,52 @@ impl Recording {
         Dense { values, sim_time_ns }
     }
 
+    /// An entity of `width` lines (e.g. `plant/measured_state`, a rule base under
+    /// `controller/rules`) that must have exactly one row for each step `0..steps`, `width`
+    /// values per row; returned as one series per line, in step order.
+    pub fn dense_lines(&self, path: &str, steps: u64, width: usize) -> Vec<Vec<f64>> {
+        let rows = self.rows(path);
+        let mut order: Vec<usize> = (0..rows.step.len()).collect();
+        order.sort_by_key(|&i| rows.step[i]);
+        let sorted: Vec<i64> = order.iter().map(|&i| rows.step[i]).collect();
+        let expected: Vec<i64> = (0..steps as i64).collect();
+        assert!(
+            sorted == expected,
+            "{path}: expected one row per step 0..{steps}, got {} rows (first {:?}, last {:?})",
+            sorted.len(),
+            sorted.first(),
+            sorted.last()
+        );
+        let mut lines = vec![Vec::with_capacity(steps as usize); width];
+        for &i in &order {
+            let row = &rows.values[i];
+            assert_eq!(
+                row.len(),
+                width,
+                "{path}: row {i} has {} values, not {width}",
+                row.len()
+            );
+            for (line, v) in lines.iter_mut().zip(row) {
+                line.push(*v);
+            }
+        }
+        lines
+    }
+
+    /// Every telemetry rule's firing strength at each step `0..steps`, in telemetry order,
+    /// read from the rule-base entities of `groups` (one row per step each).
+    pub fn rule_series(&self, groups: &[monitor::paths::RuleGroup], steps: u64) -> Vec<Vec<f64>> {
+        let count = groups.iter().map(|g| g.rules.len()).sum();
+        let mut out = vec![Vec::new(); count];
+        for g in groups {
+            let lines = self.dense_lines(&format!("/{}", g.path), steps, g.rules.len());
+            for (&r, line) in g.rules.iter().zip(lines) {
+                out[r] = line;
+            }
+        }
+        out
+    }
+
     /// [`Self::dense_steps`] from step 0.
     pub fn dense_series(&self, path: &str, steps: u64) -> Dense {
         self.dense_steps(path, 0, steps)
