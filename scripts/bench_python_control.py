@@ -88,6 +88,7 @@ def main() -> int:
     p.add_argument("--rust-dir", required=True, help="folder with the Rust montecarlo.csv and montecarlo.json")
     p.add_argument("--samples", type=int, default=200, help="samples evaluated in Python")
     p.add_argument("--duration-s", type=float, default=40.0, help="metric duration, s (the Rust default)")
+    p.add_argument("--json", help="also write the timings and the verdict of the check to this file")
     args = p.parse_args()
     config = tomllib.loads(Path(args.config).read_text())
     period_s = config["run"].get("controller_period_s", 0.001)
@@ -127,6 +128,17 @@ def main() -> int:
           f"{rust_per_sample_s * 1e6:.1f} us per sample on all cores")
     print(f"ratio (time per sample, python-control / Rust): {per_sample / rust_per_sample_s:.0f}x")
     print(f"python-control for {len(rows)} samples, extrapolated: {per_sample * len(rows):.0f} s")
+    if args.json:
+        Path(args.json).write_text(json.dumps({
+            "python_control": ct.__version__,
+            "numpy": np.__version__,
+            "python_samples": len(sample),
+            "python_s": python_s,
+            "python_per_sample_s": per_sample,
+            "rust_samples": len(rows),
+            "rust_wall_s": rust["wall_s"],
+            "disagreements": len(disagreements),
+        }) + "\n")
     if disagreements:
         print(f"{len(disagreements)} disagreements with the Rust outcomes:", file=sys.stderr)
         for d in disagreements[:20]:
