@@ -1,4 +1,5 @@
-//! Rule names from a run config, for the `controller/rules/<rule name>` series.
+//! Rule names from a run config, for the legends of the `controller/rules/<rule base>` series
+//! (and their grouping by base, see [`crate::paths::rule_groups`]).
 //!
 //! The telemetry carries rule firing strengths by index only. The names are the ones the
 //! controller itself reports: the config's `[controller]` section is loaded and built with

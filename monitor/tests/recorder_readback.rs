@@ -1,5 +1,6 @@
 //! The recorder library on its own: a recording with small windows (many chunk boundaries)
-//! read back with the PyPI rerun-sdk equals what was fed, dense and sparse series alike.
+//! read back with the PyPI rerun-sdk equals what was fed, one row per step for every series
+//! (the rules in one entity per rule base), constant values and changing ones alike.
 
 #[path = "../../tests/support/python.rs"]
 mod python;

@@ -232,25 +232,6 @@ impl Recording {
         self.dense_steps(path, 0, steps)
     }
 
-    /// A series written only where it changes: the value of each step `0..steps` as the
-    /// latest row at or before it (the viewer's reading). Panics if step 0 has no row.
-    pub fn sparse_series(&self, path: &str, steps: u64) -> Vec<f64> {
-        let rows = self.rows(path);
-        let mut order: Vec<usize> = (0..rows.step.len()).collect();
-        order.sort_by_key(|&i| rows.step[i]);
-        let mut out = Vec::with_capacity(steps as usize);
-        let mut k = 0;
-        let mut current = None;
-        for step in 0..steps as i64 {
-            while k < order.len() && rows.step[order[k]] <= step {
-                current = Some(rows.values[order[k]][0]);
-                k += 1;
-            }
-            out.push(current.unwrap_or_else(|| panic!("{path}: no row at or before step {step}")));
-        }
-        out
-    }
-
     /// Lines of `/events` that are deadline misses.
     pub fn deadline_miss_events(&self) -> usize {
         self.logs
