@@ -40,6 +40,19 @@ pub struct Sample {
     pub u_applied_n: f64,
 }
 
+/// One step of [`ClosedLoop::run_observed`].
+#[derive(Debug, Clone, Copy)]
+pub struct StepView<'a> {
+    /// The sample, as [`ClosedLoop::run`] gives it.
+    pub sample: Sample,
+    /// What the controller read (measured y, measured states, reference).
+    pub reading: &'a plant_rt::SensorReading,
+    /// The controller after its step.
+    pub controller: &'a Controller,
+    /// Wall time of the controller's step, ns.
+    pub execution_ns: u64,
+}
+
 /// What a run produced.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunOutcome {
@@ -93,27 +106,45 @@ impl ClosedLoop {
     }
 
     /// Runs the whole scenario, calling `record` with every controller sample.
-    pub fn run(mut self, mut record: impl FnMut(&Sample)) -> RunOutcome {
+    pub fn run(self, mut record: impl FnMut(&Sample)) -> RunOutcome {
+        self.drive(false, |step| record(&step.sample))
+    }
+
+    /// [`Self::run`], handing the callback each step with the reading the controller got,
+    /// the controller after its step (for [`Controller::introspection`]) and the step's
+    /// execution time: the same samples bit for bit, for recorders.
+    pub fn run_observed(self, mut observe: impl FnMut(&StepView<'_>)) -> RunOutcome {
+        self.drive(true, |step| observe(step))
+    }
+
+    fn drive(mut self, timed: bool, mut each: impl FnMut(&StepView<'_>)) -> RunOutcome {
         let mut last_finite = 0.0;
         let mut non_finite = 0;
         while !self.rig.finished() {
             let reading = self.rig.reading();
             let truth = self.rig.true_state();
+            let started = timed.then(std::time::Instant::now);
             let mut u = self.controller.step(&reading);
+            let execution_ns = started.map_or(0, |t| u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX));
             if !u.is_finite() {
                 non_finite += 1;
                 u = last_finite;
             }
             last_finite = u;
-            record(&Sample {
-                step: reading.step,
-                time_s: reading.time_s,
-                reference_m: reading.reference_m,
-                y_measured_m: reading.y_m,
-                state: truth.state,
-                spring_length_m: truth.spring_length_m,
-                u_command_n: u,
-                u_applied_n: truth.u_applied_n,
+            each(&StepView {
+                sample: Sample {
+                    step: reading.step,
+                    time_s: reading.time_s,
+                    reference_m: reading.reference_m,
+                    y_measured_m: reading.y_m,
+                    state: truth.state,
+                    spring_length_m: truth.spring_length_m,
+                    u_command_n: u,
+                    u_applied_n: truth.u_applied_n,
+                },
+                reading: &reading,
+                controller: &self.controller,
+                execution_ns,
             });
             self.rig.advance(u);
         }

@@ -136,6 +136,25 @@ pub enum ControllerRunError {
     Controller(String),
 }
 
+/// The telemetry of a controller's last step, as controller-rt publishes it (and `testbench
+/// simulate --rrd` records it): the estimate and `Q_L` (NaN where the controller has none)
+/// and the first [`MAX_RULES`] rule firing strengths; borrowed and copied, nothing allocated.
+pub fn telemetry_of(controller: &Controller, sequence: u64, execution_ns: u64) -> ControllerTelemetry {
+    let intro = controller.introspection();
+    let rules = intro.rule_firing.len().min(MAX_RULES);
+    let mut rule_firing = [0.0; MAX_RULES];
+    rule_firing[..rules].copy_from_slice(&intro.rule_firing[..rules]);
+    ControllerTelemetry {
+        contract_version: CONTRACT_VERSION,
+        rule_count: rules as u32,
+        sequence,
+        estimate: intro.estimate.unwrap_or([f64::NAN; 4]),
+        q_l: intro.q_l.unwrap_or(f64::NAN),
+        execution_ns,
+        rule_firing,
+    }
+}
+
 /// Runs the controller side of one instance until the plant's end-of-run sample, the loss
 /// of the plant, or `stop`.
 pub fn run(
@@ -375,21 +394,7 @@ pub fn run(
         answered += 1;
         match telemetry.loan_uninit() {
             Ok(s) => {
-                // What the controller did in this step: borrowed, copied into the sample,
-                // nothing allocated.
-                let intro = controller.introspection();
-                let rules = intro.rule_firing.len().min(MAX_RULES);
-                let mut rule_firing = [0.0; MAX_RULES];
-                rule_firing[..rules].copy_from_slice(&intro.rule_firing[..rules]);
-                let t = ControllerTelemetry {
-                    contract_version: CONTRACT_VERSION,
-                    rule_count: rules as u32,
-                    sequence: sample.sequence,
-                    estimate: intro.estimate.unwrap_or([f64::NAN; 4]),
-                    q_l: intro.q_l.unwrap_or(f64::NAN),
-                    execution_ns: t_done - t_step,
-                    rule_firing,
-                };
+                let t = telemetry_of(&controller, sample.sequence, t_done - t_step);
                 if s.write_payload(t).send().is_err() {
                     port_errors += 1;
                 }
