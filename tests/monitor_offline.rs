@@ -1,20 +1,21 @@
 //! `testbench simulate --rrd`: the recording of an in-process run, read back with the PyPI
 //! rerun-sdk (code independent of the Rust writer), equals the run's CSV time series exactly.
 
+#[path = "support/processes.rs"]
+mod processes;
 #[path = "support/python.rs"]
 mod python;
 #[path = "support/recording.rs"]
 mod recording;
 
+use processes::{json, repo};
 use recording::{Csv, Recording};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// A folder of its own for a test under `target/test-output`, emptied (kept after the test).
 fn out_dir(name: &str) -> PathBuf {
-    let dir = python::target_dir().join("test-output").join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("creating the test output dir");
-    dir
+    processes::fresh_dir(python::target_dir().join("test-output").join(name))
 }
 
 fn simulate(config: &Path, dir: &Path, seed: u64) -> PathBuf {
@@ -69,8 +70,7 @@ fn check_rule_bases(rec: &Recording, groups: &[monitor::paths::RuleGroup]) {
 /// run without `--rrd`, bit for bit.
 #[test]
 fn simulate_recording_has_the_controller_telemetry() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let config = root.join("configs/scenario1_qrc_b_pfi.toml");
+    let config = repo("configs/scenario1_qrc_b_pfi.toml");
     let dir = out_dir("monitor_offline_qrc");
     let rrd = simulate(&config, &dir, 11);
     let plain = out_dir("monitor_offline_qrc_plain");
@@ -159,16 +159,13 @@ fn simulate_recording_has_the_controller_telemetry() {
 
 #[test]
 fn simulate_recording_equals_the_csv_time_series() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let config = root.join("configs/scenario1_comp1.toml");
+    let config = repo("configs/scenario1_comp1.toml");
     let dir = out_dir("monitor_offline");
     let rrd = simulate(&config, &dir, 7);
 
     let rec = Recording::read(&rrd, true);
     let csv = Csv::read(&dir.join("timeseries.csv"));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json"))
-            .expect("summary.json is JSON");
+    let summary = json(&dir.join("summary.json"));
     let steps = summary["outcome"]["controller_steps"]
         .as_u64()
         .expect("controller_steps");
@@ -251,8 +248,7 @@ fn simulate_recording_equals_the_csv_time_series() {
 
 #[test]
 fn simulate_without_rrd_writes_no_recording_and_a_bad_path_is_an_error() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let config = root.join("configs/scenario1_comp1.toml");
+    let config = repo("configs/scenario1_comp1.toml");
     let out = Command::new(env!("CARGO_BIN_EXE_testbench"))
         .arg("simulate")
         .arg(&config)

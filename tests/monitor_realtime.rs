@@ -2,11 +2,14 @@
 //! PyPI rerun-sdk and compared with what the plant wrote, misses included; and a monitor
 //! killed with SIGKILL mid-run leaves a readable partial file.
 
+#[path = "support/processes.rs"]
+mod processes;
 #[path = "support/python.rs"]
 mod python;
 #[path = "support/recording.rs"]
 mod recording;
 
+use processes::{config_variant, fresh_dir, json, monotonic_ns, plant_rt, repo, serial, wait};
 use recording::{Csv, Recording, same};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -19,48 +22,14 @@ use wire_contract::{
     event_kind,
 };
 
-/// Real-time tests share two cores: one at a time.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn repo(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
-}
-
+/// A folder of its own for a test under `target/test-output`, emptied (kept after the test,
+/// to be looked at).
 fn scratch(test: &str) -> PathBuf {
-    let dir = python::target_dir().join("test-output").join(format!("monitor_{test}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+    fresh_dir(python::target_dir().join("test-output").join(format!("monitor_{test}")))
 }
 
 fn instance(test: &str) -> String {
-    format!("m_{test}_{}", std::process::id())
-}
-
-/// A copy of a config with some lines replaced and text appended.
-fn config_variant(base: &str, dir: &Path, replace: &[(&str, &str)], append: &str) -> PathBuf {
-    let mut text = std::fs::read_to_string(repo(base)).expect("config");
-    for (a, b) in replace {
-        assert!(text.contains(a), "{a} in {base}");
-        text = text.replace(a, b);
-    }
-    text.push_str(append);
-    let p = dir.join("config.toml");
-    std::fs::write(&p, text).expect("write config");
-    p
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .expect("valid json")
-}
-
-fn monotonic_ns() -> u64 {
-    monitor::clock::monotonic_ns()
+    processes::instance("m", test)
 }
 
 fn spawn_monitor(inst: &str, dir: &Path, config: &Path) -> Child {
@@ -79,12 +48,9 @@ fn spawn_monitor(inst: &str, dir: &Path, config: &Path) -> Child {
 }
 
 fn spawn_plant(inst: &str, dir: &Path, config: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_plant-rt"))
-        .args(["--instance", inst, "--await-recorder", "--out"])
+    plant_rt(inst, config)
+        .args(["--await-recorder", "--out"])
         .arg(dir)
-        .arg("--config")
-        .arg(config)
-        .stdout(Stdio::null())
         .spawn()
         .expect("starting plant-rt")
 }
@@ -185,20 +151,6 @@ fn rrd_verify(rrd: &Path, footer: bool) {
         String::from_utf8_lossy(&verify.stdout),
         String::from_utf8_lossy(&verify.stderr)
     );
-}
-
-fn wait_exit(child: &mut Child, limit: Duration, what: &str) -> std::process::ExitStatus {
-    let until = Instant::now() + limit;
-    loop {
-        if let Some(st) = child.try_wait().expect("try_wait") {
-            return st;
-        }
-        if Instant::now() > until {
-            let _ = child.kill();
-            panic!("{what} did not exit within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 /// Plant series against the plant's own time series (timeseries.csv of plant-rt, steps
@@ -331,9 +283,9 @@ fn realtime_run_with_injected_misses_records_each_miss_at_its_step() {
     let stop = Arc::new(AtomicBool::new(false));
     let controller = spawn_controller(&inst, Arc::clone(&stop), |seq| seq % 50 == 7);
     let mut plant = spawn_plant(&inst, &dir, &cfg);
-    let plant_status = wait_exit(&mut plant, Duration::from_secs(60), "plant-rt");
+    let plant_status = wait(&mut plant, "plant-rt", Duration::from_secs(60));
     assert!(plant_status.success(), "plant-rt: {plant_status}");
-    let monitor_status = wait_exit(&mut monitor, Duration::from_secs(20), "monitor");
+    let monitor_status = wait(&mut monitor, "monitor", Duration::from_secs(20));
     stop.store(true, Ordering::Relaxed);
     let answered = controller.join().expect("controller thread");
     assert!(monitor_status.success(), "monitor: {monitor_status}");
@@ -460,7 +412,7 @@ fn a_monitor_killed_with_sigkill_leaves_a_readable_partial_file() {
     let size_at_kill = std::fs::metadata(&rrd).expect("partial file").len();
 
     // The loop does not notice: the plant finishes its run.
-    let plant_status = wait_exit(&mut plant, Duration::from_secs(60), "plant-rt");
+    let plant_status = wait(&mut plant, "plant-rt", Duration::from_secs(60));
     stop.store(true, Ordering::Relaxed);
     controller.join().expect("controller thread");
     assert!(
