@@ -5,7 +5,8 @@
 //!    the loop, the pong spinning (busy-poll) or blocking on the event service;
 //! 2. the testbench's sensor-to-actuator round trip: plant-rt and controller-rt with the
 //!    config's controller, in real-time mode, busy-poll and event;
-//! 3. with `--rt`, a 60 s busy-poll run with SCHED_FIFO: misses and wake-up error.
+//! 3. with `--rt`, the machine's own floor (`cyclictest`, 30 s, if installed: Debian `rt-tests`),
+//!    then a 60 s busy-poll run with SCHED_FIFO: misses and wake-up error.
 //!
 //! `cargo bench --bench latency -- [--seconds N] [--config FILE] [--rt | --rt-only]` (default config:
 //! `configs/default.toml`, the QRC B controller with its PFI filter); prints a
@@ -199,6 +200,44 @@ fn loop_run(config: &Path, seconds: f64, wait: &str, rt: bool, dir: &Path) -> an
     Ok(serde_json::from_str(&std::fs::read_to_string(dir.join("plant.json"))?)?)
 }
 
+/// `cyclictest` for `seconds` on CPU 1 at SCHED_FIFO 80 with a 1 ms interval, its histogram
+/// (1 us buckets up to 10 ms, overflows counted at the maximum) summarized; `None` if it is not
+/// installed or fails.
+fn cyclictest_floor(seconds: u64) -> Option<LatencySummary> {
+    let out = Command::new("cyclictest")
+        .args([
+            "-m", "-p", "80", "-i", "1000", "-t", "1", "-a", "1", "-q", "-h", "10000",
+        ])
+        .args(["-D", &seconds.to_string()])
+        .stderr(Stdio::null())
+        .output()
+        .ok()?;
+    if !out.status.success() {
+        return None;
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut rec = LatencyRecorder::new();
+    let mut max_us = 0u64;
+    for line in text.lines() {
+        let mut f = line.split_whitespace();
+        if let (Some(a), Some(b)) = (f.next(), f.next()) {
+            if let (Ok(us), Ok(n)) = (a.parse::<u64>(), b.parse::<u64>()) {
+                for _ in 0..n {
+                    rec.record(us * 1000);
+                }
+            } else if line.starts_with("# Max Latencies:") {
+                max_us = line.rsplit(' ').next().and_then(|v| v.parse().ok()).unwrap_or(0);
+            } else if line.starts_with("# Histogram Overflows:") {
+                let over: u64 = line.rsplit(' ').next().and_then(|v| v.parse().ok()).unwrap_or(0);
+                for _ in 0..over {
+                    rec.record(max_us.max(10_000) * 1000);
+                }
+            }
+        }
+    }
+    (rec.count() > 0).then(|| rec.summary())
+}
+
 fn us(ns: u64) -> String {
     format!("{:.1}", ns as f64 / 1e3)
 }
@@ -260,6 +299,22 @@ fn main() -> anyhow::Result<()> {
         );
     }
     if rt {
+        // The machine's own floor in the same run: cyclictest (Debian rt-tests) on the
+        // plant's CPU at the plant's priority, nothing else running.
+        match cyclictest_floor(30) {
+            Some(c) => {
+                println!(
+                    "cyclictest 30 s, SCHED_FIFO 80, CPU 1, 1 ms interval (the machine alone): p50 {} p99 {} p99.9 {} max {} us (n = {})",
+                    us(c.p50_ns),
+                    us(c.p99_ns),
+                    us(c.p999_ns),
+                    us(c.max_ns),
+                    c.count
+                );
+                results.insert("cyclictest_30s".into(), json!(c));
+            }
+            None => println!("cyclictest not found (Debian package rt-tests): no machine floor measured"),
+        }
         let plant = loop_run(&config, 60.0, "busy-poll", true, &work.join("rt60"))?;
         let w: LatencySummary = serde_json::from_value(plant["timing"]["wakeup_error"].clone())?;
         let rtt: LatencySummary = serde_json::from_value(plant["timing"]["round_trip"].clone())?;
