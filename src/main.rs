@@ -305,7 +305,7 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
         None => None,
     };
     let mut write_error = None;
-    let write_csv = |s: &testbench::closed_loop::Sample| {
+    let mut write_csv = |s: &testbench::closed_loop::Sample| {
         if let Some(w) = writer.as_mut()
             && write_error.is_none()
             && let Err(e) = testbench::timeseries::write_row(w, s)
@@ -315,10 +315,10 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
     };
     let outcome = match recorder.as_mut() {
         None => lp.run(write_csv),
-        Some(r) => {
-            drop(lp);
-            run_recorded(&config, &path, r, &mut record_error, write_csv)?
-        }
+        Some(r) => lp.run_observed(|step| {
+            write_csv(&step.sample);
+            record_step(r, &mut record_error, step);
+        }),
     };
     if let Some(e) = write_error {
         return Err(e).context("writing timeseries.csv");
@@ -373,94 +373,37 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
     Ok(())
 }
 
-/// `ClosedLoop::run` with the recording: the same rig and controller, stepped the same way
-/// (tests/monitor_offline.rs checks that the time series equals a run without `--rrd` bit for
-/// bit), and after each step the controller's telemetry as controller-rt builds it
-/// (`Controller::introspection`) and its execution time, measured around its step.
-// TODO(lead): a `ClosedLoop::run` that also hands the callback the reading and the
-// controller would remove this copy of its loop (src/closed_loop.rs is not mine to edit).
-fn run_recorded(
-    config: &RunConfig,
-    path: &std::path::Path,
+/// One step of an in-process run into the recording: the samples a monitor would
+/// receive for it, the controller's telemetry as controller-rt publishes it
+/// ([`controller_rt::process::run::telemetry_of`]) and its execution time. The first recording
+/// error stops the recording (the run and its CSV go on); the caller reports it.
+fn record_step(
     r: &mut monitor::Recorder,
     record_error: &mut Option<monitor::RecorderError>,
-    mut record: impl FnMut(&testbench::closed_loop::Sample),
-) -> anyhow::Result<testbench::closed_loop::RunOutcome> {
-    use wire_contract::{ControllerTelemetry, MAX_RULES, StepTiming, answer};
-    let build = |field: String, message: String| anyhow::anyhow!("{}: {field}: {message}", path.display());
-    let mut rig = plant_rt::SimulatedRig::new(
-        &config.run,
-        &config.plant,
-        config.scenario,
-        &config.noise,
-        config.metrics,
-    )
-    .map_err(|e| build(e.field, e.message))?;
-    let mut controller = controller_rt::Controller::from_config(&config.controller, config.run.controller_period_s)
-        .map_err(|e| build(e.field, e.message))?;
-    let mut last_finite = 0.0;
-    let mut non_finite = 0;
-    while !rig.finished() {
-        let reading = rig.reading();
-        let truth = rig.true_state();
-        let t0 = std::time::Instant::now();
-        let mut u = controller.step(&reading);
-        let exec_ns = u64::try_from(t0.elapsed().as_nanos()).unwrap_or(u64::MAX);
-        if !u.is_finite() {
-            non_finite += 1;
-            u = last_finite;
-        }
-        last_finite = u;
-        let s = testbench::closed_loop::Sample {
-            step: reading.step,
-            time_s: reading.time_s,
-            reference_m: reading.reference_m,
-            y_measured_m: reading.y_m,
-            state: truth.state,
-            spring_length_m: truth.spring_length_m,
-            u_command_n: u,
-            u_applied_n: truth.u_applied_n,
-        };
-        record(&s);
-        if record_error.is_none() {
-            let intro = controller.introspection();
-            let rules = intro.rule_firing.len().min(MAX_RULES);
-            let mut rule_firing = [0.0; MAX_RULES];
-            rule_firing[..rules].copy_from_slice(&intro.rule_firing[..rules]);
-            let telemetry = ControllerTelemetry {
-                contract_version: wire_contract::CONTRACT_VERSION,
-                rule_count: rules as u32,
-                sequence: reading.step,
-                estimate: intro.estimate.unwrap_or([f64::NAN; 4]),
-                q_l: intro.q_l.unwrap_or(f64::NAN),
-                execution_ns: exec_ns,
-                rule_firing,
-            };
-            let timing = StepTiming {
-                contract_version: wire_contract::CONTRACT_VERSION,
-                answer: answer::ON_TIME,
-                sequence: reading.step,
-                tick_monotonic_ns: 0,
-                wakeup_error_ns: 0,
-                round_trip_ns: 0,
-                controller_execution_ns: exec_ns,
-                misses_total: 0,
-            };
-            if let Err(e) = record_in_process(r, &s, &reading.state_measured)
-                .and_then(|()| r.telemetry(&telemetry))
-                .and_then(|()| r.timing(&timing))
-            {
-                *record_error = Some(e);
-            }
-        }
-        rig.advance(u);
+    step: &testbench::closed_loop::StepView<'_>,
+) {
+    use wire_contract::{StepTiming, answer};
+    if record_error.is_some() {
+        return;
     }
-    Ok(testbench::closed_loop::RunOutcome {
-        metrics: rig.metrics(),
-        controller_steps: rig.sample(),
-        plant_steps: rig.plant_steps(),
-        non_finite_commands: non_finite,
-    })
+    let sequence = step.reading.step;
+    let telemetry = controller_rt::process::run::telemetry_of(step.controller, sequence, step.execution_ns);
+    let timing = StepTiming {
+        contract_version: wire_contract::CONTRACT_VERSION,
+        answer: answer::ON_TIME,
+        sequence,
+        tick_monotonic_ns: 0,
+        wakeup_error_ns: 0,
+        round_trip_ns: 0,
+        controller_execution_ns: step.execution_ns,
+        misses_total: 0,
+    };
+    if let Err(e) = record_in_process(r, &step.sample, &step.reading.state_measured)
+        .and_then(|()| r.telemetry(&telemetry))
+        .and_then(|()| r.timing(&timing))
+    {
+        *record_error = Some(e);
+    }
 }
 
 /// One in-process sample as the wire samples a monitor would receive for that step (what
