@@ -132,27 +132,6 @@ fn spawn_controller(inst: &str, stop: Arc<AtomicBool>, skip: fn(u64) -> bool) ->
     })
 }
 
-/// `rerun rrd verify` of the venv's rerun-sdk (with or without the footer check).
-fn rrd_verify(rrd: &Path, footer: bool) {
-    let verify = Command::new(python::python().with_file_name("rerun"))
-        .args([
-            "rrd",
-            "verify",
-            "--check-footers",
-            if footer { "true" } else { "false" },
-        ])
-        .arg(rrd)
-        .output()
-        .expect("rerun rrd verify");
-    assert!(
-        verify.status.success(),
-        "rerun rrd verify {}:\n{}\n{}",
-        rrd.display(),
-        String::from_utf8_lossy(&verify.stdout),
-        String::from_utf8_lossy(&verify.stderr)
-    );
-}
-
 /// Plant series against the plant's own time series (timeseries.csv of plant-rt, steps
 /// `0..steps`): bit for bit. The recording has one more sensor and ground-truth row, the
 /// end-of-run sample `steps`.
@@ -225,7 +204,7 @@ fn lockstep_run_recording_equals_the_plant_time_series_and_has_every_stream() {
     let steps = summary["steps"].as_u64().expect("steps");
     assert_eq!(steps, 5000);
 
-    rrd_verify(&run.join("recording.rrd"), true);
+    python::rrd_verify(&run.join("recording.rrd"), true);
     let rec = Recording::read(&run.join("recording.rrd"), true);
     let csv = Csv::read(&run.join("timeseries.csv"));
     check_plant_series(&rec, &csv, steps);
@@ -424,7 +403,7 @@ fn a_monitor_killed_with_sigkill_leaves_a_readable_partial_file() {
 
     // The partial file is readable by Rerun's own tools and by the reader.
     // A killed writer cannot write the footer (the chunk manifest): everything else must verify.
-    rrd_verify(&rrd, false);
+    python::rrd_verify(&rrd, false);
     assert_eq!(std::fs::metadata(&rrd).expect("file").len(), size_at_kill);
     let rec = Recording::read(&rrd, false);
     let y = rec.rows("/plant/y");

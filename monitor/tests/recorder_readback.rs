@@ -63,7 +63,7 @@ fn small_windows_read_back_exactly() {
     };
     let (stats, path) = record_and_check("small", opts);
     assert!(!stats.footer_dropped, "{} chunks", stats.chunks);
-    rrd_verify(&path, true);
+    python::rrd_verify(&path, true);
 }
 
 /// A footer bound below the recording's chunk count: the footer is given up (its memory
@@ -78,34 +78,13 @@ fn a_footer_given_up_to_bound_memory_leaves_the_same_data() {
     let (stats, path) = record_and_check("no_footer", opts);
     assert!(stats.chunks > 50, "{} chunks", stats.chunks);
     assert!(stats.footer_dropped);
-    rrd_verify(&path, false);
+    python::rrd_verify(&path, false);
     let r = Recording::read(&path, false);
     assert!(
         r.logs["/monitor/log"]
             .iter()
             .any(|e| e.text.starts_with("file footer given up after 50 chunks")),
         "the monitor log says why the footer is missing"
-    );
-}
-
-/// `rerun rrd verify` of the venv's rerun-sdk, with or without its footer check.
-fn rrd_verify(rrd: &std::path::Path, footer: bool) {
-    let out = std::process::Command::new(python::python().with_file_name("rerun"))
-        .args([
-            "rrd",
-            "verify",
-            "--check-footers",
-            if footer { "true" } else { "false" },
-        ])
-        .arg(rrd)
-        .output()
-        .expect("rerun rrd verify");
-    assert!(
-        out.status.success(),
-        "rerun rrd verify {}:\n{}\n{}",
-        rrd.display(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
     );
 }
 

@@ -102,3 +102,25 @@ pub fn run_script(script: &str, args: &[&std::ffi::OsStr]) -> String {
     );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
+
+/// `rerun rrd verify` of the venv's rerun-sdk (with or without its footer check): the file is
+/// one the pinned reader accepts.
+pub fn rrd_verify(rrd: &Path, footer: bool) {
+    let out = Command::new(python().with_file_name("rerun"))
+        .args([
+            "rrd",
+            "verify",
+            "--check-footers",
+            if footer { "true" } else { "false" },
+        ])
+        .arg(rrd)
+        .output()
+        .expect("rerun rrd verify");
+    assert!(
+        out.status.success(),
+        "rerun rrd verify {}:\n{}\n{}",
+        rrd.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
