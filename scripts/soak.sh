@@ -57,7 +57,9 @@ rss() { # kib of a pid, 0 if gone
 }
 child() { # pid of the launcher's child running binary $1
   for p in $(pgrep -P "$launcher" 2>/dev/null); do
-    if [ "$(basename "$(readlink "/proc/$p/exe" 2>/dev/null)")" = "$1" ]; then echo "$p"; return; fi
+    # A rebuild during the soak replaces the executable: the link then ends in " (deleted)".
+    exe=$(readlink "/proc/$p/exe" 2>/dev/null || true)
+    if [ "$(basename "${exe% (deleted)}")" = "$1" ]; then echo "$p"; return; fi
   done
   echo 0
 }
