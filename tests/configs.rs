@@ -183,3 +183,36 @@ fn rule_base_errors_name_the_rule_base_file_its_field_and_what_was_expected() {
         "{e}"
     );
 }
+
+#[test]
+fn a_rule_base_that_does_not_fit_the_controller_is_named_by_its_file_and_field() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // A consistent rule base (every rule renamed along) with an input QRC does not provide.
+    let behaviors = std::fs::read_to_string(repo.join("configs/qrc/behaviors_a.toml")).expect("rule base");
+    assert!(behaviors.contains("name = \"spring_state\""));
+    std::fs::create_dir_all(dir.path().join("qrc")).expect("dir");
+    std::fs::write(
+        dir.path().join("qrc/behaviors_a.toml"),
+        behaviors.replace("spring_state", "spring_mood"),
+    )
+    .expect("write rule base");
+    std::fs::copy(
+        repo.join("configs/qrc/spring_model.toml"),
+        dir.path().join("qrc/spring_model.toml"),
+    )
+    .expect("copy");
+    let cfg = dir.path().join("run.toml");
+    std::fs::copy(repo.join("configs/scenario1_qrc_a_kalman.toml"), &cfg).expect("copy run config");
+    let e = RunConfig::load(&cfg)
+        .expect_err("an input QRC does not provide")
+        .to_string();
+    assert!(!e.contains('\n'), "not one line: {e}");
+    assert!(
+        e.starts_with(&format!(
+            "{}: controller.behaviors_file: qrc/behaviors_a.toml: inputs[0]: input \"spring_mood\": expected one of ",
+            cfg.display()
+        )),
+        "run config, rule base file, its field and what was expected: {e}"
+    );
+}

@@ -60,43 +60,47 @@ impl QrcController {
                 "the rule base was not loaded (load the run config from its file)",
             )
         })?;
+        // A rule base that does not fit the controller: named by the run config's field, the
+        // rule base's file and the field inside it, like the loader's errors.
+        let spring_file = config.spring_model_file.display().to_string();
+        let behaviors_file = config.behaviors_file.display().to_string();
+        let spring_err = |field: &str, msg: String| {
+            ControllerError::new("controller.spring_model_file", format!("{spring_file}: {field}: {msg}"))
+        };
+        let behaviors_err = |field: &str, msg: String| {
+            ControllerError::new("controller.behaviors_file", format!("{behaviors_file}: {field}: {msg}"))
+        };
         let spring_model = FuzzySystem::from_config(spring_cfg, "spring_model")?;
         let behaviors = FuzzySystem::from_config(behaviors_cfg, "behaviors")?;
         if spring_model.rule_count() + behaviors.rule_count() > MAX_FIRING {
-            return Err(ControllerError::new(
-                "controller.behaviors_file",
-                format!("at most {MAX_FIRING} rules in the two rule bases together"),
+            return Err(behaviors_err(
+                "rules",
+                format!("expected at most {MAX_FIRING} rules in the two rule bases together"),
             ));
         }
         if spring_model.input_count() != 2 {
-            return Err(ControllerError::new(
-                "controller.spring_model_file",
+            return Err(spring_err(
+                "inputs",
                 format!("expected exactly the inputs {SPRING_LENGTH_ESTIMATE} and {DELTA_SPRING_LENGTH_ESTIMATE}"),
             ));
         }
         let find = |name: &str| {
-            spring_model.input_index(name).ok_or_else(|| {
-                ControllerError::new(
-                    "controller.spring_model_file",
-                    format!("expected an input named {name}"),
-                )
-            })
+            spring_model
+                .input_index(name)
+                .ok_or_else(|| spring_err("inputs", format!("expected an input named {name}")))
         };
         let spring_inputs = [find(SPRING_LENGTH_ESTIMATE)?, find(DELTA_SPRING_LENGTH_ESTIMATE)?];
         let n = behaviors.input_count();
         if n > MAX_INPUTS {
-            return Err(ControllerError::new(
-                "controller.behaviors_file",
-                format!("at most {MAX_INPUTS} inputs"),
-            ));
+            return Err(behaviors_err("inputs", format!("expected at most {MAX_INPUTS} inputs")));
         }
         let mut behavior_sources = [0; MAX_INPUTS];
         for (i, slot) in behavior_sources.iter_mut().enumerate().take(n) {
             let name = behaviors.input_name(i);
             *slot = BEHAVIOR_INPUTS.iter().position(|b| *b == name).ok_or_else(|| {
-                ControllerError::new(
-                    "controller.behaviors_file",
-                    format!("input {name:?} is not one of {}", BEHAVIOR_INPUTS.join(", ")),
+                behaviors_err(
+                    &format!("inputs[{i}]"),
+                    format!("input {name:?}: expected one of {}", BEHAVIOR_INPUTS.join(", ")),
                 )
             })?;
         }
