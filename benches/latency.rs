@@ -141,7 +141,10 @@ fn loop_run(config: &Path, seconds: f64, wait: &str, rt: bool, dir: &Path) -> an
     let instance = format!("bench_loop_{}_{wait}_{}", std::process::id(), rt as u8);
     let text = std::fs::read_to_string(config)?;
     let mut out = String::new();
-    let base = config.parent().unwrap_or(Path::new("."));
+    // Absolute: the processes run in the copy's folder.
+    let base = std::fs::canonicalize(config)?
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     for line in text.lines() {
         let t = line.trim_start();
         // The copy lives elsewhere: files it names (rule bases) are made absolute.

@@ -649,7 +649,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
                 format!("a controller publishing on {instance}/actuator")
             };
             return Err(PlantError::Startup(format!(
-                "no {what} within realtime.startup_timeout_s = {} s",
+                "waited realtime.startup_timeout_s = {} s for {what}: none came",
                 rt.startup_timeout_s
             )));
         }
