@@ -13,6 +13,7 @@
 
 use anyhow::{Context, anyhow};
 use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use plant_rt::process::stats::LatencyRecorder;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
@@ -208,6 +209,8 @@ struct MissEvents {
 /// its own report). plant-rt's own report, when there is one, is the authority.
 #[derive(Debug, Default)]
 struct TimingTally {
+    /// Answer code of every settled step (u8::MAX: not seen), for the fault report.
+    codes: Vec<u8>,
     steps: u64,
     /// Sequence numbers skipped (samples overwritten in a full queue): the tally is short.
     lost: u64,
@@ -220,7 +223,18 @@ struct TimingTally {
 }
 
 impl TimingTally {
+    /// A tally that keeps the answer codes of the first `tracked_steps` steps.
+    fn new(tracked_steps: usize) -> Self {
+        Self {
+            codes: vec![u8::MAX; tracked_steps],
+            ..Default::default()
+        }
+    }
+
     fn add(&mut self, t: &StepTiming) {
+        if let Some(c) = self.codes.get_mut(t.sequence as usize) {
+            *c = t.answer.min(254) as u8;
+        }
         self.steps += 1;
         self.lost += t.sequence.saturating_sub(self.next_sequence);
         self.next_sequence = self.next_sequence.max(t.sequence + 1);
@@ -260,6 +274,28 @@ impl TimingTally {
                 "controller_execution": self.controller_execution.summary(),
             },
         })
+    }
+}
+
+/// Takes every timing sample of our contract version waiting on `timing` into the tally, and
+/// hands each to `each` too.
+fn drain_timing(timing: &Subscriber<Ipc, StepTiming, ()>, tally: &mut TimingTally, mut each: impl FnMut(&StepTiming)) {
+    while let Ok(Some(s)) = timing.receive() {
+        let t = *s.payload();
+        if t.contract_version == wire_contract::CONTRACT_VERSION {
+            tally.add(&t);
+            each(&t);
+        }
+    }
+}
+
+/// Takes every event of our contract version waiting on `events` ([`keep_event`]).
+fn drain_events(events: &Subscriber<Ipc, Event, ()>, seen: &mut Vec<SeenEvent>, misses: &mut MissEvents) {
+    while let Ok(Some(s)) = events.receive() {
+        let e = *s.payload();
+        if e.contract_version == wire_contract::CONTRACT_VERSION {
+            keep_event(seen, misses, &e);
+        }
     }
 }
 
@@ -631,11 +667,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let started = Instant::now();
     let mut interrupted = false;
     let mut plant_done_at: Option<Instant> = None;
-    // Answer code of every settled step (u8::MAX: not seen), for the fault report.
-    let mut codes: Vec<u8> = vec![u8::MAX; (total_steps as usize).min(MAX_TRACKED_STEPS) + 1];
     let mut seen: Vec<SeenEvent> = Vec::new();
     let mut miss_events = MissEvents::default();
-    let mut tally = TimingTally::default();
+    let mut tally = TimingTally::new((total_steps as usize).min(MAX_TRACKED_STEPS) + 1);
     let mut kill_plans: Vec<KillPlan> = faults
         .iter()
         .enumerate()
@@ -652,27 +686,14 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let mut restart_count = [0u32; 3];
     let mut ended_before: Vec<Value> = Vec::new();
     loop {
-        while let Ok(Some(s)) = timing.receive() {
-            let t = *s.payload();
-            if t.contract_version != wire_contract::CONTRACT_VERSION {
-                continue;
-            }
-            tally.add(&t);
+        drain_timing(&timing, &mut tally, |t| {
             last_step = Some(t.sequence);
             misses = t.misses_total;
             if t.round_trip_ns > 0 {
                 window.record(t.round_trip_ns);
             }
-            if let Some(c) = codes.get_mut(t.sequence as usize) {
-                *c = t.answer.min(254) as u8;
-            }
-        }
-        while let Ok(Some(s)) = events_sub.receive() {
-            let e = *s.payload();
-            if e.contract_version == wire_contract::CONTRACT_VERSION {
-                keep_event(&mut seen, &mut miss_events, &e);
-            }
-        }
+        });
+        drain_events(&events_sub, &mut seen, &mut miss_events);
         if Instant::now() >= next_line {
             next_line += Duration::from_secs(1);
             match last_step {
@@ -859,22 +880,8 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     }
     // The last events (the plant's RUN_ENDED, a controller's last words).
     std::thread::sleep(Duration::from_millis(20));
-    while let Ok(Some(s)) = events_sub.receive() {
-        let e = *s.payload();
-        if e.contract_version == wire_contract::CONTRACT_VERSION {
-            keep_event(&mut seen, &mut miss_events, &e);
-        }
-    }
-    while let Ok(Some(s)) = timing.receive() {
-        let t = *s.payload();
-        if t.contract_version != wire_contract::CONTRACT_VERSION {
-            continue;
-        }
-        tally.add(&t);
-        if let Some(c) = codes.get_mut(t.sequence as usize) {
-            *c = t.answer.min(254) as u8;
-        }
-    }
+    drain_events(&events_sub, &mut seen, &mut miss_events);
+    drain_timing(&timing, &mut tally, |_| {});
     drop(events_pub);
     drop(events_sub);
     drop(events_service);
@@ -898,7 +905,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         controller: controller.as_ref().map(|p| p.describe()),
         monitor: monitor.as_ref().map(|p| p.describe()),
     };
-    let (fault_list, fault_totals) = fault_report(&faults, &kills, &seen, &codes, &restarts, &end_states);
+    let (fault_list, fault_totals) = fault_report(&faults, &kills, &seen, &tally.codes, &restarts, &end_states);
     if !fault_list.is_empty() {
         println!(
             "faults: {} injected, {} detected, {} recovered{}",
