@@ -175,6 +175,19 @@ fn check_plant_series(rec: &Recording, csv: &Csv, steps: u64) {
     assert!(measured.values.iter().all(|r| r.len() == 4));
 }
 
+/// The steps of the deadline misses a plant report (plant.json) lists, sorted.
+fn plant_miss_steps(report: &serde_json::Value) -> Vec<i64> {
+    let mut steps: Vec<i64> = report["events"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .filter(|e| e["kind"] == event_kind::DEADLINE_MISS)
+        .map(|e| e["step"].as_i64().expect("step"))
+        .collect();
+    steps.sort();
+    steps
+}
+
 #[test]
 fn lockstep_run_recording_equals_the_plant_time_series_and_has_every_stream() {
     let _s = serial();
@@ -283,20 +296,8 @@ fn realtime_run_with_injected_misses_records_each_miss_at_its_step() {
     check_plant_series(&rec, &csv, steps);
 
     // Each miss is an event at its step, as the plant reported it.
-    let mut plant_miss_steps: Vec<i64> = plant_report["events"]
-        .as_array()
-        .expect("events")
-        .iter()
-        .filter(|e| e["kind"] == event_kind::DEADLINE_MISS)
-        .map(|e| e["step"].as_i64().expect("step"))
-        .collect();
-    plant_miss_steps.sort();
-    let mut recorded: Vec<i64> = rec.logs["/events"]
-        .iter()
-        .filter(|e| e.text.starts_with("deadline miss"))
-        .map(|e| e.step)
-        .collect();
-    recorded.sort();
+    let plant_miss_steps = plant_miss_steps(&plant_report);
+    let recorded = rec.deadline_miss_steps();
     assert_eq!(recorded.len() as u64, misses);
     assert_eq!(recorded, plant_miss_steps);
     for skipped in (0..steps).filter(|s| s % 50 == 7) {
@@ -305,12 +306,7 @@ fn realtime_run_with_injected_misses_records_each_miss_at_its_step() {
             "skipped step {skipped} is a miss"
         );
     }
-    assert!(
-        rec.logs["/events"]
-            .iter()
-            .filter(|e| e.text.starts_with("deadline miss"))
-            .all(|e| e.level == "WARN")
-    );
+    assert!(rec.deadline_miss_logs().all(|e| e.level == "WARN"));
     // The miss counter: one row per step, the plant's count at every step.
     let counter = rec.dense_series("/timing/misses_total", steps).values;
     assert_eq!(counter[steps as usize - 1], misses as f64);
@@ -583,20 +579,8 @@ fn testbench_run_with_injected_faults_records_every_miss_and_fault() {
 
     let rec = Recording::read(&run.join("recording.rrd"), false);
     let plant = json(&run.join("plant.json"));
-    let mut plant_misses: Vec<i64> = plant["events"]
-        .as_array()
-        .expect("events")
-        .iter()
-        .filter(|e| e["kind"] == event_kind::DEADLINE_MISS)
-        .map(|e| e["step"].as_i64().expect("step"))
-        .collect();
-    plant_misses.sort();
-    let mut recorded: Vec<i64> = rec.logs["/events"]
-        .iter()
-        .filter(|e| e.text.starts_with("deadline miss"))
-        .map(|e| e.step)
-        .collect();
-    recorded.sort();
+    let plant_misses = plant_miss_steps(&plant);
+    let recorded = rec.deadline_miss_steps();
     assert_eq!(recorded.len() as u64, misses, "one event per miss of the summary");
     assert_eq!(recorded, plant_misses);
     for step in (1000..1010).chain([2000]) {

@@ -234,9 +234,23 @@ impl Recording {
 
     /// Lines of `/events` that are deadline misses.
     pub fn deadline_miss_events(&self) -> usize {
+        self.deadline_miss_logs().count()
+    }
+
+    /// The steps of the deadline-miss events, sorted.
+    pub fn deadline_miss_steps(&self) -> Vec<i64> {
+        let mut steps: Vec<i64> = self.deadline_miss_logs().map(|l| l.step).collect();
+        steps.sort();
+        steps
+    }
+
+    /// The deadline-miss text events.
+    pub fn deadline_miss_logs(&self) -> impl Iterator<Item = &LogLine> {
         self.logs
             .get("/events")
-            .map_or(0, |l| l.iter().filter(|l| l.text.starts_with("deadline miss")).count())
+            .into_iter()
+            .flatten()
+            .filter(|l| l.text.starts_with("deadline miss"))
     }
 }
 
