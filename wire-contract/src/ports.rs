@@ -64,9 +64,15 @@ pub const STREAM_QOS: StreamQos = StreamQos {
     safe_overflow: true,
 };
 
-/// Queue length the controller asks for on the sensor stream and the plant on the actuator
-/// stream (both take the newest and drop the rest).
+/// Queue length the plant asks for on the actuator stream (it takes the answer to its step
+/// and drops stale ones).
 pub const LOOP_SUBSCRIBER_BUFFER: usize = 16;
+
+/// Queue length of a subscriber that only ever wants the newest sample (controller-rt on the
+/// sensor stream): with safe overflow a newer sample replaces the queued one, so one
+/// `receive()` gets the newest, with no second call to drain the queue on the
+/// sensor-to-actuator path. Overwritten samples show as gaps in the sequence numbers.
+pub const NEWEST_SAMPLE_BUFFER: usize = 1;
 
 /// Limits of the event services (`sensor_ready`, `actuator_ready`).
 pub const EVENT_MAX_NOTIFIERS: usize = 4;

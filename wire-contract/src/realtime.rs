@@ -101,6 +101,13 @@ pub struct RealtimeConfig {
     /// spins the rest, s. Must be in `[0, period)`.
     #[serde(default = "default_spin_margin")]
     pub spin_margin_s: f64,
+    /// A real-time busy-polling controller sleeps after each answer until this long before
+    /// the next sample is due and spins the rest, s; `>= period`: it spins the whole period.
+    /// Absent: it spins the whole period (one core busy, the lowest latency), except under
+    /// SCHED_FIFO (`--rt`), where it sleeps to `spin_margin_s`: the kernel throttles a
+    /// real-time task that spins for 95 % of a second. Must be `>= 0`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller_spin_margin_s: Option<f64>,
     /// How long plant-rt waits at start for a controller (and recorder) to join, s.
     #[serde(default = "default_startup_timeout")]
     pub startup_timeout_s: f64,
@@ -151,6 +158,7 @@ impl Default for RealtimeConfig {
             stop_after_consecutive_misses: None,
             command_limit_n: default_command_limit(),
             spin_margin_s: default_spin_margin(),
+            controller_spin_margin_s: None,
             startup_timeout_s: default_startup_timeout(),
             lockstep_timeout_s: default_lockstep_timeout(),
             liveness_check_interval_s: default_liveness_interval(),
@@ -212,6 +220,14 @@ impl RealtimeConfig {
                 ),
             ));
         }
+        if let Some(m) = self.controller_spin_margin_s
+            && !(m.is_finite() && m >= 0.0)
+        {
+            return Err(err(
+                "realtime.controller_spin_margin_s",
+                format!("expected a finite number >= 0 s (>= run.controller_period_s: spin always), got {m}"),
+            ));
+        }
         if self.stop_after_consecutive_misses == Some(0) {
             return Err(err(
                 "realtime.stop_after_consecutive_misses",
@@ -229,6 +245,17 @@ impl RealtimeConfig {
             ));
         }
         Ok(())
+    }
+
+    /// How long before a sample is due a real-time busy-polling controller stops sleeping and
+    /// spins, ns, given the scheduling policy in force; `None`: it spins the whole period.
+    pub fn controller_spin_margin_ns(&self, period_s: f64, sched_fifo: bool) -> Option<u64> {
+        let margin_s = match self.controller_spin_margin_s {
+            Some(m) => m,
+            None if sched_fifo => self.spin_margin_s,
+            None => return None,
+        };
+        (margin_s < period_s).then(|| (margin_s * 1e9).round() as u64)
     }
 
     /// The deadline property of the `sensor_ready` and `actuator_ready` event services:
@@ -272,5 +299,31 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(c.validate(0.001).expect_err("refused").field, "realtime.spin_margin_s");
+    }
+
+    #[test]
+    fn a_busy_polling_controller_spins_the_whole_period_unless_sched_fifo_or_told_otherwise() {
+        let c = RealtimeConfig::default();
+        assert_eq!(c.controller_spin_margin_ns(0.001, false), None);
+        assert_eq!(c.controller_spin_margin_ns(0.001, true), Some(150_000));
+        let told = RealtimeConfig {
+            controller_spin_margin_s: Some(400e-6),
+            ..Default::default()
+        };
+        assert_eq!(told.controller_spin_margin_ns(0.001, false), Some(400_000));
+        assert_eq!(told.controller_spin_margin_ns(0.001, true), Some(400_000));
+        let always = RealtimeConfig {
+            controller_spin_margin_s: Some(0.001),
+            ..Default::default()
+        };
+        assert_eq!(always.controller_spin_margin_ns(0.001, true), None);
+        let bad = RealtimeConfig {
+            controller_spin_margin_s: Some(-1e-6),
+            ..Default::default()
+        };
+        assert_eq!(
+            bad.validate(0.001).expect_err("refused").field,
+            "realtime.controller_spin_margin_s"
+        );
     }
 }

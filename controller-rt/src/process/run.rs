@@ -2,10 +2,11 @@
 //! publish the answer (then notify `actuator_ready`) and the telemetry. Nothing in the
 //! per-step path allocates, locks or formats.
 //!
-//! In real-time mode with busy-polling, after each answer the process sleeps until shortly
-//! before the next sample is due (the answered sample's publish time plus one period, minus
-//! `realtime.spin_margin_s`) and spins only then: one core is not burnt for the whole period,
-//! and a SCHED_FIFO controller stays clear of the kernel's real-time throttling.
+//! In real-time mode with busy-polling the process spins the whole period (one core busy, the
+//! lowest latency), except under SCHED_FIFO or when `realtime.controller_spin_margin_s` says
+//! otherwise: then after each answer it sleeps until shortly before the next sample is due
+//! (the answered sample's publish time plus one period, minus the margin) and spins only
+//! then, so that a SCHED_FIFO controller stays clear of the kernel's real-time throttling.
 
 use super::config::ControllerProcessConfig;
 use super::faults::Injector;
@@ -97,7 +98,8 @@ pub struct ControllerReport {
     pub ended: ControllerEnd,
     /// Sensor samples answered.
     pub answered: u64,
-    /// Older samples dropped because a newer one was already queued.
+    /// Sensor samples never answered because a newer one replaced them in the one-sample
+    /// queue before this process took them (gaps in the sequence numbers).
     pub skipped_samples: u64,
     /// Samples refused (bad version, non-finite values).
     pub refused_samples: u64,
@@ -178,7 +180,7 @@ pub fn run(
     // Order matters: the sensor subscriber (and listener) exist before the actuator
     // publisher, whose appearance tells the plant that it may start.
     let sensor_service = ports::open_stream::<SensorSample>(&node, instance, Stream::Sensor)?;
-    let sensor = ports::subscriber(&sensor_service, instance, Stream::Sensor, ports::LOOP_SUBSCRIBER_BUFFER)?;
+    let sensor = ports::subscriber(&sensor_service, instance, Stream::Sensor, ports::NEWEST_SAMPLE_BUFFER)?;
     let sensor_ready_service = ports::open_event(&node, instance, Stream::SensorReady, ev_deadline)?;
     let sensor_ready = match rt.wait {
         WaitStrategy::Event => Some(ports::listener(&sensor_ready_service, instance, Stream::SensorReady)?),
@@ -202,8 +204,13 @@ pub fn run(
         s_to_ns(rt.liveness_check_interval_s)
     };
     let liveness_interval_ns = s_to_ns(rt.liveness_check_interval_s);
-    let margin_ns = s_to_ns(rt.spin_margin_s);
-    let predictive_sleep = realtime && rt.wait == WaitStrategy::BusyPoll;
+    // Busy-polling in real time: spin the whole period, or (SCHED_FIFO, or when configured)
+    // sleep after each answer until this long before the next sample is due.
+    let sleep_margin_ns = if realtime && rt.wait == WaitStrategy::BusyPoll {
+        rt.controller_spin_margin_ns(period_s, scheduling.policy == "SCHED_FIFO")
+    } else {
+        None
+    };
     let started = monotonic_ns();
     let no_plant_after_ns = started + 2 * s_to_ns(rt.startup_timeout_s);
 
@@ -223,6 +230,8 @@ pub fn run(
     let mut seen_plant = false;
     let deadline_ns = s_to_ns(rt.deadline_s(period_s));
     let mut spin_until_ns = u64::MAX;
+    // The next answer's sample, loaned while waiting (a failed loan is retried at the answer).
+    let mut next_answer = actuator.loan_uninit().ok();
 
     let event_errors = Cell::new(0u64);
     let publish_raw = |e: &Event| {
@@ -249,12 +258,14 @@ pub fn run(
     let ended = 'run: loop {
         // Wait for the newest valid sensor sample.
         let (sample, received_ns) = loop {
+            // The queue holds one sample, the newest (ports::NEWEST_SAMPLE_BUFFER).
             let mut newest: Option<SensorSample> = None;
-            loop {
-                match sensor.receive() {
-                    Ok(Some(s)) => {
-                        let s = *s.payload();
-                        if let Err(why) = check_sensor(&s) {
+            match sensor.receive() {
+                Ok(Some(s)) => {
+                    let s = *s.payload();
+                    match check_sensor(&s) {
+                        Ok(()) => newest = Some(s),
+                        Err(why) => {
                             refused += 1;
                             if !publish_event(
                                 event_kind::SAMPLE_REFUSED,
@@ -270,19 +281,11 @@ pub fn run(
                             ) {
                                 port_errors += 1;
                             }
-                            continue;
                         }
-                        if newest.is_some() {
-                            skipped += 1;
-                        }
-                        newest = Some(s);
-                    }
-                    Ok(None) => break,
-                    Err(_) => {
-                        port_errors += 1;
-                        break;
                     }
                 }
+                Ok(None) => {}
+                Err(_) => port_errors += 1,
             }
             let now = monotonic_ns();
             if let Some(s) = newest {
@@ -310,7 +313,7 @@ pub fn run(
                 // Real time: spin only around the sample's due time; when the plant is late,
                 // poll with short sleeps so that a SCHED_FIFO controller never starves a
                 // plant sharing its CPU.
-                None if predictive_sleep && now > spin_until_ns => sleep_until_ns(now + LATE_POLL_NS),
+                None if sleep_margin_ns.is_some() && now > spin_until_ns => sleep_until_ns(now + LATE_POLL_NS),
                 None => std::hint::spin_loop(),
             }
         };
@@ -338,7 +341,9 @@ pub fn run(
                 controller.reset();
                 resets += 1;
             }
-            _ => {}
+            // Samples overwritten by newer ones before this process took them.
+            Some(prev) => skipped = skipped.saturating_add(sample.sequence - prev - 1),
+            None => {}
         }
         last_seq = Some(sample.sequence);
         let reading = SensorReading {
@@ -362,8 +367,13 @@ pub fn run(
         if plan.delay_ns > 0 {
             sleep_until_ns(monotonic_ns() + plan.delay_ns);
         }
-        match actuator.loan_uninit() {
-            Ok(_) if plan.drop => {}
+        // The answer's sample was loaned after the previous answer, off this path.
+        let slot = match next_answer.take() {
+            Some(s) => Ok(s),
+            None => actuator.loan_uninit(),
+        };
+        match slot {
+            Ok(s) if plan.drop => next_answer = Some(s),
             Ok(s) => {
                 let published = monotonic_ns();
                 let answer = ActuatorSample {
@@ -401,7 +411,10 @@ pub fn run(
             }
             Err(_) => port_errors += 1,
         }
-        if predictive_sleep {
+        if next_answer.is_none() {
+            next_answer = actuator.loan_uninit().ok();
+        }
+        if let Some(margin_ns) = sleep_margin_ns {
             let due = sample.published_monotonic_ns.saturating_add(period_ns);
             spin_until_ns = due.saturating_add(deadline_ns);
             if due > margin_ns && monotonic_ns() + margin_ns < due {

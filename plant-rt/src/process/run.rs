@@ -272,8 +272,13 @@ fn event_text(kind: u32, value: u32) -> &'static str {
     }
 }
 
+/// A loaned, not yet written sensor sample.
+type SensorSlot = iceoryx2::sample_mut_uninit::SampleMutUninit<Ipc, std::mem::MaybeUninit<SensorSample>, ()>;
+
 struct Ports {
     sensor: Publisher<Ipc, SensorSample, ()>,
+    /// The next sensor sample, loaned after the previous step's answer: off the tick's path.
+    next_sensor: Option<SensorSlot>,
     truth: Publisher<Ipc, GroundTruth, ()>,
     timing: Publisher<Ipc, StepTiming, ()>,
     events: Publisher<Ipc, Event, ()>,
@@ -334,7 +339,18 @@ impl Loop<'_> {
         }
     }
 
+    /// Loans the next sensor sample ahead of its tick (a failed loan is retried at the tick).
+    fn loan_next_sensor(&mut self) {
+        if self.ports.next_sensor.is_none() {
+            self.ports.next_sensor = self.ports.sensor.loan_uninit().ok();
+        }
+    }
+
     fn publish_sensor(&mut self, r: &SensorReading, flags: u32) -> u64 {
+        let slot = match self.ports.next_sensor.take() {
+            Some(s) => Ok(s),
+            None => self.ports.sensor.loan_uninit(),
+        };
         let published = monotonic_ns();
         let sample = SensorSample {
             contract_version: CONTRACT_VERSION,
@@ -346,7 +362,7 @@ impl Loop<'_> {
             state_measured: r.state_measured,
             reference_m: r.reference_m,
         };
-        match self.ports.sensor.loan_uninit() {
+        match slot {
             Ok(s) => {
                 if s.write_payload(sample).send().is_err() {
                     self.publish_errors += 1;
@@ -606,6 +622,7 @@ fn open_ports(
     let actuator_ready = ports::open_event(node, instance, Stream::ActuatorReady, ev_deadline)?;
     let p = Ports {
         sensor: ports::publisher(&sensor, instance, Stream::Sensor)?,
+        next_sensor: None,
         truth: ports::publisher(&truth, instance, Stream::GroundTruth)?,
         timing: ports::publisher(&timing, instance, Stream::Timing)?,
         events: ports::publisher(&events, instance, Stream::Events)?,
@@ -711,6 +728,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
     let mut prev_tick = t0;
     let mut prev_wake_err: i64 = 0;
     let mut prev_published = t0;
+    lp.loan_next_sensor();
     loop {
         // Tick n.
         let (tick, wake_err) = if realtime {
@@ -813,6 +831,7 @@ pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> 
         };
         pending = lp.await_answer(n, published, until);
         lp.publish_truth(&prev_truth);
+        lp.loan_next_sensor();
         if pending.code == answer::ON_TIME {
             lp.last_valid_ns = published + pending.round_trip_ns;
             lp.next_liveness_ns = 0;
