@@ -8,9 +8,10 @@
 //! 3. with `--rt`, the machine's own floor (`cyclictest`, 30 s, if installed: Debian `rt-tests`),
 //!    then a 60 s busy-poll run with SCHED_FIFO: misses and wake-up error.
 //!
-//! `cargo bench --bench latency -- [--seconds N] [--config FILE] [--rt | --rt-only]` (default config:
-//! `configs/default.toml`, the QRC B controller with its PFI filter); prints a
-//! table and writes `target/latency.json`.
+//! `cargo bench --bench latency -- [--seconds N] [--repeat N] [--config FILE]
+//! [--realtime 'KEY = VALUE']... [--wait busy-poll|event] [--rt | --rt-only]` (default config: `configs/default.toml`, the
+//! QRC B controller with its PFI filter; 10 s, 3 repetitions; `--realtime` adds a line to the
+//! loop's `[realtime]` section); prints a table and writes `target/latency.json`.
 
 use iceoryx2::prelude::PortFactory;
 use plant_rt::process::clock::{monotonic_ns, wait_until_ns};
@@ -64,7 +65,15 @@ fn pong(instance: &str, event: bool) -> anyhow::Result<()> {
     }
 }
 
-fn ping(seconds: f64, event: bool) -> anyhow::Result<LatencySummary> {
+/// The bare ping-pong's round trips and, counted like the loop's misses, the answers later
+/// than the default deadline (half the period) and those that never came before the next ping.
+struct Bare {
+    round_trip: LatencySummary,
+    late: u64,
+    missing: u64,
+}
+
+fn ping(seconds: f64, event: bool) -> anyhow::Result<Bare> {
     let instance = format!("bench_pp_{}_{}", std::process::id(), event as u8);
     let _ = wire_contract::instance::remove_leftovers(&instance);
     let exe = std::env::current_exe()?;
@@ -98,25 +107,34 @@ fn ping(seconds: f64, event: bool) -> anyhow::Result<LatencySummary> {
         state_measured: [0.0; 4],
         reference_m: 0.0,
     };
+    let (mut late, mut missing) = (0u64, 0u64);
     for seq in 0..n {
-        wait_until_ns(t0 + seq * 1_000_000, 150_000);
+        let tick = t0 + seq * 1_000_000;
+        wait_until_ns(tick, 150_000);
         let s = sample(seq, 0);
         publisher.loan_uninit()?.write_payload(s).send()?;
         let _ = notifier.notify();
-        let deadline = s.published_monotonic_ns + 500_000;
+        // As the plant does: a late answer still counts (its round trip is recorded) if it
+        // comes before the next tick's wait begins.
+        let give_up = tick + 1_000_000 - 150_000;
         loop {
             if let Some(a) = sub.receive()?
                 && a.payload().answers_sequence == seq
             {
-                rec.record(monotonic_ns() - s.published_monotonic_ns);
+                let now = monotonic_ns();
+                rec.record(now - s.published_monotonic_ns);
+                if now > tick + 500_000 {
+                    late += 1;
+                }
                 break;
             }
             let now = monotonic_ns();
-            if now > deadline {
+            if now > give_up {
+                missing += 1;
                 break;
             }
             if event {
-                listener.timed_wait(|_| {}, Duration::from_nanos(deadline - now))?;
+                listener.timed_wait(|_| {}, Duration::from_nanos(give_up - now))?;
             } else {
                 std::hint::spin_loop();
             }
@@ -127,17 +145,21 @@ fn ping(seconds: f64, event: bool) -> anyhow::Result<LatencySummary> {
     child.wait()?;
     drop((sub, publisher, notifier, listener, s_svc, a_svc, sr, ar, node));
     let _ = wire_contract::instance::remove_leftovers(&instance);
-    let s = rec.summary();
-    if s.count < n * 99 / 100 {
-        eprintln!(
-            "warning: ping-pong answered only {} of {n} pings within 0.5 ms",
-            s.count
-        );
-    }
-    Ok(s)
+    Ok(Bare {
+        round_trip: rec.summary(),
+        late,
+        missing,
+    })
 }
 
-fn loop_run(config: &Path, seconds: f64, wait: &str, rt: bool, dir: &Path) -> anyhow::Result<Value> {
+fn loop_run(
+    config: &Path,
+    realtime_extra: &[String],
+    seconds: f64,
+    wait: &str,
+    rt: bool,
+    dir: &Path,
+) -> anyhow::Result<Value> {
     let instance = format!("bench_loop_{}_{wait}_{}", std::process::id(), rt as u8);
     let text = std::fs::read_to_string(config)?;
     let mut out = String::new();
@@ -154,10 +176,23 @@ fn loop_run(config: &Path, seconds: f64, wait: &str, rt: bool, dir: &Path) -> an
             .and_then(|(k, v)| Some((k.trim_end(), v.trim().strip_prefix('"')?.split('"').next()?)));
         if t.starts_with("duration_s") {
             out.push_str(&format!("duration_s = {seconds}\n"));
+        } else if t.starts_with("[realtime]") {
+            out.push_str("[realtime]\n");
+            for extra in realtime_extra {
+                out.push_str(extra);
+                out.push('\n');
+            }
         } else if let Some((key, rel)) = file_value {
             out.push_str(&format!("{key} = {:?}\n", base.join(rel).display().to_string()));
         } else {
             out.push_str(line);
+            out.push('\n');
+        }
+    }
+    if !realtime_extra.is_empty() && !text.lines().any(|l| l.trim_start().starts_with("[realtime]")) {
+        out.push_str("[realtime]\n");
+        for extra in realtime_extra {
+            out.push_str(extra);
             out.push('\n');
         }
     }
@@ -241,6 +276,18 @@ fn cyclictest_floor(seconds: u64) -> Option<LatencySummary> {
     (rec.count() > 0).then(|| rec.summary())
 }
 
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
 fn us(ns: u64) -> String {
     format!("{:.1}", ns as f64 / 1e3)
 }
@@ -264,41 +311,86 @@ fn main() -> anyhow::Result<()> {
     let work = root.join("target/latency-bench");
     let _ = std::fs::remove_dir_all(&work);
 
-    let mut table = Vec::new();
+    let repeat: usize = arg("--repeat").map_or(Ok(3), |s| s.parse())?;
+    anyhow::ensure!(repeat >= 1, "--repeat: expected a whole number >= 1");
+    // Extra `[realtime]` lines for the loop's config (`--realtime 'key = value'`, repeatable).
+    let realtime_extra: Vec<String> = args
+        .windows(2)
+        .filter(|w| w[0] == "--realtime")
+        .map(|w| w[1].clone())
+        .collect();
+
     let mut results = serde_json::Map::new();
-    let modes: &[(&str, &str)] = if args.iter().any(|a| a == "--rt-only") {
-        &[]
+    let only_wait = arg("--wait");
+    let modes: Vec<(&str, &str)> = if args.iter().any(|a| a == "--rt-only") {
+        Vec::new()
     } else {
-        &[("busy-poll", "busy-poll"), ("event", "event")]
+        [("busy-poll", "busy-poll"), ("event", "event")]
+            .into_iter()
+            .filter(|(mode, _)| only_wait.as_deref().is_none_or(|w| w == *mode))
+            .collect()
     };
-    for &(mode, wait) in modes {
-        let bare = ping(seconds, mode == "event")?;
-        let plant = loop_run(&config, seconds, wait, false, &work.join(mode))?;
-        let rtt: LatencySummary = serde_json::from_value(plant["timing"]["round_trip"].clone())?;
-        table.push((mode, bare.clone(), rtt.clone(), plant["misses"]["total"].clone()));
+    anyhow::ensure!(
+        !modes.is_empty() || args.iter().any(|a| a == "--rt-only"),
+        "--wait: expected busy-poll or event"
+    );
+    println!(
+        "latency, {seconds} s at 1 kHz each, {repeat} repetitions of (bare ping-pong, testbench) per wait mode, controller from {}{}",
+        config.display(),
+        if realtime_extra.is_empty() {
+            String::new()
+        } else {
+            format!(", [realtime] + {realtime_extra:?}")
+        }
+    );
+    println!(
+        "| wait | rep | bare ping-pong p50 / p99 (us) | testbench round trip p50 / p99 (us) | ratio p50 / p99 | late / missing, bare | late / missing, testbench |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for &(mode, wait) in &modes {
+        // Bare and testbench alternate: this VM drifts between fast and slow states over
+        // minutes, so each ratio compares neighbours in time; the median ratio is reported.
+        let mut reps = Vec::new();
+        let (mut r50, mut r99) = (Vec::new(), Vec::new());
+        for rep in 1..=repeat {
+            let Bare {
+                round_trip: bare,
+                late,
+                missing,
+            } = ping(seconds, mode == "event")?;
+            let plant = loop_run(
+                &config,
+                &realtime_extra,
+                seconds,
+                wait,
+                false,
+                &work.join(format!("{mode}-{rep}")),
+            )?;
+            let rtt: LatencySummary = serde_json::from_value(plant["timing"]["round_trip"].clone())?;
+            let ratio50 = rtt.p50_ns as f64 / bare.p50_ns.max(1) as f64;
+            let ratio99 = rtt.p99_ns as f64 / bare.p99_ns.max(1) as f64;
+            println!(
+                "| {mode} | {rep} | {} / {} | {} / {} | {ratio50:.2} / {ratio99:.2} | {late} / {missing} | {} / {} |",
+                us(bare.p50_ns),
+                us(bare.p99_ns),
+                us(rtt.p50_ns),
+                us(rtt.p99_ns),
+                plant["misses"]["late"],
+                plant["misses"]["missing"]
+            );
+            r50.push(ratio50);
+            r99.push(ratio99);
+            reps.push(
+                json!({"bare_ping_pong": bare, "bare_late": late, "bare_missing": missing, "testbench_round_trip": rtt, "misses": plant["misses"],
+                   "wakeup_error": plant["timing"]["wakeup_error"], "scheduling": plant["timing"]["scheduling"],
+                   "ratio_p50": ratio50, "ratio_p99": ratio99}),
+            );
+        }
+        let (m50, m99) = (median(&mut r50), median(&mut r99));
+        println!("| {mode} | median of {repeat} | | | {m50:.2} / {m99:.2} | | |");
         results.insert(
             mode.into(),
-            json!({"bare_ping_pong": bare, "testbench_round_trip": rtt, "misses": plant["misses"],
-                   "wakeup_error": plant["timing"]["wakeup_error"], "scheduling": plant["timing"]["scheduling"]}),
-        );
-    }
-    println!(
-        "latency, {seconds} s at 1 kHz each, controller from {}",
-        config.display()
-    );
-    println!(
-        "| wait | bare ping-pong p50 / p99 (us) | testbench round trip p50 / p99 (us) | ratio p50 / p99 | misses |"
-    );
-    println!("|---|---|---|---|---|");
-    for (mode, bare, rtt, misses) in &table {
-        println!(
-            "| {mode} | {} / {} | {} / {} | {:.2} / {:.2} | {misses} |",
-            us(bare.p50_ns),
-            us(bare.p99_ns),
-            us(rtt.p50_ns),
-            us(rtt.p99_ns),
-            rtt.p50_ns as f64 / bare.p50_ns.max(1) as f64,
-            rtt.p99_ns as f64 / bare.p99_ns.max(1) as f64
+            json!({"repetitions": reps, "median_ratio_p50": m50, "median_ratio_p99": m99}),
         );
     }
     if rt {
@@ -318,7 +410,7 @@ fn main() -> anyhow::Result<()> {
             }
             None => println!("cyclictest not found (Debian package rt-tests): no machine floor measured"),
         }
-        let plant = loop_run(&config, 60.0, "busy-poll", true, &work.join("rt60"))?;
+        let plant = loop_run(&config, &realtime_extra, 60.0, "busy-poll", true, &work.join("rt60"))?;
         let w: LatencySummary = serde_json::from_value(plant["timing"]["wakeup_error"].clone())?;
         let rtt: LatencySummary = serde_json::from_value(plant["timing"]["round_trip"].clone())?;
         println!(
