@@ -117,16 +117,17 @@ fn ping(seconds: f64, event: bool) -> anyhow::Result<Bare> {
         // As the plant does: a late answer still counts (its round trip is recorded) if it
         // comes before the next tick's wait begins.
         let give_up = tick + 1_000_000 - 150_000;
-        loop {
-            if let Some(a) = sub.receive()?
-                && a.payload().answers_sequence == seq
-            {
-                let now = monotonic_ns();
-                rec.record(now - s.published_monotonic_ns);
-                if now > tick + 500_000 {
-                    late += 1;
+        'answer: loop {
+            // Drain: stale answers (to pings given up on) come before this one in the queue.
+            while let Some(a) = sub.receive()? {
+                if a.payload().answers_sequence == seq {
+                    let now = monotonic_ns();
+                    rec.record(now - s.published_monotonic_ns);
+                    if now > tick + 500_000 {
+                        late += 1;
+                    }
+                    break 'answer;
                 }
-                break;
             }
             let now = monotonic_ns();
             if now > give_up {
@@ -276,6 +277,23 @@ fn cyclictest_floor(seconds: u64) -> Option<LatencySummary> {
     (rec.count() > 0).then(|| rec.summary())
 }
 
+/// Time the hypervisor ran something else while each vCPU wanted to run (`steal` of
+/// `/proc/stat`, in clock ticks of `sysconf(_SC_CLK_TCK)`), ms per CPU; empty if unreadable.
+fn steal_ms() -> Vec<f64> {
+    // SAFETY: sysconf reads a constant of the C library; no pointers.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
+    let text = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+    text.lines()
+        .filter(|l| l.starts_with("cpu") && l.as_bytes().get(3).is_some_and(u8::is_ascii_digit))
+        .filter_map(|l| l.split_whitespace().nth(8)?.parse::<f64>().ok())
+        .map(|ticks| ticks * 1e3 / hz)
+        .collect()
+}
+
+fn steal_since(before: &[f64]) -> Vec<f64> {
+    steal_ms().iter().zip(before).map(|(a, b)| a - b).collect()
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -396,7 +414,10 @@ fn main() -> anyhow::Result<()> {
     if rt {
         // The machine's own floor in the same run: cyclictest (Debian rt-tests) on the
         // plant's CPU at the plant's priority, nothing else running.
-        match cyclictest_floor(30) {
+        let steal0 = steal_ms();
+        let floor = cyclictest_floor(30);
+        let floor_steal = steal_since(&steal0);
+        match floor {
             Some(c) => {
                 println!(
                     "cyclictest 30 s, SCHED_FIFO 80, CPU 1, 1 ms interval (the machine alone): p50 {} p99 {} p99.9 {} max {} us (n = {})",
@@ -410,7 +431,12 @@ fn main() -> anyhow::Result<()> {
             }
             None => println!("cyclictest not found (Debian package rt-tests): no machine floor measured"),
         }
+        let steal0 = steal_ms();
         let plant = loop_run(&config, &realtime_extra, 60.0, "busy-poll", true, &work.join("rt60"))?;
+        let rt_steal = steal_since(&steal0);
+        println!(
+            "hypervisor steal time per CPU (/proc/stat), ms: during cyclictest {floor_steal:?}, during the --rt run {rt_steal:?}"
+        );
         let w: LatencySummary = serde_json::from_value(plant["timing"]["wakeup_error"].clone())?;
         let rtt: LatencySummary = serde_json::from_value(plant["timing"]["round_trip"].clone())?;
         println!(
@@ -426,7 +452,8 @@ fn main() -> anyhow::Result<()> {
         );
         results.insert(
             "rt_60s".into(),
-            json!({"misses": plant["misses"], "wakeup_error": w, "round_trip": rtt, "scheduling": plant["timing"]["scheduling"]}),
+            json!({"misses": plant["misses"], "wakeup_error": w, "round_trip": rtt, "scheduling": plant["timing"]["scheduling"],
+                   "steal_ms_per_cpu": rt_steal, "cyclictest_steal_ms_per_cpu": floor_steal}),
         );
     }
     std::fs::write(
