@@ -159,32 +159,32 @@ pub enum MonitorError {
 /// (see [`crate::rules`]; a controller that cannot be built here gets `rule_NN` names and a
 /// warning).
 pub fn run_info_from_config(path: &Path, source: Source) -> Result<RunInfo, String> {
+    /// The part of a run config the monitor reads; everything else is left to the others.
+    #[derive(serde::Deserialize)]
+    struct Lenient {
+        run: Option<LenientRun>,
+    }
+    #[derive(serde::Deserialize)]
+    struct LenientRun {
+        name: Option<String>,
+        seed: Option<u64>,
+        controller_period_s: Option<f64>,
+    }
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: (file): cannot read: {e}"))?;
     let mut info = RunInfo::new(source);
-    let table: toml::Table = toml::from_str(&text).map_err(|e| {
-        let msg = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
-        format!("{file}: (syntax): {msg}")
-    })?;
-    if let Some(run) = table.get("run").and_then(|r| r.as_table()) {
-        info.name = run.get("name").and_then(|v| v.as_str()).map(str::to_string);
-        info.seed = match run.get("seed") {
-            None => None,
-            Some(v) => Some(
-                v.as_integer()
-                    .and_then(|i| u64::try_from(i).ok())
-                    .ok_or_else(|| format!("{file}: run.seed: expected a non-negative integer"))?,
-            ),
-        };
-        info.controller_period_s = match run.get("controller_period_s") {
-            None => None,
-            Some(v) => Some(
-                v.as_float()
-                    .or_else(|| v.as_integer().map(|i| i as f64))
-                    .filter(|p| p.is_finite() && *p > 0.0)
-                    .ok_or_else(|| format!("{file}: run.controller_period_s: expected a number > 0"))?,
-            ),
-        };
+    let lenient: Lenient = wire_contract::config_file::parse_toml(&text, &file).map_err(|e| e.to_string())?;
+    if let Some(run) = lenient.run {
+        if let Some(p) = run.controller_period_s
+            && !(p.is_finite() && p > 0.0)
+        {
+            return Err(format!(
+                "{file}: run.controller_period_s: expected a number > 0, got {p}"
+            ));
+        }
+        info.name = run.name;
+        info.seed = run.seed;
+        info.controller_period_s = run.controller_period_s;
     }
     info.rule_names = match rule_names_from_config(path) {
         Ok(names) => names,
@@ -587,7 +587,7 @@ mod tests {
         let bad = dir.join("bad.toml");
         std::fs::write(&bad, "[run]\nseed = -1\n").expect("write");
         let err = run_info_from_config(&bad, Source::InProcess).expect_err("negative seed");
-        assert!(err.contains("bad.toml: run.seed:"), "{err}");
+        assert!(err.contains("bad.toml: run.seed (line"), "{err}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }
