@@ -72,9 +72,6 @@ impl RunConfig {
                 Err((field.to_string(), format!("expected a finite number > 0, got {v}")))
             }
         };
-        positive("run.duration_s", self.run.duration_s)?;
-        positive("run.plant_step_s", self.run.plant_step_s)?;
-        positive("run.controller_period_s", self.run.controller_period_s)?;
         plant_rt::process::config::check_run_limits(&self.run)?;
         self.run
             .steps_per_control()
