@@ -91,28 +91,18 @@ fn simulate_recording_has_the_controller_telemetry() {
     let groups = monitor::paths::rule_groups(&names, names.len());
     let measured = rec.rows("/plant/measured_state");
     assert_eq!(measured.step.len() as u64, steps, "measured_state: one row per step");
-    let mut state: Vec<(i64, Vec<f64>)> = measured.step.iter().copied().zip(measured.values.clone()).collect();
-    state.sort_by_key(|s| s.0);
-    let q_l = rec.dense_series("/controller/q_l", steps);
-    let estimate: Vec<_> = ["x1", "x2", "x1_dot", "x2_dot"]
-        .iter()
-        .map(|c| rec.dense_series(&format!("/controller/estimate/{c}"), steps))
-        .collect();
-    // One entity per rule base, one row per step holding all its rules.
-    let rules = rec.rule_series(&groups, steps);
+    let record = rec.controller_record(&groups, steps);
     let times = csv.column("time_s");
     let y = csv.column("y_measured_m");
     let reference = csv.column("reference_m");
     let u_cmd = csv.column("u_command_n");
     let mut fired = vec![false; names.len()];
     for k in 0..steps as usize {
-        assert_eq!(state[k].0, k as i64);
-        let sm = &state[k].1;
         let reading = plant_rt::SensorReading {
             step: k as u64,
             time_s: times[k],
             y_m: y[k],
-            state_measured: [sm[0], sm[1], sm[2], sm[3]],
+            state_measured: record.measured_state[k],
             reference_m: reference[k],
         };
         let u = controller.step(&reading);
@@ -121,23 +111,8 @@ fn simulate_recording_has_the_controller_telemetry() {
             "u at step {k}: replay {u:?}, csv {:?}",
             u_cmd[k]
         );
-        let intro = controller.introspection();
-        assert!(
-            recording::same(intro.q_l.expect("QRC has Q_L"), q_l.values[k]),
-            "q_l at step {k}"
-        );
-        let e = intro.estimate.expect("QRC has an estimate");
-        for c in 0..4 {
-            assert!(recording::same(e[c], estimate[c].values[k]), "estimate {c} at step {k}");
-        }
-        for (r, series) in rules.iter().enumerate() {
-            assert!(
-                recording::same(intro.rule_firing[r], series[k]),
-                "rule {} at step {k}: replay {:?}, recorded {:?}",
-                names[r],
-                intro.rule_firing[r],
-                series[k]
-            );
+        record.assert_step(k, &controller.introspection(), &names);
+        for (r, series) in record.rules.iter().enumerate() {
             fired[r] |= series[k] > 0.0;
         }
     }

@@ -489,25 +489,15 @@ fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
     let groups = monitor::paths::rule_groups(&names, names.len());
     let y = rec.dense_series("/plant/y_measured", steps + 1);
     let r = rec.dense_series("/plant/reference", steps + 1);
-    let measured = rec.rows("/plant/measured_state");
-    let mut state: Vec<(i64, Vec<f64>)> = measured.step.iter().copied().zip(measured.values.clone()).collect();
-    state.sort_by_key(|s| s.0);
     let u_cmd = rec.dense_series("/actuator/u_cmd", steps);
-    let q_l = rec.dense_series("/controller/q_l", steps);
-    let estimate: Vec<_> = ["x1", "x2", "x1_dot", "x2_dot"]
-        .iter()
-        .map(|c| rec.dense_series(&format!("/controller/estimate/{c}"), steps))
-        .collect();
-    // One entity per rule base, one row per step holding all its rules.
-    let rules = rec.rule_series(&groups, steps);
+    let record = rec.controller_record(&groups, steps);
     let times = csv.column("time_s");
     for k in 0..steps as usize {
-        let sm = &state[k].1;
         let reading = plant_rt::SensorReading {
             step: k as u64,
             time_s: times[k],
             y_m: y.values[k],
-            state_measured: [sm[0], sm[1], sm[2], sm[3]],
+            state_measured: record.measured_state[k],
             reference_m: r.values[k],
         };
         let u = controller.step(&reading);
@@ -516,20 +506,7 @@ fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
             "u_cmd at step {k}: replay {u:?}, recorded {:?}",
             u_cmd.values[k]
         );
-        let intro = controller.introspection();
-        assert!(same(intro.q_l.expect("QRC has Q_L"), q_l.values[k]), "q_l at step {k}");
-        let e = intro.estimate.expect("an estimate");
-        for c in 0..4 {
-            assert!(same(e[c], estimate[c].values[k]), "estimate[{c}] at step {k}");
-        }
-        for (i, f) in intro.rule_firing.iter().enumerate() {
-            assert!(
-                same(*f, rules[i][k]),
-                "rule {} at step {k}: replay {f:?}, recorded {:?}",
-                names[i],
-                rules[i][k]
-            );
-        }
+        record.assert_step(k, &controller.introspection(), &names);
     }
     let bases: Vec<&str> = groups.iter().map(|g| g.path.as_str()).collect();
     assert_eq!(bases, ["controller/rules/spring_model", "controller/rules/behavior"]);

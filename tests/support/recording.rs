@@ -40,6 +40,44 @@ pub struct Dense {
     pub sim_time_ns: Vec<i64>,
 }
 
+/// A QRC controller's recorded input and telemetry ([`Recording::controller_record`]).
+#[derive(Debug, Clone)]
+pub struct ControllerRecord {
+    /// `/plant/measured_state` of each step.
+    pub measured_state: Vec<[f64; 4]>,
+    /// `/controller/q_l`.
+    pub q_l: Dense,
+    /// `/controller/estimate/{x1, x2, x1_dot, x2_dot}`.
+    pub estimate: Vec<Dense>,
+    /// Every rule's firing strength by step, in telemetry order.
+    pub rules: Vec<Vec<f64>>,
+}
+
+impl ControllerRecord {
+    /// Asserts that a replayed controller's introspection after step `k` is the recorded
+    /// telemetry of that step, bit for bit (`names`: the rules, for the message).
+    pub fn assert_step(&self, k: usize, intro: &controller_rt::Introspection<'_>, names: &[String]) {
+        assert!(
+            same(intro.q_l.expect("QRC has Q_L"), self.q_l.values[k]),
+            "q_l at step {k}"
+        );
+        let e = intro.estimate.expect("QRC has an estimate");
+        for (c, series) in self.estimate.iter().enumerate() {
+            assert!(same(e[c], series.values[k]), "estimate[{c}] at step {k}");
+        }
+        assert_eq!(intro.rule_firing.len(), self.rules.len(), "rule count");
+        for (r, series) in self.rules.iter().enumerate() {
+            assert!(
+                same(intro.rule_firing[r], series[k]),
+                "rule {} at step {k}: replay {:?}, recorded {:?}",
+                names[r],
+                intro.rule_firing[r],
+                series[k]
+            );
+        }
+    }
+}
+
 /// What the Python reader found in an .rrd file.
 #[derive(Debug)]
 pub struct Recording {
@@ -225,6 +263,34 @@ impl Recording {
             }
         }
         out
+    }
+
+    /// What the recording holds of a QRC controller over steps `0..steps`, for a replay of
+    /// the controller to be compared with: the measured state it was fed and its telemetry
+    /// (`Q_L`, estimate, the firing strength of every rule of `groups`).
+    pub fn controller_record(&self, groups: &[monitor::paths::RuleGroup], steps: u64) -> ControllerRecord {
+        let measured = self.rows("/plant/measured_state");
+        let mut by_step: Vec<(i64, &Vec<f64>)> = measured.step.iter().copied().zip(&measured.values).collect();
+        by_step.sort_by_key(|s| s.0);
+        let measured_state = (0..steps as usize)
+            .map(|k| {
+                let (step, v) = by_step
+                    .get(k)
+                    .unwrap_or_else(|| panic!("no measured_state at step {k}"));
+                assert_eq!(*step, k as i64, "measured_state: one row per step");
+                [v[0], v[1], v[2], v[3]]
+            })
+            .collect();
+        ControllerRecord {
+            measured_state,
+            q_l: self.dense_series("/controller/q_l", steps),
+            estimate: ["x1", "x2", "x1_dot", "x2_dot"]
+                .iter()
+                .map(|c| self.dense_series(&format!("/controller/estimate/{c}"), steps))
+                .collect(),
+            // One entity per rule base, one row per step holding all its rules.
+            rules: self.rule_series(groups, steps),
+        }
     }
 
     /// [`Self::dense_steps`] from step 0.
