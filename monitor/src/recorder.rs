@@ -199,27 +199,19 @@ impl Times {
     }
 }
 
-/// How a series is written: one row per sample, `width` values per row, sharing the
+/// One entity's buffered values: one row per sample, `width` values per row, sharing the
 /// stream's time columns (every series has one row per step it has a sample for).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    /// `width` values per row.
-    Dense { width: usize },
-}
-
-/// One entity's buffered values.
 struct Column {
     path: String,
-    kind: Kind,
+    width: usize,
     values: Vec<f64>,
 }
 
 impl Column {
-    fn new(path: String, kind: Kind, rows: usize) -> Self {
-        let Kind::Dense { width } = kind;
+    fn new(path: String, width: usize, rows: usize) -> Self {
         Self {
             path,
-            kind,
+            width,
             values: Vec::with_capacity(rows * width),
         }
     }
@@ -234,8 +226,8 @@ struct StreamBuf {
 }
 
 impl StreamBuf {
-    fn new(columns: Vec<(String, Kind)>, rows: usize) -> Self {
-        let columns: Vec<Column> = columns.into_iter().map(|(p, k)| Column::new(p, k, rows)).collect();
+    fn new(columns: Vec<(String, usize)>, rows: usize) -> Self {
+        let columns: Vec<Column> = columns.into_iter().map(|(p, w)| Column::new(p, w, rows)).collect();
         Self {
             times: Times::with_capacity(rows),
             active: columns.len(),
@@ -296,8 +288,6 @@ impl EventBuf {
     }
 }
 
-const DENSE: Kind = Kind::Dense { width: 1 };
-
 fn has_full_streams(source: &Source) -> bool {
     matches!(source, Source::Ipc { .. })
 }
@@ -335,8 +325,9 @@ fn timing_series(source: &Source) -> Vec<Series> {
     }
 }
 
-fn dense(series: &[Series]) -> Vec<(String, Kind)> {
-    series.iter().map(|s| (s.path.to_string(), DENSE)).collect()
+/// Columns of one value per row (path, width 1), one per series.
+fn dense(series: &[Series]) -> Vec<(String, usize)> {
+    series.iter().map(|s| (s.path.to_string(), 1)).collect()
 }
 
 /// Index of the first rule-group column in the telemetry stream.
@@ -368,7 +359,7 @@ impl Recorder {
         let rows = options.batch_rows.max(1);
 
         let mut sensor_cols = dense(&sensor_series());
-        sensor_cols.push((paths::MEASURED_STATE.path.to_string(), Kind::Dense { width: 4 }));
+        sensor_cols.push((paths::MEASURED_STATE.path.to_string(), 4));
         // The rule groups are added by the first telemetry that carries rules.
         let telemetry_cols = dense(&telemetry_series());
         let timing_cols = dense(&timing_series(&info.source));
@@ -637,7 +628,7 @@ impl Recorder {
             self.log_series_style(&g.path, &names, &rgb)?;
             self.telemetry
                 .columns
-                .push(Column::new(g.path.clone(), Kind::Dense { width: g.rules.len() }, rows));
+                .push(Column::new(g.path.clone(), g.rules.len(), rows));
         }
         self.rule_groups = groups.into_iter().map(|g| g.rules).collect();
         self.rules_announced = rules;
@@ -727,9 +718,8 @@ impl Recorder {
         let dense_times = (b.times.len() > 0).then(|| b.times.columns());
         let rows = b.times.len();
         for c in b.columns.iter_mut().take(b.active) {
-            let Kind::Dense { width } = c.kind;
             if let Some(times) = &dense_times {
-                let lengths = std::iter::repeat_n(width, rows);
+                let lengths = std::iter::repeat_n(c.width, rows);
                 rec.send_columns(
                     c.path.as_str(),
                     times.clone(),
