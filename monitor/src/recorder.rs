@@ -217,21 +217,18 @@ impl Column {
     }
 }
 
-/// A stream's rows: shared time columns for its dense columns, and its columns.
+/// A stream's rows: the time columns its columns share, and the columns (all written;
+/// telemetry gains its rule-group columns when the first rules are announced).
 struct StreamBuf {
     times: Times,
     columns: Vec<Column>,
-    /// Only the first `active` columns are written (telemetry: the rules in use).
-    active: usize,
 }
 
 impl StreamBuf {
     fn new(columns: Vec<(String, usize)>, rows: usize) -> Self {
-        let columns: Vec<Column> = columns.into_iter().map(|(p, w)| Column::new(p, w, rows)).collect();
         Self {
             times: Times::with_capacity(rows),
-            active: columns.len(),
-            columns,
+            columns: columns.into_iter().map(|(p, w)| Column::new(p, w, rows)).collect(),
         }
     }
 
@@ -632,7 +629,6 @@ impl Recorder {
         }
         self.rule_groups = groups.into_iter().map(|g| g.rules).collect();
         self.rules_announced = rules;
-        self.telemetry.active = self.telemetry.columns.len();
         Ok(())
     }
 
@@ -717,7 +713,7 @@ impl Recorder {
         let mut chunks = 0;
         let dense_times = (b.times.len() > 0).then(|| b.times.columns());
         let rows = b.times.len();
-        for c in b.columns.iter_mut().take(b.active) {
+        for c in &mut b.columns {
             if let Some(times) = &dense_times {
                 let lengths = std::iter::repeat_n(c.width, rows);
                 rec.send_columns(
