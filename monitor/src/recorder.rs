@@ -710,22 +710,23 @@ impl Recorder {
     fn send_stream(&mut self, id: StreamId) -> Result<(), RecorderError> {
         let rec = self.rec.clone();
         let b = self.stream(id);
-        let mut chunks = 0;
-        let dense_times = (b.times.len() > 0).then(|| b.times.columns());
         let rows = b.times.len();
+        // Every value is pushed with its row's times: no rows, no values either.
+        if rows == 0 {
+            return Ok(());
+        }
+        let times = b.times.columns();
         for c in &mut b.columns {
-            if let Some(times) = &dense_times {
-                let lengths = std::iter::repeat_n(c.width, rows);
-                rec.send_columns(
-                    c.path.as_str(),
-                    times.clone(),
-                    Scalars::new(c.values.iter().copied()).columns(lengths)?,
-                )?;
-                chunks += 1;
-            }
+            let lengths = std::iter::repeat_n(c.width, rows);
+            rec.send_columns(
+                c.path.as_str(),
+                times.clone(),
+                Scalars::new(c.values.iter().copied()).columns(lengths)?,
+            )?;
             c.values.clear();
         }
         b.times.clear();
+        let chunks = b.columns.len() as u64;
         self.stats.chunks += chunks;
         Ok(())
     }
