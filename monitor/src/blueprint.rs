@@ -7,15 +7,6 @@ use rerun::blueprint::{
     Vertical,
 };
 
-/// Which optional panels a recording gets (the in-process run has no telemetry or timing).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Panels {
-    /// The Q_L and rule activity panel.
-    pub telemetry: bool,
-    /// The timing panel.
-    pub timing: bool,
-}
-
 /// Titles of the panels, in order from the top.
 pub const PANEL_TITLES: [&str; 5] = [
     "y and reference",
@@ -29,8 +20,8 @@ pub const PANEL_TITLES: [&str; 5] = [
 /// timing (one panel each, stacked), beside the run info and the events log; the time panel
 /// on `sim_time`, following the newest data, collapsed to its play bar (as the selection
 /// panel), so the plots get the room.
-pub fn default_blueprint(panels: Panels) -> Blueprint {
-    let mut views: Vec<ContainerLike> = vec![
+pub fn default_blueprint() -> Blueprint {
+    let views: Vec<ContainerLike> = vec![
         TimeSeriesView::new(PANEL_TITLES[0])
             .with_contents([paths::Y.path, paths::Y_MEASURED.path, paths::REFERENCE.path])
             .into(),
@@ -40,27 +31,19 @@ pub fn default_blueprint(panels: Panels) -> Blueprint {
         TimeSeriesView::new(PANEL_TITLES[2])
             .with_contents([paths::U_CMD.path, paths::U_APPLIED.path, paths::U_HELD.path])
             .into(),
-    ];
-    if panels.telemetry {
-        views.push(
-            TimeSeriesView::new(PANEL_TITLES[3])
-                .with_contents([paths::Q_L.path.to_string(), format!("{}/**", paths::RULES_PREFIX)])
-                .into(),
-        );
-    }
-    if panels.timing {
+        TimeSeriesView::new(PANEL_TITLES[3])
+            .with_contents([paths::Q_L.path.to_string(), format!("{}/**", paths::RULES_PREFIX)])
+            .into(),
         // The miss counter is not on the microsecond scale: it stays in the tree, and each
         // miss is an event.
-        views.push(
-            TimeSeriesView::new(PANEL_TITLES[4])
-                .with_contents([
-                    paths::ROUND_TRIP_US.path,
-                    paths::WAKEUP_ERROR_US.path,
-                    paths::CONTROLLER_EXEC_US.path,
-                ])
-                .into(),
-        );
-    }
+        TimeSeriesView::new(PANEL_TITLES[4])
+            .with_contents([
+                paths::ROUND_TRIP_US.path,
+                paths::WAKEUP_ERROR_US.path,
+                paths::CONTROLLER_EXEC_US.path,
+            ])
+            .into(),
+    ];
     let side: Vec<ContainerLike> = vec![
         TextDocumentView::new("run").with_contents([paths::RUN_INFO]).into(),
         TextLogView::new("events")

@@ -7,7 +7,7 @@
 //! also asks the SDK to flush to the file: a writer killed mid-run leaves a readable file that
 //! misses at most the last `flush_interval` plus the SDK's own 200 ms batching tick.
 
-use crate::blueprint::{Panels, default_blueprint};
+use crate::blueprint::default_blueprint;
 use crate::clock;
 use crate::paths::{self, Series};
 use crate::sink::{BoundedFileSink, FooterPolicy, SinkState};
@@ -333,16 +333,12 @@ const FIRST_RULE: usize = 5;
 impl Recorder {
     /// Creates `path` and writes the static data and the default blueprint.
     pub fn create(path: &Path, info: &RunInfo, options: RecorderOptions) -> Result<Self, RecorderError> {
-        let panels = Panels {
-            telemetry: true,
-            timing: true,
-        };
         // `RERUN=off` in the environment disables the SDK, and the 0.36.3 SDK then panics while
         // building the blueprint: refuse with a message instead.
         if !rerun::decide_logging_enabled(true) {
             return Err(RecorderError::Disabled);
         }
-        let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).with_blueprint(default_blueprint(panels));
+        let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).with_blueprint(default_blueprint());
         if let Some(name) = &info.name {
             builder = builder.recording_name(name.clone());
         }
