@@ -86,7 +86,8 @@ enum Command {
 
 /// An `.rrd` file sink whose footer memory is bounded (see the module doc).
 pub struct BoundedFileSink {
-    tx: Mutex<Option<SyncSender<Command>>>,
+    /// `None` once dropped: closing the channel ends the writer.
+    tx: Option<SyncSender<Command>>,
     join: Option<JoinHandle<()>>,
     state: Arc<SinkState>,
 }
@@ -107,7 +108,7 @@ impl BoundedFileSink {
             .spawn(move || write_loop(encoder, rx, &thread_state, policy, &target))
             .map_err(|e| format!("cannot start the file writer thread: {e}"))?;
         Ok(Self {
-            tx: Mutex::new(Some(tx)),
+            tx: Some(tx),
             join: Some(join),
             state,
         })
@@ -116,10 +117,6 @@ impl BoundedFileSink {
     /// The writer's state, shared.
     pub fn state(&self) -> Arc<SinkState> {
         Arc::clone(&self.state)
-    }
-
-    fn sender(&self) -> Option<SyncSender<Command>> {
-        self.tx.lock().unwrap_or_else(|p| p.into_inner()).clone()
     }
 }
 
@@ -166,14 +163,14 @@ fn write_loop<W: std::io::Write>(
 
 impl LogSink for BoundedFileSink {
     fn send(&self, msg: LogMsg) {
-        if let Some(tx) = self.sender() {
+        if let Some(tx) = &self.tx {
             // Fails only if the writer thread is gone (it never stops before the sink drops).
             let _ = tx.send(Command::Send(msg));
         }
     }
 
     fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
-        let Some(tx) = self.sender() else {
+        let Some(tx) = &self.tx else {
             return Err(SinkFlushError::failed("the file writer is closed"));
         };
         let (done_tx, done_rx) = sync_channel(1);
@@ -197,7 +194,7 @@ impl LogSink for BoundedFileSink {
 impl Drop for BoundedFileSink {
     fn drop(&mut self) {
         // Closing the channel ends the writer loop, which writes the footer (unless dropped).
-        self.tx.lock().unwrap_or_else(|p| p.into_inner()).take();
+        drop(self.tx.take());
         if let Some(j) = self.join.take() {
             let _ = j.join();
         }
