@@ -16,7 +16,7 @@ use rerun::external::re_log_encoding::{Encoder, EncodingOptions};
 use rerun::external::re_log_types::LogMsg;
 use rerun::sink::{LogSink, SinkFlushError};
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -47,17 +47,11 @@ impl Default for FooterPolicy {
 /// What the writer thread reports.
 #[derive(Debug, Default)]
 pub struct SinkState {
-    chunks: AtomicU64,
     footer_dropped: AtomicBool,
     error: Mutex<Option<String>>,
 }
 
 impl SinkState {
-    /// Chunks (arrow messages of every store) written so far.
-    pub fn chunks(&self) -> u64 {
-        self.chunks.load(Ordering::Relaxed)
-    }
-
     /// Whether the footer was given up (the file will be closed without one).
     pub fn footer_dropped(&self) -> bool {
         self.footer_dropped.load(Ordering::Relaxed)
@@ -128,6 +122,8 @@ fn write_loop<W: std::io::Write>(
     target: &str,
 ) {
     let mut failed = false;
+    // Chunks (arrow messages of every store) written so far.
+    let mut chunks: u64 = 0;
     while let Ok(cmd) = rx.recv() {
         match cmd {
             Command::Send(msg) => {
@@ -135,8 +131,8 @@ fn write_loop<W: std::io::Write>(
                     continue;
                 }
                 if matches!(msg, LogMsg::ArrowMsg(..)) {
-                    let n = state.chunks.fetch_add(1, Ordering::Relaxed) + 1;
-                    if n > policy.max_chunks && !state.footer_dropped() {
+                    chunks += 1;
+                    if chunks > policy.max_chunks && !state.footer_dropped() {
                         encoder.do_not_emit_footer();
                         state.footer_dropped.store(true, Ordering::Relaxed);
                     }
