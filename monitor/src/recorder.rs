@@ -793,25 +793,26 @@ impl Recorder {
         Ok(())
     }
 
-    /// Sends everything, waits until it is in the file, and closes it with its footer.
-    pub fn finish(mut self) -> Result<RecorderStats, RecorderError> {
+    /// Sends every window and waits (up to 30 s) until the SDK has written it all to the file.
+    fn flush_and_wait(&mut self) -> Result<(), RecorderError> {
         self.flush()?;
         self.rec
             .flush_with_timeout(Duration::from_secs(30))
-            .map_err(|e| RecorderError::Flush(e.to_string()))?;
+            .map_err(|e| RecorderError::Flush(e.to_string()))
+    }
+
+    /// Sends everything, waits until it is in the file, and closes it with its footer.
+    pub fn finish(mut self) -> Result<RecorderStats, RecorderError> {
+        self.flush_and_wait()?;
         if self.sink.footer_dropped() && !self.stats.footer_dropped {
             // Given up by the writer during the last flush: say so in the file too.
-            self.flush()?;
-            self.rec
-                .flush_with_timeout(Duration::from_secs(30))
-                .map_err(|e| RecorderError::Flush(e.to_string()))?;
+            self.flush_and_wait()?;
         }
         let mut stats = self.stats;
-        let sink = Arc::clone(&self.sink);
         // Dropping the last handle closes the sink: its writer writes the footer and ends.
         drop(self.rec);
-        stats.footer_dropped = sink.footer_dropped();
-        match sink.error() {
+        stats.footer_dropped = self.sink.footer_dropped();
+        match self.sink.error() {
             Some(e) => Err(RecorderError::File(e)),
             None => Ok(stats),
         }
