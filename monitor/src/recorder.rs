@@ -266,6 +266,7 @@ pub struct Recorder {
     last_flush: Instant,
     stats: RecorderStats,
     sink: Arc<SinkState>,
+    /// The newest step seen on the sensor stream (0 before any).
     last_sensor_step: u64,
 }
 
@@ -444,11 +445,6 @@ impl Recorder {
                 .with_colors(rgb.iter().map(|c| Color::from_rgb(c[0], c[1], c[2]))),
         )?;
         Ok(())
-    }
-
-    /// The newest step seen on the sensor stream (0 before any).
-    fn sensor_last_step(&self) -> u64 {
-        self.last_sensor_step
     }
 
     /// Counts so far.
@@ -759,7 +755,7 @@ impl Recorder {
     fn note_footer_dropped(&mut self) {
         if self.sink.footer_dropped() && !self.stats.footer_dropped {
             self.stats.footer_dropped = true;
-            let step = self.sensor_last_step();
+            let step = self.last_sensor_step;
             let text = format!(
                 "file footer given up after {} chunks to bound memory (about 1 KiB per chunk until the end): \
                  the file will be closed without its chunk manifest; `rerun rrd optimize` adds one",
