@@ -517,9 +517,7 @@ impl Recorder {
         });
         b.columns[0].values.push(s.y_measured_m);
         b.columns[1].values.push(s.reference_m);
-        if let Some(c) = b.columns.get_mut(2) {
-            c.values.extend_from_slice(&s.state_measured);
-        }
+        b.columns[2].values.extend_from_slice(&s.state_measured);
         self.last_sensor_step = self.last_sensor_step.max(s.sequence);
         self.stats.sensor += 1;
         self.after_push(StreamId::Sensor)
