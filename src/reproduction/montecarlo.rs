@@ -133,6 +133,10 @@ pub struct SampleOutcome {
     pub t_y_exceeds: bool,
     /// Missed the effort specification.
     pub u_exceeds: bool,
+    /// Simulated time, s (0 for an unstable linear loop: judged without a run; not
+    /// written: it is a cost, as the wall times).
+    #[serde(skip)]
+    pub simulated_s: f64,
 }
 
 /// A probability estimate with its Wilson score interval.
@@ -230,6 +234,7 @@ pub fn evaluate(prepared: &Prepared, sample: &Sample, spec: &MonteCarloSpec) -> 
                 u_abs_max_n: None,
                 t_y_exceeds: true,
                 u_exceeds: true,
+                simulated_s: 0.0,
             });
         }
         Some(_) => None,
@@ -246,6 +251,7 @@ pub fn evaluate(prepared: &Prepared, sample: &Sample, spec: &MonteCarloSpec) -> 
         )
         .map_err(|e| anyhow::anyhow!("{}: {}", e.field, e.message))?;
     let unstable = run.bounded.as_ref().is_some_and(|b| !b.bounded);
+    let simulated_s = run.simulated_s;
     let m = run.metrics;
     Ok(SampleOutcome {
         sample: *sample,
@@ -255,6 +261,7 @@ pub fn evaluate(prepared: &Prepared, sample: &Sample, spec: &MonteCarloSpec) -> 
         u_abs_max_n: Some(m.u_abs_max_n),
         t_y_exceeds: unstable || !m.t_y.time_s().is_some_and(|t| t <= spec.t_y_limit_s),
         u_exceeds: unstable || m.u_abs_max_n > spec.u_limit_n || m.u_abs_max_n.is_nan(),
+        simulated_s,
     })
 }
 

@@ -112,6 +112,12 @@ fn label<'a>(r: &'a Reproduction, key: &'a str) -> &'a str {
     r.controller(key).map_or(key, |c| c.label)
 }
 
+/// The metric horizon of a controller's Scenario 1 config, s, as loaded into `r.configs`.
+fn metric_horizon_s(r: &Reproduction, key: &str) -> Option<f64> {
+    let c = r.controller(key)?;
+    r.configs.get(c.scenario1)?.pointer("/metrics/horizon_s")?.as_f64()
+}
+
 fn feedback(c: Option<&ControllerSpec>) -> &'static str {
     c.map_or("", |c| c.feedback.label())
 }
@@ -465,6 +471,26 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
 
     if let Some(mc) = &r.montecarlo {
         let spec = &mc.spec;
+        // The metric run of each sample: the spec's duration, else each config's metric horizon.
+        let mut run_lengths_s: Vec<f64> = match spec.duration_s {
+            Some(d) => vec![d],
+            None => mc
+                .controllers
+                .iter()
+                .filter_map(|row| metric_horizon_s(r, &row.controller))
+                .collect(),
+        };
+        run_lengths_s.sort_by(f64::total_cmp);
+        run_lengths_s.dedup();
+        let run_length = if run_lengths_s.is_empty() {
+            "metric-horizon".to_string()
+        } else {
+            run_lengths_s
+                .iter()
+                .map(|d| format!("{d} s"))
+                .collect::<Vec<_>>()
+                .join(" or ")
+        };
         let _ = writeln!(s, "## Stochastic robustness (Monte Carlo)\n");
         let _ = writeln!(
             s,
@@ -472,7 +498,7 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
              own noise seed) and every controller run on the same plants (common random numbers), Scenario 1 with \
              the config's noise. Per plant: **unstable** by the eigenvalues of the sampled loop (linear) or the \
              bounded-states criterion above (fuzzy); **t_y > {} s** when y is not inside its band from {} s to the \
-             end of a {} s run; **|u| > {} N** when the largest force on m1 over that run exceeds it. An unstable \
+             end of a {} run; **|u| > {} N** when the largest force on m1 over that run exceeds it. An unstable \
              plant counts as missing both specifications. Probabilities in percent with {} % Wilson score intervals \
              (`src/reproduction/montecarlo.rs`); {} samples per controller keep the whole command within its time \
              budget, so the intervals are wide: rerun with `--mc-samples` for narrower ones, or use \
@@ -484,7 +510,7 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
             spec.m2.describe(),
             spec.t_y_limit_s,
             spec.t_y_limit_s,
-            spec.duration_s.unwrap_or(40.0),
+            run_length,
             spec.u_limit_n,
             if (spec.z - 1.96).abs() < 1e-9 {
                 "95".to_string()

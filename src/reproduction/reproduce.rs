@@ -834,18 +834,10 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
         let (result, job_wall_s) = result?;
         match (job, result) {
             (Job::Sample { controller, .. }, JobResult::Sample(o)) => {
-                let simulated_s = match (o.t_y, loaded[*controller].scenario1.linear_model()) {
-                    (None, _) => 0.0,
-                    (Some(_), Some(_)) => options
-                        .montecarlo
-                        .as_ref()
-                        .map_or(0.0, |s| s.duration_s.unwrap_or(40.0)),
-                    (Some(_), None) => criterion.horizon_s,
-                };
                 time(
                     format!("montecarlo {}", loaded[*controller].spec.key),
                     u64::from(o.t_y.is_some()),
-                    simulated_s,
+                    o.simulated_s,
                     job_wall_s,
                 );
                 outcomes.entry(*controller).or_default().push(o);

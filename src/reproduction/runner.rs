@@ -132,6 +132,9 @@ pub struct PointRun {
     pub trace: Option<Trace>,
     /// Commands that were not finite and were replaced by the last finite one.
     pub non_finite_commands: u64,
+    /// Simulated time of the whole run, s: past the metrics' duration when the
+    /// bounded-states criterion's horizon is longer, shorter at a divergence.
+    pub simulated_s: f64,
 }
 
 /// A config ready to run many points: the controller is built once.
@@ -273,6 +276,7 @@ impl Prepared {
             bounded,
             trace,
             non_finite_commands: non_finite,
+            simulated_s: rig.time_s(),
         })
     }
 
