@@ -185,6 +185,36 @@ impl Prepared {
         })
     }
 
+    /// The opening of [`Self::run`] and [`Self::judge`]: the point's config, its metrics
+    /// over `duration_s` (default: the config's duration), the rig of the whole run (as long
+    /// as the criterion's horizon when that is longer) and the envelope tracker of the
+    /// criterion, if any.
+    fn open(
+        &self,
+        point: &Point,
+        duration_s: Option<f64>,
+        criterion: Option<&BoundedCriterion>,
+    ) -> Result<Opening, BuildError> {
+        let config = point.apply(&self.config);
+        let metrics_duration_s = duration_s.unwrap_or(config.run.duration_s);
+        let period_s = config.run.controller_period_s;
+        let metrics_samples = (metrics_duration_s / period_s).round() as u64;
+        let run_duration_s = match criterion {
+            Some(b) => b.horizon_s.max(metrics_duration_s),
+            None => metrics_duration_s,
+        };
+        let rig = self.rig(&config, run_duration_s)?;
+        let envelope = criterion.map(|b| EnvelopeTracker::new(*b, point.plant(), config.scenario.reference_m(0.0)));
+        Ok(Opening {
+            config,
+            metrics_duration_s,
+            period_s,
+            metrics_samples,
+            rig,
+            envelope,
+        })
+    }
+
     /// The lockstep loop of every point (the one of `ClosedLoop::run`): `observe` sees the
     /// true state at each controller sample before the command is applied and returns
     /// `false` to stop the run there. The metrics are captured once `metrics_samples`
@@ -223,18 +253,14 @@ impl Prepared {
 
     /// Runs one point.
     pub fn run(&self, point: &Point, options: &RunOptions) -> Result<PointRun, BuildError> {
-        let config = point.apply(&self.config);
-        let metrics_duration_s = options.duration_s.unwrap_or(config.run.duration_s);
-        let period_s = config.run.controller_period_s;
-        let metrics_samples = (metrics_duration_s / period_s).round() as u64;
-        let run_duration_s = match &options.bounded {
-            Some(b) => b.horizon_s.max(metrics_duration_s),
-            None => metrics_duration_s,
-        };
-        let mut rig = self.rig(&config, run_duration_s)?;
-        let mut envelope = options
-            .bounded
-            .map(|b| EnvelopeTracker::new(b, point.plant(), config.scenario.reference_m(0.0)));
+        let Opening {
+            metrics_duration_s,
+            period_s,
+            metrics_samples,
+            mut rig,
+            mut envelope,
+            ..
+        } = self.open(point, options.duration_s, options.bounded.as_ref())?;
         let total = rig.total_samples();
         let every = options.trace_every.unwrap_or(0);
         let mut trace = options.trace_every.map(|n| {
@@ -299,16 +325,14 @@ impl Prepared {
         criterion: Option<&BoundedCriterion>,
         l_within_s: f64,
     ) -> Result<Verdicts, BuildError> {
-        let config = point.apply(&self.config);
-        let metrics_duration_s = config.run.duration_s;
-        let period_s = config.run.controller_period_s;
-        let metrics_samples = (metrics_duration_s / period_s).round() as u64;
-        let run_duration_s = match criterion {
-            Some(b) => b.horizon_s.max(metrics_duration_s),
-            None => metrics_duration_s,
-        };
-        let mut rig = self.rig(&config, run_duration_s)?;
-        let mut envelope = criterion.map(|b| EnvelopeTracker::new(*b, point.plant(), config.scenario.reference_m(0.0)));
+        let Opening {
+            config,
+            period_s,
+            metrics_samples,
+            mut rig,
+            mut envelope,
+            ..
+        } = self.open(point, None, criterion)?;
         let band = config.metrics.spring_band_m;
         let l_decided_after_s = l_within_s + period_s;
         let mut stopped_growing = false;
@@ -340,6 +364,22 @@ impl Prepared {
             simulated_s: rig.time_s(),
         })
     }
+}
+
+/// A point ready to simulate (see [`Prepared::open`]).
+struct Opening {
+    /// The config with the point's overrides.
+    config: RunConfig,
+    /// Duration of the metrics, s.
+    metrics_duration_s: f64,
+    /// Controller period, s.
+    period_s: f64,
+    /// Controller samples after which the metrics are taken.
+    metrics_samples: u64,
+    /// The rig of the whole run.
+    rig: SimulatedRig,
+    /// The bounded-states envelope, when a criterion was given.
+    envelope: Option<EnvelopeTracker>,
 }
 
 /// What [`Prepared::judge`] decided.
