@@ -184,8 +184,22 @@ impl EnvelopeTracker {
         if !(self.seen[0] && self.seen[last]) {
             return false;
         }
-        let p = self.peaks[last];
-        p > self.criterion.floor && p > self.criterion.growth_limit * self.peaks[0]
+        self.classify(self.peaks[0], self.peaks[last]) == Boundedness::Growing
+    }
+
+    /// Settled, not growing or growing, by the first and the last window's peaks: the one
+    /// test of [`Self::verdict`] and [`Self::growing_for_sure`], so that an early stop can
+    /// never disagree with the verdict of the whole run. The peaks are those of states within
+    /// the divergence limit (the rig stops at a divergence before the tracker sees it).
+    #[inline]
+    fn classify(&self, first_peak: f64, last_peak: f64) -> Boundedness {
+        if last_peak <= self.criterion.floor {
+            Boundedness::Settled
+        } else if last_peak <= self.criterion.growth_limit * first_peak {
+            Boundedness::NotGrowing
+        } else {
+            Boundedness::Growing
+        }
     }
 
     /// The verdict, given whether the rig saw a divergence.
@@ -200,12 +214,8 @@ impl EnvelopeTracker {
         };
         let reason = if diverged || !complete || window_peaks.iter().any(|p| !p.is_finite()) {
             Boundedness::Diverged
-        } else if window_peaks[n - 1] <= self.criterion.floor {
-            Boundedness::Settled
-        } else if window_peaks[n - 1] <= self.criterion.growth_limit * window_peaks[0] {
-            Boundedness::NotGrowing
         } else {
-            Boundedness::Growing
+            self.classify(window_peaks[0], window_peaks[n - 1])
         };
         BoundedVerdict {
             bounded: matches!(reason, Boundedness::Settled | Boundedness::NotGrowing),
