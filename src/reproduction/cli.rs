@@ -376,7 +376,7 @@ pub struct ReproduceArgs {
     #[arg(long, default_value_t = reproduce::MONTECARLO_SAMPLES)]
     pub mc_samples: usize,
     /// Seed of the Monte Carlo draws.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = reproduce::MONTECARLO_SEED)]
     pub mc_seed: u64,
     /// The stability criterion for QRC.
     #[command(flatten)]
@@ -416,7 +416,7 @@ pub fn reproduce(args: ReproduceArgs) -> anyhow::Result<()> {
     if args.mc_samples != reproduce::MONTECARLO_SAMPLES {
         command += &format!(" --mc-samples {}", args.mc_samples);
     }
-    if args.mc_seed != 1 {
+    if args.mc_seed != reproduce::MONTECARLO_SEED {
         command += &format!(" --mc-seed {}", args.mc_seed);
     }
     if args.edge_scan != "0.01:1000:41" {

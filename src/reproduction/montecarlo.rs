@@ -71,9 +71,7 @@ impl MonteCarloSpec {
             z: 1.96,
         }
     }
-}
 
-impl MonteCarloSpec {
     /// The draw of `testbench reproduce`'s stochastic-robustness section: k log-uniform on
     /// [0.5, 2) (the benchmark's range), m1 and m2 uniform on [0.8, 1.2) (+-20 % about the
     /// nominal 1 kg), each config's noise, Scenario 1.

@@ -384,6 +384,9 @@ pub struct ReproduceOptions {
 /// the whole reproduction on two cores (a fuzzy sample is a 120 s run for the criterion).
 pub const MONTECARLO_SAMPLES: usize = 40;
 
+/// Seed of the Monte Carlo section's draws by default (the committed results').
+pub const MONTECARLO_SEED: u64 = 1;
+
 impl ReproduceOptions {
     /// The full reproduction from `configs_dir` and `published`.
     pub fn new(configs_dir: impl Into<PathBuf>, published: impl Into<PathBuf>) -> Self {
@@ -397,7 +400,7 @@ impl ReproduceOptions {
             criterion: BoundedCriterion::default(),
             trace_every: 50,
             progress: false,
-            montecarlo: Some(MonteCarloSpec::reproduction(MONTECARLO_SAMPLES, 1)),
+            montecarlo: Some(MonteCarloSpec::reproduction(MONTECARLO_SAMPLES, MONTECARLO_SEED)),
         }
     }
 }
@@ -619,11 +622,12 @@ pub fn published_range<'a>(published: &'a Published, c: &ControllerSpec, kind: &
         .find(|p| p.controller == c.published && p.feedback == c.feedback.published_name() && p.kind == kind)
 }
 
-enum Job {
+enum Job<'a> {
     Ranges(usize),
     Sample {
         controller: usize,
-        sample: usize,
+        sample: &'a montecarlo::Sample,
+        spec: &'a MonteCarloSpec,
     },
     Run {
         controller: usize,
@@ -703,23 +707,26 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
         });
     }
     let index = |key: &str| loaded.iter().position(|l| l.spec.key == key);
+    // The fuzzy (QRC) loops' jobs are the long ones (range searches; 120 s Monte Carlo runs
+    // where a linear loop needs its eigenvalues and 40 s): first, so that the cheap ones
+    // fill in behind.
+    let mut long_first: Vec<usize> = (0..loaded.len()).collect();
+    long_first.sort_by_key(|&i| loaded[i].scenario1.linear_model().is_some());
+    let samples = options.montecarlo.as_ref().map(montecarlo::draw).unwrap_or_default();
     let mut jobs = Vec::new();
     if options.ranges {
-        // The QRC searches are the long jobs: first, so that the cheap ones fill in behind.
-        let mut order: Vec<usize> = (0..loaded.len()).collect();
-        order.sort_by_key(|&i| loaded[i].scenario1.linear_model().is_some());
-        jobs.extend(order.into_iter().map(Job::Ranges));
+        jobs.extend(long_first.iter().map(|&i| Job::Ranges(i)));
     }
-    let samples = options.montecarlo.as_ref().map(montecarlo::draw).unwrap_or_default();
     if let Some(spec) = &options.montecarlo {
         spec.criterion
             .validate()
             .map_err(|e| anyhow::anyhow!("Monte Carlo stability criterion: {e}"))?;
-        // The fuzzy loops' samples (120 s runs) before the linear ones (eigenvalues and 40 s).
-        let mut order: Vec<usize> = (0..loaded.len()).collect();
-        order.sort_by_key(|&i| loaded[i].scenario1.linear_model().is_some());
-        for i in order {
-            jobs.extend((0..samples.len()).map(|sample| Job::Sample { controller: i, sample }));
+        for &i in &long_first {
+            jobs.extend(samples.iter().map(|sample| Job::Sample {
+                controller: i,
+                sample,
+                spec,
+            }));
         }
     }
     for (i, l) in loaded.iter().enumerate() {
@@ -780,13 +787,13 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                         sweep::k_ranges_with_stats(p, &Point::of(&p.config), &criterion, 15.0, &scan, true);
                     JobResult::Ranges(r, stats)
                 }
-                Job::Sample { controller, sample } => {
+                Job::Sample {
+                    controller,
+                    sample,
+                    spec,
+                } => {
                     let l = &loaded[*controller];
-                    let spec = options
-                        .montecarlo
-                        .as_ref()
-                        .ok_or_else(|| anyhow::anyhow!("no Monte Carlo spec"))?;
-                    let outcome = montecarlo::evaluate(&l.scenario1, &samples[*sample], spec)
+                    let outcome = montecarlo::evaluate(&l.scenario1, sample, spec)
                         .map_err(|e| anyhow::anyhow!("{}: {e}", l.spec.key))?;
                     JobResult::Sample(outcome)
                 }
