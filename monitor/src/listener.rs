@@ -340,9 +340,7 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
     .map_err(rec_err)?;
 
     let mut counters = Counters::default();
-    let mut seq_sensor = SeqTracker::default();
-    let mut seq_truth = SeqTracker::default();
-    let mut seq_timing = SeqTracker::default();
+    let mut gaps = Gaps::default();
     let mut end_seen: Option<Instant> = None;
     let mut plant_seen = false;
     let mut next_liveness = Instant::now();
@@ -353,46 +351,13 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
 
     let ended = loop {
         let stopping = stop.load(Ordering::Relaxed);
-        let mut new_drops = 0u64;
-        let mut end_now = false;
-        let mut fullest = 0usize;
-        let mut fullest_stream = "";
 
-        // Sensor first: the other streams take their step's simulated and wall time from it.
-        let n = drain(&subs.sensor, &mut counters, |s| {
-            new_drops += seq_sensor.see(s.sequence);
-            last_step = last_step.max(s.sequence);
-            if s.flags & SENSOR_FLAG_END_OF_RUN != 0 {
-                end_now = true;
-            }
-            rec.sensor(s)
-        })
-        .map_err(rec_err)?;
-        track(&mut fullest, &mut fullest_stream, n, "sensor");
-        let n = drain(&subs.ground_truth, &mut counters, |g| {
-            new_drops += seq_truth.see(g.sequence);
-            rec.ground_truth(g)
-        })
-        .map_err(rec_err)?;
-        track(&mut fullest, &mut fullest_stream, n, "ground_truth");
-        let n = drain(&subs.actuator, &mut counters, |a| rec.actuator(a)).map_err(rec_err)?;
-        track(&mut fullest, &mut fullest_stream, n, "actuator");
-        let n = drain(&subs.telemetry, &mut counters, |t| rec.telemetry(t)).map_err(rec_err)?;
-        track(&mut fullest, &mut fullest_stream, n, "telemetry");
-        let n = drain(&subs.timing, &mut counters, |t| {
-            new_drops += seq_timing.see(t.sequence);
-            rec.timing(t)
-        })
-        .map_err(rec_err)?;
-        track(&mut fullest, &mut fullest_stream, n, "timing");
-        let n = drain(&subs.events, &mut counters, |e| {
-            if e.kind == event_kind::RUN_ENDED {
-                end_now = true;
-            }
-            rec.event(e)
-        })
-        .map_err(rec_err)?;
-        track(&mut fullest, &mut fullest_stream, n, "events");
+        let Poll {
+            new_drops,
+            end_now,
+            fullest,
+            fullest_stream,
+        } = poll_streams(&subs, &mut rec, &mut counters, &mut gaps, &mut last_step).map_err(rec_err)?;
         if fullest > 0 {
             any_sample = true;
         }
@@ -414,7 +379,7 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
         if new_drops > 0 {
             let msg = format!(
                 "monitor dropped samples: {new_drops} missing before step {last_step} (total sensor {}, ground truth {}, timing {})",
-                seq_sensor.dropped, seq_truth.dropped, seq_timing.dropped
+                gaps.sensor.dropped, gaps.truth.dropped, gaps.timing.dropped
             );
             if opts.verbose {
                 eprintln!("monitor: {msg}");
@@ -461,45 +426,17 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
     // Whatever is still queued belongs to the run. The plant publishes its end-of-run sample
     // and exits: a poll can find its node gone before it drains that sample, so an end found
     // here is still a normal end.
-    let mut end_in_last_drain = false;
-    drain(&subs.sensor, &mut counters, |s| {
-        seq_sensor.see(s.sequence);
-        last_step = last_step.max(s.sequence);
-        if s.flags & SENSOR_FLAG_END_OF_RUN != 0 {
-            end_in_last_drain = true;
-        }
-        rec.sensor(s)
-    })
-    .map_err(rec_err)?;
-    drain(&subs.ground_truth, &mut counters, |g| {
-        seq_truth.see(g.sequence);
-        rec.ground_truth(g)
-    })
-    .map_err(rec_err)?;
-    drain(&subs.actuator, &mut counters, |a| rec.actuator(a)).map_err(rec_err)?;
-    drain(&subs.telemetry, &mut counters, |t| rec.telemetry(t)).map_err(rec_err)?;
-    drain(&subs.timing, &mut counters, |t| {
-        seq_timing.see(t.sequence);
-        rec.timing(t)
-    })
-    .map_err(rec_err)?;
-    drain(&subs.events, &mut counters, |e| {
-        if e.kind == event_kind::RUN_ENDED {
-            end_in_last_drain = true;
-        }
-        rec.event(e)
-    })
-    .map_err(rec_err)?;
-    let ended = if ended == EndReason::PlantGone && end_in_last_drain {
+    let last = poll_streams(&subs, &mut rec, &mut counters, &mut gaps, &mut last_step).map_err(rec_err)?;
+    let ended = if ended == EndReason::PlantGone && last.end_now {
         EndReason::RunEnded
     } else {
         ended
     };
 
     let drops = Drops {
-        sensor: seq_sensor.dropped,
-        ground_truth: seq_truth.dropped,
-        timing: seq_timing.dropped,
+        sensor: gaps.sensor.dropped,
+        ground_truth: gaps.truth.dropped,
+        timing: gaps.timing.dropped,
     };
     let level = if ended == EndReason::RunEnded || ended == EndReason::Stopped {
         NoteLevel::Info
@@ -532,6 +469,70 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
         file_bytes,
         elapsed: started.elapsed(),
     })
+}
+
+/// Sequence-gap trackers of the streams that carry every step.
+#[derive(Debug, Default)]
+struct Gaps {
+    sensor: SeqTracker,
+    truth: SeqTracker,
+    timing: SeqTracker,
+}
+
+/// What one poll of every stream found.
+#[derive(Debug, Default)]
+struct Poll {
+    /// Samples newly found missing (sequence gaps).
+    new_drops: u64,
+    /// The end-of-run sensor sample or the `RUN_ENDED` event came.
+    end_now: bool,
+    /// The most samples one stream had queued, and which.
+    fullest: usize,
+    fullest_stream: &'static str,
+}
+
+/// Drains every stream once into the recorder: sensor first (the other streams take their
+/// step's simulated and wall time from it). Used by every poll and by the last drain after
+/// the loop, so both see gaps and ends alike.
+fn poll_streams(
+    subs: &Subs,
+    rec: &mut Recorder,
+    counters: &mut Counters,
+    gaps: &mut Gaps,
+    last_step: &mut u64,
+) -> Result<Poll, RecorderError> {
+    let mut p = Poll::default();
+    let n = drain(&subs.sensor, counters, |s| {
+        p.new_drops += gaps.sensor.see(s.sequence);
+        *last_step = (*last_step).max(s.sequence);
+        if s.flags & SENSOR_FLAG_END_OF_RUN != 0 {
+            p.end_now = true;
+        }
+        rec.sensor(s)
+    })?;
+    track(&mut p.fullest, &mut p.fullest_stream, n, "sensor");
+    let n = drain(&subs.ground_truth, counters, |g| {
+        p.new_drops += gaps.truth.see(g.sequence);
+        rec.ground_truth(g)
+    })?;
+    track(&mut p.fullest, &mut p.fullest_stream, n, "ground_truth");
+    let n = drain(&subs.actuator, counters, |a| rec.actuator(a))?;
+    track(&mut p.fullest, &mut p.fullest_stream, n, "actuator");
+    let n = drain(&subs.telemetry, counters, |t| rec.telemetry(t))?;
+    track(&mut p.fullest, &mut p.fullest_stream, n, "telemetry");
+    let n = drain(&subs.timing, counters, |t| {
+        p.new_drops += gaps.timing.see(t.sequence);
+        rec.timing(t)
+    })?;
+    track(&mut p.fullest, &mut p.fullest_stream, n, "timing");
+    let n = drain(&subs.events, counters, |e| {
+        if e.kind == event_kind::RUN_ENDED {
+            p.end_now = true;
+        }
+        rec.event(e)
+    })?;
+    track(&mut p.fullest, &mut p.fullest_stream, n, "events");
+    Ok(p)
 }
 
 #[inline]
