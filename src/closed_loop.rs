@@ -113,8 +113,8 @@ impl ClosedLoop {
     /// [`Self::run`], handing the callback each step with the reading the controller got,
     /// the controller after its step (for [`Controller::introspection`]) and the step's
     /// execution time: the same samples bit for bit, for recorders.
-    pub fn run_observed(self, mut observe: impl FnMut(&StepView<'_>)) -> RunOutcome {
-        self.drive(true, |step| observe(step))
+    pub fn run_observed(self, observe: impl FnMut(&StepView<'_>)) -> RunOutcome {
+        self.drive(true, observe)
     }
 
     fn drive(mut self, timed: bool, mut each: impl FnMut(&StepView<'_>)) -> RunOutcome {

@@ -277,24 +277,13 @@ impl TimingTally {
     }
 }
 
-/// Takes every timing sample of our contract version waiting on `timing` into the tally, and
-/// hands each to `each` too.
-fn drain_timing(timing: &Subscriber<Ipc, StepTiming, ()>, tally: &mut TimingTally, mut each: impl FnMut(&StepTiming)) {
-    while let Ok(Some(s)) = timing.receive() {
-        let t = *s.payload();
-        if t.contract_version == wire_contract::CONTRACT_VERSION {
-            tally.add(&t);
-            each(&t);
-        }
-    }
-}
-
-/// Takes every event of our contract version waiting on `events` ([`keep_event`]).
-fn drain_events(events: &Subscriber<Ipc, Event, ()>, seen: &mut Vec<SeenEvent>, misses: &mut MissEvents) {
-    while let Ok(Some(s)) = events.receive() {
-        let e = *s.payload();
-        if e.contract_version == wire_contract::CONTRACT_VERSION {
-            keep_event(seen, misses, &e);
+/// Hands every sample of our contract version waiting on `sub` to `each` (others are
+/// skipped: the plant and the monitor count refused ones).
+fn drain_current<T: wire_contract::WirePayload>(sub: &Subscriber<Ipc, T, ()>, mut each: impl FnMut(&T)) {
+    while let Ok(Some(s)) = sub.receive() {
+        let p = *s.payload();
+        if p.contract_version() == wire_contract::CONTRACT_VERSION {
+            each(&p);
         }
     }
 }
@@ -686,14 +675,15 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let mut restart_count = [0u32; 3];
     let mut ended_before: Vec<Value> = Vec::new();
     loop {
-        drain_timing(&timing, &mut tally, |t| {
+        drain_current(&timing, |t: &StepTiming| {
+            tally.add(t);
             last_step = Some(t.sequence);
             misses = t.misses_total;
             if t.round_trip_ns > 0 {
                 window.record(t.round_trip_ns);
             }
         });
-        drain_events(&events_sub, &mut seen, &mut miss_events);
+        drain_current(&events_sub, |e| keep_event(&mut seen, &mut miss_events, e));
         if Instant::now() >= next_line {
             next_line += Duration::from_secs(1);
             match last_step {
@@ -880,8 +870,8 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     }
     // The last events (the plant's RUN_ENDED, a controller's last words).
     std::thread::sleep(Duration::from_millis(20));
-    drain_events(&events_sub, &mut seen, &mut miss_events);
-    drain_timing(&timing, &mut tally, |_| {});
+    drain_current(&events_sub, |e| keep_event(&mut seen, &mut miss_events, e));
+    drain_current(&timing, |t| tally.add(t));
     drop(events_pub);
     drop(events_sub);
     drop(events_service);
