@@ -64,12 +64,13 @@ impl QrcController {
         // rule base's file and the field inside it, like the loader's errors.
         let spring_file = config.spring_model_file.display().to_string();
         let behaviors_file = config.behaviors_file.display().to_string();
-        let spring_err = |field: &str, msg: String| {
-            ControllerError::new("controller.spring_model_file", format!("{spring_file}: {field}: {msg}"))
+        let in_file = |config_field: &str, file: &str, field: &str, msg: String| {
+            let e = crate::fuzzy::FuzzyLoadError::new(file, field, msg);
+            ControllerError::new(config_field, e.to_string())
         };
-        let behaviors_err = |field: &str, msg: String| {
-            ControllerError::new("controller.behaviors_file", format!("{behaviors_file}: {field}: {msg}"))
-        };
+        let spring_err = |field: &str, msg: String| in_file("controller.spring_model_file", &spring_file, field, msg);
+        let behaviors_err =
+            |field: &str, msg: String| in_file("controller.behaviors_file", &behaviors_file, field, msg);
         let spring_model = FuzzySystem::from_config(spring_cfg, "spring_model")?;
         let behaviors = FuzzySystem::from_config(behaviors_cfg, "behaviors")?;
         if spring_model.rule_count() + behaviors.rule_count() > MAX_FIRING {
