@@ -72,16 +72,22 @@ struct OutputFunction {
     coefficients: Vec<(usize, f64)>,
 }
 
+/// A Mamdani system's centroid: exact (every output term piecewise linear, no grid asked
+/// for) or on a midpoint grid of `n` cells.
+#[derive(Debug, Clone)]
+enum Centroid {
+    Exact(ExactCentroid),
+    Grid(usize),
+}
+
 #[derive(Debug, Clone)]
 enum OutputModel {
     Mamdani {
         lo: f64,
         hi: f64,
         terms: Vec<MembershipFunction>,
-        /// The exact centroid compiled for the terms when all are piecewise linear.
-        exact: Option<ExactCentroid>,
-        /// `Some(n)`: midpoint grid of `n` cells; `None`: exact.
-        grid_intervals: Option<usize>,
+        /// How the centroid is computed.
+        centroid: Centroid,
         /// For the grid error bound.
         max_slope: f64,
         jumps: usize,
@@ -321,15 +327,18 @@ impl FuzzySystem {
                     mfs.push(mf);
                 }
                 let all_linear = mfs.iter().all(MembershipFunction::is_piecewise_linear);
-                let grid_intervals = match config.centroid_grid_intervals {
+                let centroid = match config.centroid_grid_intervals {
                     Some(n) if !(1..=MAX_GRID_INTERVALS).contains(&n) => {
                         return Err(FuzzyError::new(
                             f("centroid_grid_intervals"),
                             format!("expected 1 to {MAX_GRID_INTERVALS}, got {n}"),
                         ));
                     }
-                    Some(n) => Some(n),
-                    None if all_linear => None,
+                    Some(n) => Centroid::Grid(n),
+                    None if all_linear => {
+                        let knots: Vec<[f64; 4]> = mfs.iter().map(MembershipFunction::knots).collect();
+                        Centroid::Exact(ExactCentroid::new(&knots, lo, hi))
+                    }
                     None => {
                         return Err(FuzzyError::new(
                             f("centroid_grid_intervals"),
@@ -337,12 +346,6 @@ impl FuzzySystem {
                              centroid cannot be computed exactly",
                         ));
                     }
-                };
-                let exact = if all_linear {
-                    let knots: Vec<[f64; 4]> = mfs.iter().map(MembershipFunction::knots).collect();
-                    Some(ExactCentroid::new(&knots, lo, hi))
-                } else {
-                    None
                 };
                 // every output term must have positive area inside the universe, else a rule
                 // concluding it would leave the aggregate empty
@@ -369,8 +372,7 @@ impl FuzzySystem {
                     max_slope: mfs.iter().map(MembershipFunction::max_slope).fold(0.0, f64::max),
                     jumps: mfs.iter().map(MembershipFunction::jump_count).sum(),
                     terms: mfs,
-                    exact,
-                    grid_intervals,
+                    centroid,
                 }
             }
             InferenceKind::Sugeno => {
@@ -630,7 +632,7 @@ impl FuzzySystem {
         matches!(
             self.output,
             OutputModel::Mamdani {
-                grid_intervals: None,
+                centroid: Centroid::Exact(_),
                 ..
             }
         )
@@ -746,8 +748,7 @@ impl FuzzySystem {
                 lo,
                 hi,
                 terms,
-                exact,
-                grid_intervals,
+                centroid,
                 ..
             } => {
                 let mut heights = [0.0f64; MAX_OUTPUT_TERMS];
@@ -756,11 +757,9 @@ impl FuzzySystem {
                     *h = h.max(w);
                 }
                 let heights = &heights[..terms.len()];
-                match (exact, grid_intervals) {
-                    (Some(exact), None) => exact.centroid(heights),
-                    (_, Some(n)) => centroid::grid_centroid(terms, heights, *lo, *hi, *n).map(|(c, _)| c),
-                    // not built: a system without exact form has a grid
-                    (None, None) => None,
+                match centroid {
+                    Centroid::Exact(exact) => exact.centroid(heights),
+                    Centroid::Grid(n) => centroid::grid_centroid(terms, heights, *lo, *hi, *n).map(|(c, _)| c),
                 }
             }
             OutputModel::Sugeno {
@@ -804,7 +803,7 @@ impl FuzzySystem {
             lo,
             hi,
             terms,
-            grid_intervals: Some(n),
+            centroid: Centroid::Grid(n),
             max_slope,
             jumps,
             ..
