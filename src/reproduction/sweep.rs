@@ -290,10 +290,17 @@ pub fn k_ranges_with_stats(
                 l_settles: Some(false),
             },
         };
-        if let Ok(mut m) = memo.lock() {
-            m.insert(index, found);
+        // Merged under the lock: another thread may have stored a verdict for this k since
+        // `known` was read, and it must not be overwritten with `None`.
+        match memo.lock() {
+            Ok(mut m) => {
+                let e = m.entry(index).or_default();
+                e.bounded = e.bounded.or(found.bounded);
+                e.l_settles = e.l_settles.or(found.l_settles);
+                *e
+            }
+            Err(_) => found,
         }
-        found
     };
     // Every grid point once, for both verdicts, on every core.
     let grid = crate::stability::scan_grid(scan.k_low, scan.k_high, scan.points);
