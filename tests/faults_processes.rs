@@ -200,11 +200,12 @@ fn each_fault_is_announced_detected_handled_by_the_policy_and_recorded() {
     assert_eq!(freeze["recovered"]["event"], "PEER_JOINED", "{freeze}");
     assert!(freeze["misses"].as_u64() >= Some(100), "{freeze}");
     // The samples published while the controller was frozen were replaced in its one-sample
-    // queue and never answered: counted as skipped from the sequence gap (about 150).
+    // queue and never answered: counted as skipped from the sequence gap (about 150; more on
+    // a loaded machine, where a starved controller skips more).
     let controller = json(&run.dir.join("controller.json"));
     let skipped = controller["skipped_samples"].as_u64().expect("skipped_samples");
     assert!(
-        (100..1000).contains(&skipped),
+        skipped >= 100,
         "a 150 ms freeze at 1 kHz skips about 150 samples: {skipped}"
     );
 

@@ -97,12 +97,12 @@ fn simulate_recording_has_the_controller_telemetry() {
     let reference = csv.column("reference_m");
     let u_cmd = csv.column("u_command_n");
     let mut fired = vec![false; names.len()];
-    for k in 0..steps as usize {
+    for (k, &state_measured) in record.measured_state.iter().enumerate() {
         let reading = plant_rt::SensorReading {
             step: k as u64,
             time_s: times[k],
             y_m: y[k],
-            state_measured: record.measured_state[k],
+            state_measured,
             reference_m: reference[k],
         };
         let u = controller.step(&reading);

@@ -492,12 +492,12 @@ fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
     let u_cmd = rec.dense_series("/actuator/u_cmd", steps);
     let record = rec.controller_record(&groups, steps);
     let times = csv.column("time_s");
-    for k in 0..steps as usize {
+    for (k, &state_measured) in record.measured_state.iter().enumerate() {
         let reading = plant_rt::SensorReading {
             step: k as u64,
             time_s: times[k],
             y_m: y.values[k],
-            state_measured: record.measured_state[k],
+            state_measured,
             reference_m: r.values[k],
         };
         let u = controller.step(&reading);
@@ -570,22 +570,41 @@ fn testbench_run_with_injected_faults_records_every_miss_and_fault() {
     assert_eq!(counter[steps as usize - 1], misses as f64);
     // The faults themselves are events at their steps.
     let events = &rec.logs["/events"];
-    let at = |prefix: &str, step: i64| events.iter().any(|e| e.text.starts_with(prefix) && e.step == step);
-    assert!(at("fault injected: #0.0 drop", 1000), "{events:?}");
-    assert!(at("fault cleared: #0.0 drop", 1010), "{events:?}");
+    // A fault fires at the first sample at or after its step that the controller takes: on
+    // this VM under --rt a quarter of the samples can be replaced unread in the controller's
+    // one-sample queue (skipped), so the announcement may come a few steps late.
+    let first = |prefix: &str| events.iter().find(|e| e.text.starts_with(prefix)).map(|e| e.step);
+    let injected = first("fault injected: #0.0 drop").expect("drop announced");
+    let cleared = first("fault cleared: #0.0 drop").expect("drop cleared");
+    assert!((1000..1010).contains(&injected), "injected at {injected}: {events:?}");
+    assert!((1010..1020).contains(&cleared), "cleared at {cleared}: {events:?}");
+    if (injected, cleared) != (1000, 1010) {
+        eprintln!("note: drop window announced at {injected}..{cleared} (samples 1000/1010 skipped)");
+    }
     // The answers that were dropped have no actuator row; the NaN one is recorded as sent.
     let u = rec.rows("/actuator/u_cmd");
     for step in 1000..1010 {
         assert!(!u.step.contains(&step), "dropped answer {step} recorded");
     }
     // On a loaded machine the controller may skip the sample the fault was meant for; when
-    // it did answer it, the plant counted a not-finite miss.
+    // it did answer it, the plant counted a not-finite miss. A skipped one moves the fault
+    // to the next sample the controller takes: its answer carries the NaN (and is a
+    // not-finite miss unless it also came late).
     let not_finite = summary["misses"]["not_finite"].as_u64().expect("not_finite");
     match u.step.iter().position(|s| *s == 2000) {
         Some(at) => {
             assert!(u.values[at][0].is_nan());
             assert_eq!(not_finite, 1);
         }
-        None => assert_eq!(not_finite, 0),
+        None => {
+            let next = u.step.iter().position(|s| *s > 2000).expect("answers after step 2000");
+            assert!(
+                u.values[next][0].is_nan(),
+                "step {}: {:?}",
+                u.step[next],
+                u.values[next]
+            );
+            assert!(not_finite <= 1, "{not_finite}");
+        }
     }
 }
