@@ -13,9 +13,9 @@
 //! QRC B controller with its PFI filter; 10 s, 3 repetitions; `--realtime` adds a line to the
 //! loop's `[realtime]` section); prints a table and writes `target/latency.json`.
 
+use hil_runtime::clock::{monotonic_ns, wait_until_ns};
+use hil_runtime::stats::{LatencyRecorder, LatencySummary};
 use iceoryx2::prelude::PortFactory;
-use plant_rt::process::clock::{monotonic_ns, wait_until_ns};
-use plant_rt::process::stats::{LatencyRecorder, LatencySummary};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

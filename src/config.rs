@@ -25,18 +25,18 @@ pub struct RunConfig {
     pub controller: ControllerConfig,
     /// `[realtime]`: how plant-rt and controller-rt run the loop (unused in-process).
     #[serde(default)]
-    pub realtime: wire_contract::RealtimeConfig,
+    pub realtime: hil_runtime::RealtimeConfig,
     /// `[[faults]]`: faults `testbench run` injects (docs/faults.md; unused in-process).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub faults: Vec<wire_contract::faults::FaultSpec>,
+    pub faults: Vec<hil_runtime::faults::FaultSpec>,
     /// `[supervision]`: processes `testbench run` restarts when they die (unused in-process).
     #[serde(default)]
-    pub supervision: wire_contract::faults::SupervisionConfig,
+    pub supervision: hil_runtime::faults::SupervisionConfig,
 }
 
 /// A config that cannot be used: one line naming the file, the field and what was expected
-/// (the shared loader's error, [`wire_contract::config_file::ConfigFileError`]).
-pub type ConfigError = wire_contract::config_file::ConfigFileError;
+/// (the shared loader's error, [`config_file::ConfigFileError`]).
+pub type ConfigError = config_file::ConfigFileError;
 
 impl RunConfig {
     /// Reads, parses and validates a config file.
@@ -51,7 +51,7 @@ impl RunConfig {
     /// bases are loaded relative to `file`'s folder; their errors name the run config's field
     /// and then the rule base's file, field and what was expected.
     pub fn parse(text: &str, file: &str) -> Result<Self, ConfigError> {
-        let mut config: RunConfig = wire_contract::config_file::parse_toml(text, file)?;
+        let mut config: RunConfig = config_file::parse_toml(text, file)?;
         if let ControllerConfig::Qrc(q) = &mut config.controller {
             let base = Path::new(file).parent().unwrap_or(Path::new("."));
             q.load_rule_bases(base)
@@ -72,7 +72,7 @@ impl RunConfig {
                 Err((field.to_string(), format!("expected a finite number > 0, got {v}")))
             }
         };
-        plant_rt::process::config::check_run_limits(&self.run)?;
+        hil_runtime::plant_loop::config::check_run_limits(&self.run)?;
         self.run
             .steps_per_control()
             .map_err(|m| ("run.controller_period_s".to_string(), m))?;

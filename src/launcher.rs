@@ -12,18 +12,20 @@
 //! injected, detected and recovered from (docs/faults.md).
 
 use anyhow::{Context, anyhow};
+use hil_runtime::faults::{FaultKind, FaultSpec, FaultTarget, SupervisionConfig};
+use hil_runtime::stats::LatencyRecorder;
+use hil_runtime::{LoopMode, WaitStrategy};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use plant_rt::process::stats::LatencyRecorder;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use testbench::config::RunConfig;
-use wire_contract::faults::{FaultKind, FaultSpec, FaultTarget, SupervisionConfig};
+use wire_contract::clock::monotonic_ns;
 use wire_contract::ports::{self, Ipc, NODE_LAUNCHER};
-use wire_contract::{Event, LoopMode, StepTiming, Stream, WaitStrategy, answer, event_kind};
+use wire_contract::{Event, StepTiming, Stream, answer, event_kind};
 
 /// What `testbench run` was asked to do.
 #[derive(Debug, Clone)]
@@ -178,10 +180,6 @@ fn spawn(name: &'static str, exe: &Path, args: &[String], dir: &Path) -> anyhow:
     })
 }
 
-fn monotonic_ns() -> u64 {
-    plant_rt::process::clock::monotonic_ns()
-}
-
 /// An event of the run as the launcher received it from the `events` stream.
 #[derive(Debug, Clone, serde::Serialize)]
 struct SeenEvent {
@@ -215,7 +213,7 @@ struct TimingTally {
     /// Sequence numbers skipped (samples overwritten in a full queue): the tally is short.
     lost: u64,
     next_sequence: u64,
-    misses: plant_rt::process::run::MissCounts,
+    misses: hil_runtime::plant_loop::MissCounts,
     consecutive: u64,
     wakeup_error: LatencyRecorder,
     round_trip: LatencyRecorder,
@@ -460,7 +458,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         !(opts.no_plant && opts.no_controller),
         "--no-plant and --no-controller together leave nothing to run"
     );
-    let stop = plant_rt::process::os::stop_flag()?;
+    let stop = hil_runtime::os::stop_flag()?;
     let config = RunConfig::load(&opts.config)?;
     let total_steps = (config.run.duration_s / config.run.controller_period_s).round() as u64;
     // The config's faults first, then the command line's: one numbering (#0, #1, ...).
@@ -743,7 +741,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
             unsafe { libc::kill(p.child.id() as libc::pid_t, libc::SIGKILL) };
             p.killed_by_fault = true;
             let desc = plan.spec.description();
-            let e = wire_contract::faults::fault_event(
+            let e = hil_runtime::faults::fault_event(
                 event_kind::FAULT_INJECTED,
                 now_step,
                 killed_ns,
@@ -1171,7 +1169,7 @@ fn fault_report(
     // Faults controller-rt injected, as it announced them (first announcement of each).
     let mut announced: Vec<(usize, u64)> = Vec::new();
     for e in seen.iter().filter(|e| e.kind == event_kind::FAULT_INJECTED) {
-        let Some((i, k)) = wire_contract::faults::parse_event_id(&e.text) else {
+        let Some((i, k)) = hil_runtime::faults::parse_event_id(&e.text) else {
             continue;
         };
         let Some(spec) = faults.get(i).filter(|f| f.kind.in_controller()) else {
@@ -1193,7 +1191,7 @@ fn fault_report(
         let cleared = seen.iter().find(|c| {
             c.kind == event_kind::FAULT_CLEARED
                 && c.monotonic_ns >= e.monotonic_ns
-                && wire_contract::faults::parse_event_id(&c.text) == Some((i, k))
+                && hil_runtime::faults::parse_event_id(&c.text) == Some((i, k))
         });
         match (spec.kind, miss) {
             (_, Some(m)) => {

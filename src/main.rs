@@ -77,7 +77,7 @@ enum Command {
         /// Every injection is an event (FAULT_INJECTED) in the recording and summary.json,
         /// with when and how it was detected and recovered (docs/faults.md).
         #[arg(long = "fault", value_name = "SPEC", value_parser = parse_fault, verbatim_doc_comment)]
-        faults: Vec<wire_contract::faults::FaultSpec>,
+        faults: Vec<hil_runtime::faults::FaultSpec>,
         /// Restart this process when it dies during the run (repeatable; added to the config's
         /// [supervision].restart): controller (rejoins the running plant) or monitor (writes
         /// the next recording segment, recording.1.rrd, ...).
@@ -193,8 +193,8 @@ enum RestartRole {
     Monitor,
 }
 
-fn parse_fault(text: &str) -> Result<wire_contract::faults::FaultSpec, String> {
-    wire_contract::faults::FaultSpec::parse(text).map_err(|e| e.message)
+fn parse_fault(text: &str) -> Result<hil_runtime::faults::FaultSpec, String> {
+    hil_runtime::faults::FaultSpec::parse(text).map_err(|e| e.message)
 }
 
 /// `testbench run --wait`.
@@ -228,12 +228,12 @@ fn run() -> anyhow::Result<()> {
             let code = launcher::run(&launcher::RunOptions {
                 config,
                 mode: mode.map(|m| match m {
-                    RunMode::Realtime => wire_contract::LoopMode::Realtime,
-                    RunMode::Lockstep => wire_contract::LoopMode::Lockstep,
+                    RunMode::Realtime => hil_runtime::LoopMode::Realtime,
+                    RunMode::Lockstep => hil_runtime::LoopMode::Lockstep,
                 }),
                 wait: wait.map(|w| match w {
-                    RunWait::BusyPoll => wire_contract::WaitStrategy::BusyPoll,
-                    RunWait::Event => wire_contract::WaitStrategy::Event,
+                    RunWait::BusyPoll => hil_runtime::WaitStrategy::BusyPoll,
+                    RunWait::Event => hil_runtime::WaitStrategy::Event,
                 }),
                 out,
                 rt,
@@ -245,8 +245,8 @@ fn run() -> anyhow::Result<()> {
                 restart: restart
                     .into_iter()
                     .map(|r| match r {
-                        RestartRole::Controller => wire_contract::faults::FaultTarget::Controller,
-                        RestartRole::Monitor => wire_contract::faults::FaultTarget::Monitor,
+                        RestartRole::Controller => hil_runtime::faults::FaultTarget::Controller,
+                        RestartRole::Monitor => hil_runtime::faults::FaultTarget::Monitor,
                     })
                     .collect(),
                 no_timeseries,
@@ -375,7 +375,7 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
 
 /// One step of an in-process run into the recording: the samples a monitor would
 /// receive for it, the controller's telemetry as controller-rt publishes it
-/// ([`controller_rt::process::run::telemetry_of`]) and its execution time. The first recording
+/// ([`hil_runtime::controller_loop::telemetry_of`]) and its execution time. The first recording
 /// error stops the recording (the run and its CSV go on); the caller reports it.
 fn record_step(
     r: &mut monitor::Recorder,
@@ -387,7 +387,7 @@ fn record_step(
         return;
     }
     let sequence = step.reading.step;
-    let telemetry = controller_rt::process::run::telemetry_of(step.controller, sequence, step.execution_ns);
+    let telemetry = hil_runtime::controller_loop::telemetry_of(step.controller, sequence, step.execution_ns);
     let timing = StepTiming {
         contract_version: wire_contract::CONTRACT_VERSION,
         answer: answer::ON_TIME,

@@ -319,7 +319,9 @@ fn judge_all(file: &str, text: &str, tally: &Tally) -> Result<(), TestCaseError>
         clear(&e.to_string(), file)?;
     }
     // ... and each process's own.
-    match plant_rt::process::config::parse_sections::<plant_rt::process::config::PlantProcessConfig>(text, file) {
+    match hil_runtime::plant_loop::config::parse_sections::<hil_runtime::plant_loop::config::PlantProcessConfig>(
+        text, file,
+    ) {
         Err(e) => clear(&e.to_string(), file)?,
         Ok(c) => {
             if let Err((field, message)) = c.validate() {
@@ -327,7 +329,7 @@ fn judge_all(file: &str, text: &str, tally: &Tally) -> Result<(), TestCaseError>
             }
         }
     }
-    match plant_rt::process::config::parse_sections::<controller_rt::process::config::ControllerProcessConfig>(
+    match hil_runtime::plant_loop::config::parse_sections::<hil_runtime::controller_loop::config::ControllerProcessConfig>(
         text, file,
     ) {
         Err(e) => clear(&e.to_string(), file)?,
@@ -579,10 +581,10 @@ fn fault_specs_from_the_command_line_never_panic() {
     let spec = prop_oneof![garbled, structured];
     let result = runner.run(&spec, |text| {
         tally.inputs.fetch_add(1, Ordering::Relaxed);
-        match wire_contract::faults::FaultSpec::parse(&text) {
+        match hil_runtime::faults::FaultSpec::parse(&text) {
             Ok(f) => {
                 // What parses prints back to the same spec, and validates against a run.
-                let again = wire_contract::faults::FaultSpec::parse(&f.to_arg());
+                let again = hil_runtime::faults::FaultSpec::parse(&f.to_arg());
                 prop_assert!(again.is_ok(), "{text} -> {} does not parse", f.to_arg());
                 let _ = f.validate(0, 10_000);
             }

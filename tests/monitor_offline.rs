@@ -85,7 +85,10 @@ fn simulate_recording_has_the_controller_telemetry() {
     let steps = csv.rows() as u64;
     assert!(steps >= 10_000, "{steps} steps");
 
-    let mut controller = monitor::rules::controller_from_config(&config).expect("QRC config");
+    let mut controller = hil_runtime::controller_loop::config::ControllerProcessConfig::load(&config)
+        .expect("QRC config")
+        .controller()
+        .expect("builds");
     let names = controller.rule_names();
     assert_eq!(names.len(), 27, "{names:?}");
     let groups = monitor::paths::rule_groups(&names, names.len());

@@ -483,7 +483,10 @@ fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
 
     // Replay the same controller on the readings the recording holds; its command, Q_L,
     // estimate and every rule's firing strength must be the recorded ones, bit for bit.
-    let mut controller = monitor::rules::controller_from_config(&cfg).expect("QRC config");
+    let mut controller = hil_runtime::controller_loop::config::ControllerProcessConfig::load(&cfg)
+        .expect("QRC config")
+        .controller()
+        .expect("builds");
     let names = controller.rule_names();
     assert!(names.len() > 17, "{names:?}");
     let groups = monitor::paths::rule_groups(&names, names.len());

@@ -19,6 +19,19 @@ pub enum ControllerConfig {
     Qrc(Box<QrcConfig>),
 }
 
+impl ControllerConfig {
+    /// The `kind` of the section, as written in the config (`transfer_function`, `pid`,
+    /// `state_feedback`, `qrc`).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::TransferFunction(_) => "transfer_function",
+            Self::Pid(_) => "pid",
+            Self::StateFeedback(_) => "state_feedback",
+            Self::Qrc(_) => "qrc",
+        }
+    }
+}
+
 /// Sign between the compensator and the command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

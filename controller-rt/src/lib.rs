@@ -9,7 +9,6 @@
 //! - [`estimator`]: the Kalman and PFI Kalman filters on the nominal plant model.
 //! - [`qrc`]: the paper's Qualitative Robust Control fuzzy controller.
 //! - [`design`]: LQR and Kalman gains computed with the project's Riccati solvers.
-//! - [`process`]: the controller-rt process as library code (real-time loop over iceoryx2).
 //! - [`fuzzy`]: a Mamdani/Sugeno fuzzy inference engine with linguistic rule bases in TOML.
 #![warn(missing_docs)]
 
@@ -19,7 +18,6 @@ pub mod estimator;
 pub mod fuzzy;
 pub mod linear;
 pub mod observer;
-pub mod process;
 pub mod qrc;
 
 pub use config::ControllerConfig;

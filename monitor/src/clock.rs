@@ -1,28 +1,6 @@
 //! Clocks: CLOCK_MONOTONIC stamps of the wire contract mapped to wall-clock time.
 
-/// Reads a clock, ns.
-fn read_ns(clock: libc::clockid_t) -> i64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: `ts` is a valid, writable timespec; clock_gettime only writes it.
-    let rc = unsafe { libc::clock_gettime(clock, &mut ts) };
-    if rc != 0 {
-        return 0;
-    }
-    // time_t and c_long are not i64 on every target.
-    #[allow(clippy::unnecessary_cast)]
-    let ns = ts.tv_sec as i64 * 1_000_000_000 + ts.tv_nsec as i64;
-    ns
-}
-
-/// CLOCK_MONOTONIC now, ns (the clock of every wire-contract stamp).
-pub fn monotonic_ns() -> u64 {
-    read_ns(libc::CLOCK_MONOTONIC).max(0) as u64
-}
-
-/// CLOCK_REALTIME now, ns since the Unix epoch.
-pub fn realtime_ns() -> i64 {
-    read_ns(libc::CLOCK_REALTIME)
-}
+pub use wire_contract::clock::{monotonic_ns, realtime_ns};
 
 /// The offset between CLOCK_REALTIME and CLOCK_MONOTONIC, measured once.
 #[derive(Debug, Clone, Copy)]
@@ -35,9 +13,9 @@ impl WallClock {
     pub fn now() -> Self {
         let mut best = (i64::MAX, 0i64);
         for _ in 0..5 {
-            let a = read_ns(libc::CLOCK_MONOTONIC);
-            let r = read_ns(libc::CLOCK_REALTIME);
-            let b = read_ns(libc::CLOCK_MONOTONIC);
+            let a = monotonic_ns() as i64;
+            let r = realtime_ns();
+            let b = monotonic_ns() as i64;
             let span = b - a;
             if span < best.0 {
                 best = (span, r - (a + span / 2));

@@ -5,7 +5,6 @@
 //!   monitor process and by `testbench simulate --rrd`, so both write the same entity paths.
 //! - [`paths`]: the entity paths, timelines, series names and colours.
 //! - [`blueprint`]: the default layout.
-//! - [`rules`]: rule names from a run config.
 //! - [`listener`]: the monitor process: a pure iceoryx2 listener on every stream of an
 //!   instance.
 //!
@@ -18,7 +17,6 @@ pub mod clock;
 pub mod listener;
 pub mod paths;
 pub mod recorder;
-pub mod rules;
 pub mod sink;
 
 pub use recorder::{NoteLevel, Recorder, RecorderError, RecorderOptions, RecorderStats, RunInfo, Source};

@@ -12,17 +12,15 @@
 //! was seen, or on SIGINT/SIGTERM; then it closes the file with its footer. Killed with
 //! SIGKILL, it leaves a readable file that misses at most the last flush interval.
 
-use crate::clock;
 use crate::recorder::{NoteLevel, Recorder, RecorderError, RecorderOptions, RecorderStats, RunInfo, Source};
-use crate::rules::rule_names_from_config;
 use iceoryx2::port::subscriber::Subscriber;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use wire_contract::ports::{self, Ipc, PeerStatus, STREAM_QOS};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, GroundTruth, SENSOR_FLAG_END_OF_RUN, SensorSample,
-    StepTiming, Stream, WirePayload, event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, SENSOR_FLAG_END_OF_RUN,
+    SensorSample, StepTiming, Stream, WirePayload, event_kind,
 };
 
 /// How the monitor runs.
@@ -155,9 +153,8 @@ pub enum MonitorError {
 
 /// What the monitor takes from a run config: `run.name`, `run.seed` and
 /// `run.controller_period_s` (read from the TOML directly, so a config that only part of the
-/// testbench understands still records), the text, and the rule names of `[controller]`
-/// (see [`crate::rules`]; a controller that cannot be built here gets `rule_NN` names and a
-/// warning).
+/// testbench understands still records) and the text. The rule names come from the
+/// controller itself, on `<instance>/controller_info` (rules stay `rule_NN` until it says).
 pub fn run_info_from_config(path: &Path, source: Source) -> Result<RunInfo, String> {
     /// The part of a run config the monitor reads; everything else is left to the others.
     #[derive(serde::Deserialize)]
@@ -173,7 +170,7 @@ pub fn run_info_from_config(path: &Path, source: Source) -> Result<RunInfo, Stri
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: (file): cannot read: {e}"))?;
     let mut info = RunInfo::new(source);
-    let lenient: Lenient = wire_contract::config_file::parse_toml(&text, &file).map_err(|e| e.to_string())?;
+    let lenient: Lenient = config_file::parse_toml(&text, &file).map_err(|e| e.to_string())?;
     if let Some(run) = lenient.run {
         if let Some(p) = run.controller_period_s
             && !(p.is_finite() && p > 0.0)
@@ -186,13 +183,6 @@ pub fn run_info_from_config(path: &Path, source: Source) -> Result<RunInfo, Stri
         info.seed = run.seed;
         info.controller_period_s = run.controller_period_s;
     }
-    info.rule_names = match rule_names_from_config(path) {
-        Ok(names) => names,
-        Err(e) => {
-            eprintln!("monitor: no rule names from the config, using rule_NN: {e}");
-            Vec::new()
-        }
-    };
     info.config_file = Some(file);
     info.config_text = Some(text);
     Ok(info)
@@ -248,6 +238,7 @@ struct Subs {
     timing: Subscriber<Ipc, StepTiming, ()>,
     events: Subscriber<Ipc, Event, ()>,
     ground_truth: Subscriber<Ipc, GroundTruth, ()>,
+    controller_info: Subscriber<Ipc, ControllerInfo, ()>,
 }
 
 /// Counters of one poll loop.
@@ -318,6 +309,7 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
     let s_timing = ports::open_stream::<StepTiming>(&node, instance, Stream::Timing)?;
     let s_events = ports::open_stream::<Event>(&node, instance, Stream::Events)?;
     let s_truth = ports::open_stream::<GroundTruth>(&node, instance, Stream::GroundTruth)?;
+    let s_info = ports::open_stream::<ControllerInfo>(&node, instance, Stream::ControllerInfo)?;
 
     // The recording exists before the first sample can arrive.
     let mut rec = Recorder::create(&opts.out, &info, opts.recorder).map_err(rec_err)?;
@@ -330,6 +322,12 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
         telemetry: ports::subscriber(&s_telemetry, instance, Stream::Telemetry, buffer)?,
         timing: ports::subscriber(&s_timing, instance, Stream::Timing, buffer)?,
         events: ports::subscriber(&s_events, instance, Stream::Events, buffer)?,
+        controller_info: ports::subscriber(
+            &s_info,
+            instance,
+            Stream::ControllerInfo,
+            ports::CONTROLLER_INFO_HISTORY,
+        )?,
         ground_truth: ports::subscriber(&s_truth, instance, Stream::GroundTruth, buffer)?,
     };
     rec.monitor_note(
@@ -502,6 +500,8 @@ fn poll_streams(
     last_step: &mut u64,
 ) -> Result<Poll, RecorderError> {
     let mut p = Poll::default();
+    // Before any telemetry: the rule names its legends need.
+    drain(&subs.controller_info, counters, |i| rec.controller_info(i))?;
     let n = drain(&subs.sensor, counters, |s| {
         p.new_drops += gaps.sensor.see(s.sequence);
         *last_step = (*last_step).max(s.sequence);
@@ -553,11 +553,6 @@ pub fn process_cpu_time() -> Duration {
     }
     let tv = |t: libc::timeval| Duration::new(t.tv_sec.max(0) as u64, (t.tv_usec.max(0) as u32) * 1000);
     tv(ru.ru_utime) + tv(ru.ru_stime)
-}
-
-/// CLOCK_MONOTONIC now, ns (re-exported for tools that stamp samples).
-pub fn monotonic_ns() -> u64 {
-    clock::monotonic_ns()
 }
 
 #[cfg(test)]

@@ -19,8 +19,8 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SensorSample, StepTiming,
-    event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SensorSample,
+    StepTiming, event_kind,
 };
 
 /// Rerun application id of every testbench recording: recordings of the same application
@@ -559,6 +559,23 @@ impl Recorder {
         self.actuator.columns[0].values.push(a.u_command_n);
         self.stats.actuator += 1;
         self.after_push(StreamId::Actuator)
+    }
+
+    /// The controller told who it is ([`ControllerInfo`], on the wire at its start): its rule
+    /// names label the `controller/rules/*` series from now on. Rules already announced
+    /// under other names (telemetry came first) are announced again with these, after the
+    /// open window is sent.
+    pub fn controller_info(&mut self, info: &ControllerInfo) -> Result<(), RecorderError> {
+        let names = info.rule_names();
+        if names == self.rule_names {
+            return Ok(());
+        }
+        self.rule_names = names;
+        if self.rules_announced > 0 {
+            self.send_stream(StreamId::Telemetry)?;
+            self.announce_rules(self.rules_announced)?;
+        }
+        Ok(())
     }
 
     /// Records a telemetry sample: Q_L, the estimate and each rule's firing strength.

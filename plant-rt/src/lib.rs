@@ -12,7 +12,6 @@
 //! - [`metrics`]: the paper's settling, peak and effort metrics, accumulated online.
 //! - [`rig`]: the simulated rig: plant, noise, scenario and metrics behind the step
 //!   protocol shared by the in-process loop and the plant-rt process.
-//! - [`process`]: the plant-rt process as library code (real-time loop over iceoryx2).
 //! - [`config`]: the serde types of the `[run]`, `[plant]`, `[scenario]`, `[noise]` and
 //!   `[metrics]` sections.
 #![warn(missing_docs)]
@@ -22,7 +21,6 @@ pub mod metrics;
 pub mod model;
 pub mod noise;
 pub mod plant;
-pub mod process;
 pub mod rig;
 pub mod scenario;
 

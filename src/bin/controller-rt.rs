@@ -3,12 +3,12 @@
 mod rt_process;
 
 use clap::Parser;
-use controller_rt::process::config::ControllerProcessConfig;
-use controller_rt::process::run::{ControllerOptions, ControllerReport};
+use hil_runtime::controller_loop::config::ControllerProcessConfig;
+use hil_runtime::controller_loop::{ControllerOptions, ControllerReport};
+use hil_runtime::faults::FaultSpec;
 use rt_process::LoopArgs;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use wire_contract::faults::FaultSpec;
 
 /// A controller of the testbench library as a real-time process: answers every sensor sample
 /// of an instance with a command over iceoryx2 (docs/wire-contract.md).
@@ -69,18 +69,18 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
         rt: args.common.rt,
         faults: args.faults.iter().cloned().enumerate().collect(),
     };
-    let report = controller_rt::process::run::run(&cfg, &opts, &stop)?;
+    let report = hil_runtime::controller_loop::run(&cfg, &opts, &stop)?;
     print_report(&report);
     match report.ended {
-        controller_rt::process::run::ControllerEnd::PlantDead => eprintln!(
+        hil_runtime::controller_loop::ControllerEnd::PlantDead => eprintln!(
             "controller-rt: the plant of instance {} died (its node is dead) after {} answers: ending (exit status 3)",
             report.instance, report.answered
         ),
-        controller_rt::process::run::ControllerEnd::PlantGone => eprintln!(
+        hil_runtime::controller_loop::ControllerEnd::PlantGone => eprintln!(
             "controller-rt: the plant of instance {} vanished without ending the run after {} answers: ending (exit status 3)",
             report.instance, report.answered
         ),
-        controller_rt::process::run::ControllerEnd::NoPlant => eprintln!(
+        hil_runtime::controller_loop::ControllerEnd::NoPlant => eprintln!(
             "controller-rt: no plant appeared on instance {}: ending (exit status 4)",
             report.instance
         ),
@@ -94,11 +94,11 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
 
 fn print_report(r: &ControllerReport) {
     let why = match r.ended {
-        controller_rt::process::run::ControllerEnd::EndOfRun => "end of run",
-        controller_rt::process::run::ControllerEnd::PlantDead => "the plant process died",
-        controller_rt::process::run::ControllerEnd::PlantGone => "the plant vanished without ending the run",
-        controller_rt::process::run::ControllerEnd::NoPlant => "no plant appeared",
-        controller_rt::process::run::ControllerEnd::Interrupted => "stopped by signal",
+        hil_runtime::controller_loop::ControllerEnd::EndOfRun => "end of run",
+        hil_runtime::controller_loop::ControllerEnd::PlantDead => "the plant process died",
+        hil_runtime::controller_loop::ControllerEnd::PlantGone => "the plant vanished without ending the run",
+        hil_runtime::controller_loop::ControllerEnd::NoPlant => "no plant appeared",
+        hil_runtime::controller_loop::ControllerEnd::Interrupted => "stopped by signal",
     };
     println!(
         "controller-rt {}: {why}; answered {} samples ({}, {}), {} skipped, {} refused",

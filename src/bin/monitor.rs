@@ -66,7 +66,7 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> anyhow::Result<ExitCode> {
     // Before any iceoryx2 node exists: our own SIGINT/SIGTERM handling.
-    let stop = plant_rt::process::os::stop_flag()?;
+    let stop = hil_runtime::os::stop_flag()?;
     wire_contract::validate_instance(&args.instance)?;
     let mut opts = MonitorOptions::new(&args.instance, &args.out);
     opts.config = args.config.clone();

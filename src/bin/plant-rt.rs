@@ -3,8 +3,8 @@
 mod rt_process;
 
 use clap::Parser;
-use plant_rt::process::config::PlantProcessConfig;
-use plant_rt::process::run::{EndReason, PlantError, PlantOptions, PlantReport};
+use hil_runtime::plant_loop::config::PlantProcessConfig;
+use hil_runtime::plant_loop::{EndReason, PlantError, PlantOptions, PlantReport};
 use rt_process::LoopArgs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -72,7 +72,7 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if opts.record_steps {
         // The time series is kept in memory (preallocated) until the end of the run.
         let steps = (cfg.run.duration_s / cfg.run.controller_period_s).round();
-        let bytes = steps * std::mem::size_of::<plant_rt::process::run::RecordedStep>() as f64;
+        let bytes = steps * std::mem::size_of::<hil_runtime::plant_loop::RecordedStep>() as f64;
         anyhow::ensure!(
             bytes <= MAX_TIMESERIES_BYTES,
             "{}: run.duration_s: the time series of {steps:e} steps would hold {:.1} GiB in memory; expected at most {:.0} GiB (a shorter run, or --no-timeseries)",
@@ -81,7 +81,7 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
             MAX_TIMESERIES_BYTES / (1u64 << 30) as f64
         );
     }
-    let report = match plant_rt::process::run::run(&cfg, &opts, &stop) {
+    let report = match hil_runtime::plant_loop::run(&cfg, &opts, &stop) {
         Ok(r) => r,
         Err(PlantError::Interrupted) => {
             // Nothing ran: no report, and the exit status of an interruption.

@@ -140,6 +140,5 @@ pub fn no_leftovers(inst: &str) {
 }
 
 /// CLOCK_MONOTONIC now, ns: the clock of every timestamp on the wire.
-pub fn monotonic_ns() -> u64 {
-    plant_rt::process::clock::monotonic_ns()
-}
+#[allow(unused_imports)]
+pub use wire_contract::clock::monotonic_ns;

@@ -13,21 +13,17 @@
 //! - [`samples`]: the payloads; [`services`]: stream and service names;
 //! - [`instance`]: the per-instance iceoryx2 config (prefix, root path) and its cleanup;
 //! - [`ports`]: opening services and ports with the contract's QoS, node names, liveness;
-//! - [`realtime`]: the `[realtime]` config section; [`validate`]: checks of received samples;
-//! - [`faults`]: fault injection specs (`[[faults]]`, `--fault`) and `[supervision]`;
-//! - [`config_file`]: reading TOML config files with one-line `<file>: <field>: <expected>` errors.
+//! - [`validate`]: checks of received samples;
+//! - [`clock`]: CLOCK_MONOTONIC, the clock of every timestamp of the contract.
 #![warn(missing_docs)]
 
-pub mod config_file;
-pub mod faults;
+pub mod clock;
 pub mod instance;
 pub mod ports;
-pub mod realtime;
 pub mod samples;
 pub mod services;
 pub mod validate;
 
-pub use realtime::{LoopMode, MissPolicy, RealtimeConfig, WaitStrategy};
 pub use samples::*;
 pub use services::*;
 

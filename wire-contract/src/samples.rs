@@ -29,12 +29,33 @@ wire_payload!(
     GroundTruth => "acc_hil_v1_GroundTruth",
     StepTiming => "acc_hil_v1_StepTiming",
     Event => "acc_hil_v1_Event",
+    ControllerInfo => "acc_hil_v1_ControllerInfo",
 );
 
 /// Maximum number of fuzzy rules whose firing strengths a telemetry sample carries.
 pub const MAX_RULES: usize = 32;
 /// Bytes of UTF-8 text in an [`Event`] (NUL-padded).
 pub const EVENT_TEXT_BYTES: usize = 112;
+
+/// Bytes of a name in [`ControllerInfo`] (UTF-8, NUL-padded).
+pub const NAME_BYTES: usize = 48;
+
+/// `text` as UTF-8 in a NUL-padded buffer of `N` bytes, cut on a character boundary.
+pub fn padded_text<const N: usize>(text: &str) -> [u8; N] {
+    let mut buf = [0u8; N];
+    let mut end = text.len().min(N);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    buf[..end].copy_from_slice(&text.as_bytes()[..end]);
+    buf
+}
+
+/// The text of a NUL-padded buffer, up to the first NUL (invalid UTF-8 is replaced).
+pub fn text_of(buf: &[u8]) -> String {
+    let end = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
+    String::from_utf8_lossy(&buf[..end]).into_owned()
+}
 
 /// `SensorSample.flags`: this is the last sample of the run; no answer is expected.
 pub const SENSOR_FLAG_END_OF_RUN: u32 = 1;
@@ -177,7 +198,7 @@ pub mod event_kind {
     /// A miss of step `sequence` (its [`super::answer`] code is in `value`); `monotonic_ns`
     /// is the step's deadline.
     pub const DEADLINE_MISS: u32 = 1;
-    /// A fault was injected; `value`: the fault's [`crate::faults::code`], text
+    /// A fault was injected; `value`: the fault's code (`FaultKind::code` of the runtime, docs/faults.md), text
     /// `#<fault>.<occurrence> <kind>: ...`.
     pub const FAULT_INJECTED: u32 = 2;
     /// A peer process was found dead (node liveness); `value`: seconds since its last valid
@@ -198,7 +219,7 @@ pub mod event_kind {
     /// `value`: seconds since its last valid sample.
     pub const PEER_SILENT: u32 = 9;
     /// A fault that lasted (a window of steps, a freeze) is over; `value`: the fault's
-    /// [`crate::faults::code`].
+    /// code (`FaultKind::code` of the runtime, docs/faults.md).
     pub const FAULT_CLEARED: u32 = 10;
     /// The launcher restarted a process (supervision); `value`: restarts of that role so far.
     pub const PROCESS_RESTARTED: u32 = 11;
@@ -226,26 +247,64 @@ pub struct Event {
 impl Event {
     /// An event with `text` truncated to fit (on a character boundary).
     pub fn new(kind: u32, sequence: u64, monotonic_ns: u64, value: f64, text: &str) -> Self {
-        let mut buf = [0u8; EVENT_TEXT_BYTES];
-        let mut end = text.len().min(EVENT_TEXT_BYTES);
-        while !text.is_char_boundary(end) {
-            end -= 1;
-        }
-        buf[..end].copy_from_slice(&text.as_bytes()[..end]);
         Self {
             contract_version: crate::CONTRACT_VERSION,
             kind,
             sequence,
             monotonic_ns,
             value,
-            text: buf,
+            text: padded_text(text),
         }
     }
 
     /// The text up to the first NUL (invalid UTF-8 is replaced).
     pub fn text(&self) -> String {
-        let end = self.text.iter().position(|&b| b == 0).unwrap_or(EVENT_TEXT_BYTES);
-        String::from_utf8_lossy(&self.text[..end]).into_owned()
+        text_of(&self.text)
+    }
+}
+
+/// Controller to anyone, once at start: what the controller is and the names of the rules
+/// whose firing strengths its telemetry carries, so that a recorder can label them. The
+/// service keeps the last sample for subscribers that join later (history 1).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_ControllerInfo")]
+pub struct ControllerInfo {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// Number of valid entries in `rule_names` (at most [`MAX_RULES`]).
+    pub rule_count: u32,
+    /// What the controller is (`qrc`, `comp1`, `my-python-pd`), UTF-8, NUL-padded.
+    pub controller_name: [u8; NAME_BYTES],
+    /// `rule_names[i]` names `ControllerTelemetry.rule_firing[i]`, UTF-8, NUL-padded.
+    pub rule_names: [[u8; NAME_BYTES]; MAX_RULES],
+}
+
+impl ControllerInfo {
+    /// The info of a controller called `controller_name` with these rules (names beyond
+    /// [`MAX_RULES`] are dropped, long names cut to [`NAME_BYTES`]).
+    pub fn new(controller_name: &str, rule_names: &[String]) -> Self {
+        let mut names = [[0u8; NAME_BYTES]; MAX_RULES];
+        for (slot, name) in names.iter_mut().zip(rule_names) {
+            *slot = padded_text(name);
+        }
+        Self {
+            contract_version: crate::CONTRACT_VERSION,
+            rule_count: rule_names.len().min(MAX_RULES) as u32,
+            controller_name: padded_text(controller_name),
+            rule_names: names,
+        }
+    }
+
+    /// The controller's name.
+    pub fn controller_name(&self) -> String {
+        text_of(&self.controller_name)
+    }
+
+    /// The rule names, `rule_count` of them (a count beyond [`MAX_RULES`] is cut to it).
+    pub fn rule_names(&self) -> Vec<String> {
+        let n = (self.rule_count as usize).min(MAX_RULES);
+        self.rule_names[..n].iter().map(|b| text_of(b)).collect()
     }
 }
 
@@ -268,6 +327,7 @@ mod tests {
             (GroundTruth::TYPE_NAME, iceoryx_name::<GroundTruth>()),
             (StepTiming::TYPE_NAME, iceoryx_name::<StepTiming>()),
             (Event::TYPE_NAME, iceoryx_name::<Event>()),
+            (ControllerInfo::TYPE_NAME, iceoryx_name::<ControllerInfo>()),
         ] {
             assert_eq!(declared, derived);
             assert!(declared.starts_with(&prefix), "{declared}");
@@ -280,5 +340,19 @@ mod tests {
         let e = Event::new(event_kind::PEER_DEAD, 3, 0, 0.0, &long);
         assert!(e.text().chars().all(|c| c == 'é'));
         assert_eq!(e.text().len(), 112);
+    }
+
+    #[test]
+    fn controller_info_round_trips_names_and_cuts_what_does_not_fit() {
+        let names: Vec<String> = (0..40).map(|i| format!("spring/rule_{i:02}")).collect();
+        let info = ControllerInfo::new("qrc", &names);
+        assert_eq!(info.controller_name(), "qrc");
+        assert_eq!(info.rule_names(), names[..MAX_RULES].to_vec());
+        let long = ControllerInfo::new(&"x".repeat(100), &["é".repeat(40)]);
+        assert_eq!(long.controller_name().len(), NAME_BYTES);
+        assert_eq!(long.rule_names()[0].chars().count(), NAME_BYTES / 2);
+        let mut forged = info;
+        forged.rule_count = u32::MAX;
+        assert_eq!(forged.rule_names().len(), MAX_RULES);
     }
 }

@@ -15,6 +15,8 @@ pub enum Stream {
     Timing,
     /// [`crate::Event`], anyone to monitor.
     Events,
+    /// [`crate::ControllerInfo`], controller to anyone, kept for late subscribers.
+    ControllerInfo,
     /// Event service: the plant notifies after publishing a sensor sample.
     SensorReady,
     /// Event service: the controller notifies after publishing an actuator sample.
@@ -23,13 +25,14 @@ pub enum Stream {
 
 impl Stream {
     /// Every stream.
-    pub const ALL: [Stream; 8] = [
+    pub const ALL: [Stream; 9] = [
         Stream::Sensor,
         Stream::Actuator,
         Stream::Telemetry,
         Stream::GroundTruth,
         Stream::Timing,
         Stream::Events,
+        Stream::ControllerInfo,
         Stream::SensorReady,
         Stream::ActuatorReady,
     ];
@@ -43,6 +46,7 @@ impl Stream {
             Stream::GroundTruth => "ground_truth",
             Stream::Timing => "timing",
             Stream::Events => "events",
+            Stream::ControllerInfo => "controller_info",
             Stream::SensorReady => "sensor_ready",
             Stream::ActuatorReady => "actuator_ready",
         }

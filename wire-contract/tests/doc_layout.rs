@@ -115,6 +115,12 @@ fn the_document_states_every_field_where_the_code_has_it() {
             value: f64,
             text: [u8; EVENT_TEXT_BYTES],
         }),
+        layout!(ControllerInfo {
+            contract_version: u32,
+            rule_count: u32,
+            controller_name: [u8; NAME_BYTES],
+            rule_names: [[u8; NAME_BYTES]; MAX_RULES],
+        }),
     ];
     assert_eq!(
         doc.len(),

@@ -77,18 +77,18 @@ impl From<FuzzyError> for crate::ControllerError {
 /// An error loading a standalone fuzzy-system file; one line: `<file>: <field>: <message>`,
 /// the field a path inside the rule base (`rules[3]`, `inputs[0].terms[2].triangle`), or
 /// `line N` for a syntax error.
-pub type FuzzyLoadError = wire_contract::config_file::ConfigFileError;
+pub type FuzzyLoadError = config_file::ConfigFileError;
 
 impl FuzzySystemConfig {
     /// Parses config text (no semantic validation; [`FuzzySystem::from_config`] does that);
     /// `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, FuzzyLoadError> {
-        wire_contract::config_file::parse_toml(text, file)
+        config_file::parse_toml(text, file)
     }
 
     /// Reads and parses a config file.
     pub fn load(path: &Path) -> Result<Self, FuzzyLoadError> {
-        wire_contract::config_file::load_toml(path)
+        config_file::load_toml(path)
     }
 }
 

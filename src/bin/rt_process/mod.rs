@@ -4,12 +4,12 @@
 //! without `main.rs`, so not an executable of its own).
 
 use clap::ValueEnum;
+use hil_runtime::{LoopMode, RealtimeConfig, WaitStrategy};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use wire_contract::{LoopMode, RealtimeConfig, WaitStrategy};
 
 /// The options plant-rt and controller-rt both take (flattened into each one's arguments).
 #[derive(clap::Args)]
@@ -53,7 +53,7 @@ impl LoopArgs {
     /// The first step of both processes, before the config is read: SIGINT/SIGTERM handling
     /// of our own installed before any iceoryx2 node exists, then the instance name checked.
     pub fn start(&self) -> anyhow::Result<Arc<AtomicBool>> {
-        let stop = plant_rt::process::os::stop_flag()?;
+        let stop = hil_runtime::os::stop_flag()?;
         wire_contract::validate_instance(&self.instance)?;
         Ok(stop)
     }

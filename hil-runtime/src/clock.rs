@@ -3,17 +3,7 @@
 //! Every timestamp of the wire contract is CLOCK_MONOTONIC, the clock every process of the
 //! machine shares and that no time adjustment moves.
 
-/// The name of the clock, for reports.
-pub const CLOCK_SOURCE: &str = "CLOCK_MONOTONIC";
-
-/// Now on CLOCK_MONOTONIC, ns.
-#[inline]
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
+pub use wire_contract::clock::{CLOCK_SOURCE, monotonic_ns};
 
 /// Sleeps until the absolute CLOCK_MONOTONIC time `t_ns` (clock_nanosleep with
 /// TIMER_ABSTIME, resumed after signals), so that sleeps do not accumulate drift.

@@ -8,25 +8,37 @@
 //! (the answered sample's publish time plus one period, minus the margin) and spins only
 //! then, so that a SCHED_FIFO controller stays clear of the kernel's real-time throttling.
 
-use super::config::ControllerProcessConfig;
-use super::faults::Injector;
-use crate::Controller;
+//!
+//! - [`config`]: the config sections the controller side reads;
+//! - [`faults`]: drop, delay, corrupt and freeze injected between the controller and the wire.
+
+pub mod config;
+pub mod faults;
+
+use crate::clock::{CLOCK_SOURCE, monotonic_ns, s_to_ns, sleep_until_ns};
+use crate::faults::FaultSpec;
+use crate::os::{self, SchedulingReport};
+use crate::stats::{LatencyRecorder, LatencySummary};
+use crate::{LoopMode, WaitStrategy};
+use config::ControllerProcessConfig;
+use controller_rt::Controller;
+use faults::Injector;
 use iceoryx2::port::notifier::NotifierNotifyError;
+use iceoryx2::port::update_connections::UpdateConnections;
 use plant_rt::SensorReading;
-use plant_rt::process::clock::{CLOCK_SOURCE, monotonic_ns, s_to_ns, sleep_until_ns};
-use plant_rt::process::os::{self, SchedulingReport};
-use plant_rt::process::stats::{LatencyRecorder, LatencySummary};
 use serde::Serialize;
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-use wire_contract::faults::FaultSpec;
 use wire_contract::ports::{self, NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
 use wire_contract::validate::{SensorRefusal, check_sensor};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, LoopMode, MAX_RULES, SENSOR_FLAG_END_OF_RUN,
-    SensorSample, Stream, WaitStrategy, event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, MAX_RULES, SENSOR_FLAG_END_OF_RUN,
+    SensorSample, Stream, event_kind,
 };
+
+/// Answers between two deliveries of the controller info to new subscribers.
+const INFO_CONNECT_EVERY: u64 = 64;
 
 /// Poll interval of a real-time busy-polling controller whose sample is overdue, ns.
 const LATE_POLL_NS: u64 = 20_000;
@@ -192,6 +204,15 @@ pub fn run(
     let events = ports::publisher(&events_service, instance, Stream::Events)?;
     let actuator_ready_service = ports::open_event(&node, instance, Stream::ActuatorReady, ev_deadline)?;
     let actuator_ready = ports::notifier(&actuator_ready_service, instance, Stream::ActuatorReady)?;
+    // Who this controller is and what its rules are called, once, kept by the service for
+    // recorders that join later (they receive it at the next update_connections).
+    let info_service = ports::open_stream::<ControllerInfo>(&node, instance, Stream::ControllerInfo)?;
+    let info = ports::publisher(&info_service, instance, Stream::ControllerInfo)?;
+    let info_sample = ControllerInfo::new(cfg.controller.kind(), &rule_names);
+    let info_sent = match info.loan_uninit() {
+        Ok(s) => s.write_payload(info_sample).send().is_ok(),
+        Err(_) => false,
+    };
     let actuator_service = ports::open_stream::<ActuatorSample>(&node, instance, Stream::Actuator)?;
     let actuator = ports::publisher(&actuator_service, instance, Stream::Actuator)?;
 
@@ -223,7 +244,7 @@ pub fn run(
     let mut resets = 0u64;
     let mut overruns = 0u64;
     let mut notify_calls = 0u64;
-    let mut port_errors = 0u64;
+    let mut port_errors = u64::from(!info_sent);
     let mut last_seq: Option<u64> = None;
     let mut last_rx_ns = started;
     let mut next_liveness_ns = 0u64;
@@ -357,7 +378,7 @@ pub fn run(
         let mut u = controller.step(&reading);
         let t_done = monotonic_ns();
         let plan = if injector.is_empty() {
-            super::faults::AnswerPlan::NORMAL
+            faults::AnswerPlan::NORMAL
         } else {
             injector.plan(sample.sequence, t_done, &mut publish_fault)
         };
@@ -413,6 +434,10 @@ pub fn run(
         }
         if next_answer.is_none() {
             next_answer = actuator.loan_uninit().ok();
+        }
+        if answered % INFO_CONNECT_EVERY == 1 && info.update_connections().is_err() {
+            // Hands the kept info sample to recorders that subscribed since.
+            port_errors += 1;
         }
         if let Some(margin_ns) = sleep_margin_ns {
             let due = sample.published_monotonic_ns.saturating_add(period_ns);

@@ -3,26 +3,26 @@
 //! of later tools) is ignored; the launcher validates the whole file before it starts
 //! anything.
 
-use crate::config::{MetricsConfig, NoiseConfig, PlantConfig, RunSection};
-use crate::rig::SimulatedRig;
-use crate::scenario::Scenario;
+use crate::RealtimeConfig;
+use plant_rt::config::{MetricsConfig, NoiseConfig, PlantConfig, RunSection};
+use plant_rt::rig::SimulatedRig;
+use plant_rt::scenario::Scenario;
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use std::path::Path;
-use wire_contract::RealtimeConfig;
 
-pub use wire_contract::config_file::ConfigFileError;
+pub use config_file::ConfigFileError;
 
 /// Parses the sections a type declares from TOML text; other sections are ignored, unknown
 /// fields inside declared sections are refused (the section types deny them). Errors name
-/// `file`, the field and what was expected ([`wire_contract::config_file::parse_toml`]).
+/// `file`, the field and what was expected ([`config_file::parse_toml`]).
 pub fn parse_sections<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigFileError> {
-    wire_contract::config_file::parse_toml(text, file)
+    config_file::parse_toml(text, file)
 }
 
 /// Reads a file and parses the sections of `T`.
 pub fn load_sections<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigFileError> {
-    wire_contract::config_file::load_toml(path)
+    config_file::load_toml(path)
 }
 
 /// Most controller steps a run may have (10^9: 11.6 days at 1 kHz).
@@ -115,7 +115,7 @@ impl PlantProcessConfig {
     }
 
     /// A fresh rig of this config.
-    pub fn rig(&self) -> Result<SimulatedRig, crate::rig::RigError> {
+    pub fn rig(&self) -> Result<SimulatedRig, plant_rt::rig::RigError> {
         SimulatedRig::new(&self.run, &self.plant, self.scenario, &self.noise, self.metrics)
     }
 }
@@ -142,7 +142,7 @@ mode = "lockstep"
     #[test]
     fn other_sections_are_ignored_and_own_fields_checked() {
         let c: PlantProcessConfig = parse_sections(TEXT, "t.toml").expect("parses");
-        assert_eq!(c.realtime.mode, wire_contract::LoopMode::Lockstep);
+        assert_eq!(c.realtime.mode, crate::LoopMode::Lockstep);
         c.validate().expect("valid");
         let bad = TEXT.replace("m1_kg = 1.0", "m1_kg = 1.0\nm3_kg = 2.0");
         let e = parse_sections::<PlantProcessConfig>(&bad, "t.toml").expect_err("unknown field");

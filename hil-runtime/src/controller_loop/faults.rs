@@ -1,10 +1,10 @@
 //! The controller side of fault injection: between the controller and the wire, controller-rt
-//! drops, delays or corrupts answers and freezes, as `wire_contract::faults` specs say. The
+//! drops, delays or corrupts answers and freezes, as `crate::faults` specs say. The
 //! faults and their texts are prepared at start; per step the injector only compares step
 //! numbers (no allocation), and it formats an event text only at an injection.
 
+use crate::faults::{FaultKind, FaultSpec, fault_event};
 use wire_contract::event_kind;
-use wire_contract::faults::{FaultKind, FaultSpec, fault_event};
 use wire_contract::{Event, SensorSample};
 
 /// One fault of the run's list, with its index in that list (the `#index` of its events).

@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! Reading TOML config files with one-line errors: `<file>: <field>: <what was expected>`.
 //!
 //! Every loader of the testbench (the launcher's run config, the sections plant-rt and

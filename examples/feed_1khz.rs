@@ -9,14 +9,14 @@
 //! events. The monitor is the real binary, started as a child process.
 //!
 //!     cargo build --release -p testbench --bin monitor
-//!     cargo run --release -p monitor --example feed_1khz -- [CONFIG] [SECONDS]
+//!     cargo run --release --example feed_1khz -- [CONFIG] [SECONDS]
 //!
 //! Default: configs/scenario1_qrc_b_pfi.toml (27 rules), 60 s.
 
 use controller_rt::Controller;
+use hil_runtime::plant_loop::config::PlantProcessConfig;
 use iceoryx2::prelude::PortFactory as _;
 use plant_rt::SimulatedRig;
-use plant_rt::process::config::PlantProcessConfig;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -46,7 +46,8 @@ fn main() -> anyhow::Result<()> {
         .unwrap_or_else(|| root.join("configs/scenario1_qrc_b_pfi.toml"));
     let seconds: f64 = args.get(1).map(|s| s.parse()).transpose()?.unwrap_or(60.0);
     let plant_cfg = PlantProcessConfig::load(&config).map_err(|e| anyhow::anyhow!("{e:?}"))?;
-    let mut controller: Controller = monitor::rules::controller_from_config(&config).map_err(anyhow::Error::msg)?;
+    let mut controller: Controller =
+        hil_runtime::controller_loop::config::ControllerProcessConfig::load(&config)?.controller()?;
     let run = &plant_cfg.run;
     let mut run_section = run.clone();
     run_section.duration_s = seconds;

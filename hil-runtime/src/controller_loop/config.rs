@@ -1,12 +1,12 @@
 //! The config sections controller-rt owns: `[run]` (the controller period), `[controller]`
 //! and `[realtime]`. Every other section is ignored; the launcher validates the whole file.
 
-use crate::{Controller, ControllerConfig};
+use crate::RealtimeConfig;
+use crate::plant_loop::config::{ConfigFileError, load_sections};
+use controller_rt::{Controller, ControllerConfig};
 use plant_rt::RunSection;
-use plant_rt::process::config::{ConfigFileError, load_sections};
 use serde::Deserialize;
 use std::path::Path;
-use wire_contract::RealtimeConfig;
 
 /// What controller-rt reads of a run config.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -43,7 +43,7 @@ impl ControllerProcessConfig {
 
     /// Checks `[realtime]` against the period and that the controller builds.
     pub fn validate(&self) -> Result<(), (String, String)> {
-        plant_rt::process::config::check_run_limits(&self.run)?;
+        crate::plant_loop::config::check_run_limits(&self.run)?;
         self.realtime
             .validate(self.run.controller_period_s)
             .map_err(|e| (e.field, e.message))?;
@@ -51,7 +51,7 @@ impl ControllerProcessConfig {
     }
 
     /// A fresh controller of this config.
-    pub fn controller(&self) -> Result<Controller, crate::ControllerError> {
+    pub fn controller(&self) -> Result<Controller, controller_rt::ControllerError> {
         Controller::from_config(&self.controller, self.run.controller_period_s)
     }
 }
@@ -59,7 +59,7 @@ impl ControllerProcessConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use plant_rt::process::config::parse_sections;
+    use crate::plant_loop::config::parse_sections;
 
     #[test]
     fn plant_sections_are_ignored_and_the_controller_is_built() {

@@ -6,27 +6,33 @@
 //! deadline (real-time mode) or until it arrives (lockstep mode). Nothing in the per-step
 //! path allocates, locks or formats: event texts are static, records go to preallocated
 //! vectors, histograms do not grow.
+//!
+//! - [`config`]: the config sections the plant side reads.
 
-use super::clock::{CLOCK_SOURCE, monotonic_ns, s_to_ns, wait_until_ns};
-use super::config::PlantProcessConfig;
-use super::os::{self, SchedulingReport};
-use super::stats::{LatencyRecorder, LatencySummary};
-use crate::SensorReading;
-use crate::metrics::Metrics;
-use crate::rig::{SimulatedRig, TrueState};
+pub mod config;
+
+use crate::clock::{CLOCK_SOURCE, monotonic_ns, s_to_ns, wait_until_ns};
+use crate::liveness::PeerWatch;
+use crate::os::{self, SchedulingReport};
+use crate::stats::{LatencyRecorder, LatencySummary};
+use crate::{LoopMode, MissPolicy, WaitStrategy};
+use config::PlantProcessConfig;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::PortFactory;
+use plant_rt::SensorReading;
+use plant_rt::metrics::Metrics;
+use plant_rt::rig::{SimulatedRig, TrueState};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-use wire_contract::ports::{self, Ipc, NODE_CONTROLLER, NODE_PLANT, PeerStatus, PeerWatch, PortError};
+use wire_contract::ports::{self, Ipc, NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
 use wire_contract::validate::{ActuatorVerdict, check_actuator};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, Event, GroundTruth, LoopMode, MissPolicy, SENSOR_FLAG_END_OF_RUN, SensorSample,
-    StepTiming, Stream, WaitStrategy, answer, event_kind,
+    ActuatorSample, CONTRACT_VERSION, Event, GroundTruth, SENSOR_FLAG_END_OF_RUN, SensorSample, StepTiming, Stream,
+    answer, event_kind,
 };
 
 /// Options of one plant run that do not come from the config file.

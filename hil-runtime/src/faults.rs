@@ -5,9 +5,9 @@
 //! with the same keys). Faults on the controller's answers (`drop`, `delay`, `corrupt`,
 //! `freeze`) are injected by controller-rt between the controller and the wire; `kill` is
 //! carried out by the launcher, which sends SIGKILL to a process when the plant reaches the
-//! step. Every injection is announced on `events` as [`crate::event_kind::FAULT_INJECTED`]
+//! step. Every injection is announced on `events` as [`wire_contract::event_kind::FAULT_INJECTED`]
 //! with the fault's [`code`] as value and a text starting with `#<fault>.<occurrence>`; a
-//! fault that lasts (a window, a freeze) ends with [`crate::event_kind::FAULT_CLEARED`].
+//! fault that lasts (a window, a freeze) ends with [`wire_contract::event_kind::FAULT_CLEARED`].
 //!
 //! Steps: `step=N` is one step, `step=N,every=M[,count=K]` repeats every M steps (K times,
 //! or to the end of the run), `from=A,to=B` is every step in `[A, B)` (`drop`, `delay` and
@@ -537,13 +537,13 @@ impl SupervisionConfig {
 }
 
 /// The event text of occurrence `occurrence` of fault `index`: `#<index>.<occurrence>
-/// <kind>: <what>` (cut to the event's text size by [`crate::Event::new`]).
+/// <kind>: <what>` (cut to the event's text size by [`wire_contract::Event::new`]).
 pub fn event_text(index: usize, occurrence: u64, spec: &FaultSpec) -> String {
     format!("#{index}.{occurrence} {}", spec.description())
 }
 
-/// The event announcing (`event_kind` [`crate::event_kind::FAULT_INJECTED`]) or ending
-/// ([`crate::event_kind::FAULT_CLEARED`]) occurrence `occurrence` of fault `index`, with the
+/// The event announcing (`event_kind` [`wire_contract::event_kind::FAULT_INJECTED`]) or ending
+/// ([`wire_contract::event_kind::FAULT_CLEARED`]) occurrence `occurrence` of fault `index`, with the
 /// text of [`event_text`] built from `description` (`<kind>: <what>`, made once at start) in
 /// the event's own buffer: no allocation.
 pub fn fault_event(
@@ -554,9 +554,9 @@ pub fn fault_event(
     index: usize,
     occurrence: u64,
     description: &str,
-) -> crate::Event {
+) -> wire_contract::Event {
     use std::io::Write;
-    let mut e = crate::Event::new(event_kind, sequence, monotonic_ns, f64::from(kind.code()), "");
+    let mut e = wire_contract::Event::new(event_kind, sequence, monotonic_ns, f64::from(kind.code()), "");
     let mut cursor = std::io::Cursor::new(&mut e.text[..]);
     // A full buffer cuts the text; the id comes first, so it always fits.
     let _ = write!(cursor, "#{index}.{occurrence} {description}");
@@ -653,12 +653,20 @@ mod tests {
         let f = FaultSpec::parse("drop:step=5").expect("parses");
         let t = event_text(4, 17, &f);
         assert_eq!(parse_event_id(&t), Some((4, 17)));
-        assert!(t.len() <= crate::EVENT_TEXT_BYTES, "{t}");
-        let e = fault_event(crate::event_kind::FAULT_INJECTED, 5, 0, f.kind, 4, 17, &f.description());
+        assert!(t.len() <= wire_contract::EVENT_TEXT_BYTES, "{t}");
+        let e = fault_event(
+            wire_contract::event_kind::FAULT_INJECTED,
+            5,
+            0,
+            f.kind,
+            4,
+            17,
+            &f.description(),
+        );
         assert_eq!(e.text(), t);
         assert_eq!(e.value, f64::from(code::DROP));
         let long = "é".repeat(80);
-        let e = fault_event(crate::event_kind::FAULT_INJECTED, 5, 0, f.kind, 4, 17, &long);
+        let e = fault_event(wire_contract::event_kind::FAULT_INJECTED, 5, 0, f.kind, 4, 17, &long);
         assert!(e.text().starts_with("#4.17 é"), "{}", e.text());
     }
 }
