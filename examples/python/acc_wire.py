@@ -132,7 +132,40 @@ class Event(_Payload):
     ]
 
 
-PAYLOADS = [SensorSample, ActuatorSample, ControllerTelemetry, GroundTruth, StepTiming, Event]
+NAME_BYTES = 48
+
+
+class ControllerInfo(_Payload):
+    """Controller to recorder, once at start: its name and rule names (1600 bytes)."""
+
+    TYPE_NAME = "acc_hil_v1_ControllerInfo"
+    _fields_ = [
+        ("contract_version", U32),
+        ("rule_count", U32),
+        ("published_monotonic_ns", U64),
+        ("controller_name", U8 * NAME_BYTES),
+        ("rule_names", (U8 * NAME_BYTES) * MAX_RULES),
+    ]
+
+
+def _padded(text: str, size: int) -> bytes:
+    """`text` UTF-8 encoded and cut to `size` bytes on a character boundary."""
+    return text.encode()[:size].decode(errors="ignore").encode()
+
+
+def controller_info(name: str, rule_names, monotonic_ns: int) -> ControllerInfo:
+    """The ControllerInfo of a controller called `name` with these rules (at most 32 kept)."""
+    rules = list(rule_names)[:MAX_RULES]
+    info = ControllerInfo(CONTRACT_VERSION, len(rules), monotonic_ns)
+    raw = _padded(name, NAME_BYTES)
+    ctypes.memmove(info.controller_name, raw, len(raw))
+    for slot, rule in zip(info.rule_names, rules):
+        raw = _padded(rule, NAME_BYTES)
+        ctypes.memmove(slot, raw, len(raw))
+    return info
+
+
+PAYLOADS = [SensorSample, ActuatorSample, ControllerTelemetry, GroundTruth, StepTiming, Event, ControllerInfo]
 
 # StepTiming.answer codes; every code but ON_TIME is a miss.
 ON_TIME, LATE, MISSING, WRONG_SEQUENCE, NOT_FINITE, OUT_OF_RANGE, BAD_VERSION = range(7)
@@ -159,6 +192,7 @@ STREAMS = {  # stream -> payload type (None: an event service)
     "ground_truth": GroundTruth,
     "timing": StepTiming,
     "events": Event,
+    "controller_info": ControllerInfo,
     "sensor_ready": None,
     "actuator_ready": None,
 }
@@ -172,6 +206,7 @@ QOS = {
     "subscriber_max_borrowed_samples": 2,
     "enable_safe_overflow": True,
 }
+CONTROLLER_INFO_HISTORY = 1  # controller_info keeps its sample for late subscribers
 LOOP_SUBSCRIBER_BUFFER = 16  # the controller on `sensor`, the plant on `actuator`
 EVENT_MAX_NOTIFIERS = EVENT_MAX_LISTENERS = 4
 
@@ -223,7 +258,7 @@ def open_stream(node, instance: str, stream: str):
             .max_publishers(QOS["max_publishers"])
             .max_subscribers(QOS["max_subscribers"])
             .max_nodes(QOS["max_nodes"])
-            .history_size(QOS["history_size"])
+            .history_size(CONTROLLER_INFO_HISTORY if stream == "controller_info" else QOS["history_size"])
             .subscriber_max_buffer_size(QOS["subscriber_max_buffer_size"])
             .subscriber_max_borrowed_samples(QOS["subscriber_max_borrowed_samples"])
             .enable_safe_overflow(QOS["enable_safe_overflow"])

@@ -11,8 +11,8 @@ use monitor::{Recorder, RecorderOptions, RunInfo, Source};
 use recording::{Recording, same};
 use std::time::Duration;
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SensorSample, StepTiming,
-    event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SensorSample,
+    StepTiming, event_kind,
 };
 
 /// A deterministic, irregular value for step `k` and channel `c` (an LCG: no structure that
@@ -100,9 +100,15 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
     });
     info.seed = Some(42);
     info.controller_period_s = Some(0.001);
-    info.rule_names = vec!["spring/r01 negative".into(), "spring/r02".into(), "behavior/r01".into()];
     info.config_text = Some("[run]\nseed = 42\n".into());
     let mut rec = Recorder::create(&path, &info, opts).expect("create");
+    // The names come as the controller sends them over IPC, before its first telemetry.
+    let names = [
+        "spring/r01 negative".to_string(),
+        "spring/r02".into(),
+        "behavior/r01".into(),
+    ];
+    rec.controller_info(&ControllerInfo::new("qrc", &names, 1)).expect("info");
     let mut misses = 0u64;
     for k in 0..STEPS {
         rec.sensor(&SensorSample {

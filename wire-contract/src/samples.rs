@@ -274,6 +274,8 @@ pub struct ControllerInfo {
     pub contract_version: u32,
     /// Number of valid entries in `rule_names` (at most [`MAX_RULES`]).
     pub rule_count: u32,
+    /// CLOCK_MONOTONIC when the controller published this sample, ns.
+    pub published_monotonic_ns: u64,
     /// What the controller is (`qrc`, `comp1`, `my-python-pd`), UTF-8, NUL-padded.
     pub controller_name: [u8; NAME_BYTES],
     /// `rule_names[i]` names `ControllerTelemetry.rule_firing[i]`, UTF-8, NUL-padded.
@@ -283,7 +285,7 @@ pub struct ControllerInfo {
 impl ControllerInfo {
     /// The info of a controller called `controller_name` with these rules (names beyond
     /// [`MAX_RULES`] are dropped, long names cut to [`NAME_BYTES`]).
-    pub fn new(controller_name: &str, rule_names: &[String]) -> Self {
+    pub fn new(controller_name: &str, rule_names: &[String], published_monotonic_ns: u64) -> Self {
         let mut names = [[0u8; NAME_BYTES]; MAX_RULES];
         for (slot, name) in names.iter_mut().zip(rule_names) {
             *slot = padded_text(name);
@@ -291,6 +293,7 @@ impl ControllerInfo {
         Self {
             contract_version: crate::CONTRACT_VERSION,
             rule_count: rule_names.len().min(MAX_RULES) as u32,
+            published_monotonic_ns,
             controller_name: padded_text(controller_name),
             rule_names: names,
         }
@@ -345,10 +348,10 @@ mod tests {
     #[test]
     fn controller_info_round_trips_names_and_cuts_what_does_not_fit() {
         let names: Vec<String> = (0..40).map(|i| format!("spring/rule_{i:02}")).collect();
-        let info = ControllerInfo::new("qrc", &names);
+        let info = ControllerInfo::new("qrc", &names, 1);
         assert_eq!(info.controller_name(), "qrc");
         assert_eq!(info.rule_names(), names[..MAX_RULES].to_vec());
-        let long = ControllerInfo::new(&"x".repeat(100), &["é".repeat(40)]);
+        let long = ControllerInfo::new(&"x".repeat(100), &["é".repeat(40)], 1);
         assert_eq!(long.controller_name().len(), NAME_BYTES);
         assert_eq!(long.rule_names()[0].chars().count(), NAME_BYTES / 2);
         let mut forged = info;

@@ -118,6 +118,7 @@ fn the_document_states_every_field_where_the_code_has_it() {
         layout!(ControllerInfo {
             contract_version: u32,
             rule_count: u32,
+            published_monotonic_ns: u64,
             controller_name: [u8; NAME_BYTES],
             rule_names: [[u8; NAME_BYTES]; MAX_RULES],
         }),

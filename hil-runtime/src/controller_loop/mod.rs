@@ -208,7 +208,7 @@ pub fn run(
     // recorders that join later (they receive it at the next update_connections).
     let info_service = ports::open_stream::<ControllerInfo>(&node, instance, Stream::ControllerInfo)?;
     let info = ports::publisher(&info_service, instance, Stream::ControllerInfo)?;
-    let info_sample = ControllerInfo::new(cfg.controller.kind(), &rule_names);
+    let info_sample = ControllerInfo::new(cfg.controller.kind(), &rule_names, monotonic_ns());
     let info_sent = match info.loan_uninit() {
         Ok(s) => s.write_payload(info_sample).send().is_ok(),
         Err(_) => false,
