@@ -19,26 +19,9 @@ pub struct BuildError {
     pub message: String,
 }
 
-/// One controller sample of a run: what was measured, commanded and true.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Sample {
-    /// Controller sample index.
-    pub step: u64,
-    /// Simulated time, s.
-    pub time_s: f64,
-    /// Reference for y, m.
-    pub reference_m: f64,
-    /// Measured y (with noise), m.
-    pub y_measured_m: f64,
-    /// True `[x1, x2, x1_dot, x2_dot]`, m and m/s.
-    pub state: [f64; 4],
-    /// True spring length `L = x2 - x1`, m.
-    pub spring_length_m: f64,
-    /// Command of the controller for this sample, N.
-    pub u_command_n: f64,
-    /// Force acting on m1 at the sample time, N (actuator output).
-    pub u_applied_n: f64,
-}
+/// One controller sample of a run: the step record every loop writes
+/// ([`plant_rt::rig::StepRecord`]).
+pub type Sample = plant_rt::rig::StepRecord;
 
 /// One step of [`ClosedLoop::run_observed`].
 #[derive(Debug, Clone, Copy)]
@@ -132,16 +115,7 @@ impl ClosedLoop {
             }
             last_finite = u;
             each(&StepView {
-                sample: Sample {
-                    step: reading.step,
-                    time_s: reading.time_s,
-                    reference_m: reading.reference_m,
-                    y_measured_m: reading.y_m,
-                    state: truth.state,
-                    spring_length_m: truth.spring_length_m,
-                    u_command_n: u,
-                    u_applied_n: truth.u_applied_n,
-                },
+                sample: Sample::new(&reading, &truth, u),
                 reading: &reading,
                 controller: &self.controller,
                 execution_ns,

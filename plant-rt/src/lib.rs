@@ -28,7 +28,7 @@ pub use config::{ActuatorConfig, MetricsConfig, NoiseConfig, PlantConfig, RunSec
 pub use model::TwoMassSpring;
 pub use noise::MeasurementNoise;
 pub use plant::{PLANT_STATES, Plant};
-pub use rig::SimulatedRig;
+pub use rig::{Rig, SimulatedRig};
 pub use scenario::Scenario;
 
 /// One sensor sample, as the controller sees it.

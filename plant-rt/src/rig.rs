@@ -64,6 +64,67 @@ pub struct TrueState {
     pub u_held_n: f64,
 }
 
+/// One settled controller sample of a run: what was measured, commanded and true. The one
+/// record of a step that every loop (in-process, lockstep, real time) writes.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StepRecord {
+    /// Controller sample index.
+    pub step: u64,
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Reference for y, m.
+    pub reference_m: f64,
+    /// Measured y (with noise), m.
+    pub y_measured_m: f64,
+    /// True `[x1, x2, x1_dot, x2_dot]`, m and m/s.
+    pub state: [f64; 4],
+    /// True spring length `L = x2 - x1`, m.
+    pub spring_length_m: f64,
+    /// Command held over `[t_n, t_{n+1})` (the controller's answer, or the miss policy's), N.
+    pub u_command_n: f64,
+    /// Force acting on m1 at the sample time, N (actuator output).
+    pub u_applied_n: f64,
+}
+
+impl StepRecord {
+    /// The record of sample `reading` with true state `truth`, answered with `u_command_n`.
+    pub fn new(reading: &SensorReading, truth: &TrueState, u_command_n: f64) -> Self {
+        Self {
+            step: reading.step,
+            time_s: reading.time_s,
+            reference_m: reading.reference_m,
+            y_measured_m: reading.y_m,
+            state: truth.state,
+            spring_length_m: truth.spring_length_m,
+            u_command_n,
+            u_applied_n: truth.u_applied_n,
+        }
+    }
+}
+
+/// The plant side of the step protocol: what the loops (in-process, lockstep and real-time)
+/// ask of a plant, whatever it is made of. [`SimulatedRig`] is the benchmark's; another plant
+/// (an FMU, a rig adapter in process) implements the same five steps and runs in the same
+/// loops. Implementations must not allocate, lock or do I/O in [`Rig::advance`]: it runs
+/// once per controller period on the real-time path.
+pub trait Rig {
+    /// Controller samples in the run.
+    fn total_samples(&self) -> u64;
+    /// Sensor sample `n` (the current one): the state at `t_n` plus the noise of that instant.
+    fn reading(&self) -> SensorReading;
+    /// The true state at the current sample, for recording (never shown to a controller).
+    fn true_state(&self) -> TrueState;
+    /// Holds `command_n` (finite: the caller applies its miss policy first) over one
+    /// controller period and moves to the next sample.
+    fn advance(&mut self, command_n: f64);
+    /// True once every sample has been answered or the plant diverged.
+    fn finished(&self) -> bool;
+    /// True if the state left the divergence limit.
+    fn diverged(&self) -> bool;
+    /// The paper's metrics so far.
+    fn metrics(&self) -> Metrics;
+}
+
 /// Plant, noise, scenario and metrics of one run.
 #[derive(Debug, Clone)]
 pub struct SimulatedRig {
@@ -217,5 +278,31 @@ impl SimulatedRig {
     /// The metrics so far.
     pub fn metrics(&self) -> Metrics {
         self.metrics.finish()
+    }
+}
+
+impl Rig for SimulatedRig {
+    fn total_samples(&self) -> u64 {
+        SimulatedRig::total_samples(self)
+    }
+    #[inline]
+    fn reading(&self) -> SensorReading {
+        SimulatedRig::reading(self)
+    }
+    fn true_state(&self) -> TrueState {
+        SimulatedRig::true_state(self)
+    }
+    #[inline]
+    fn advance(&mut self, command_n: f64) {
+        SimulatedRig::advance(self, command_n)
+    }
+    fn finished(&self) -> bool {
+        SimulatedRig::finished(self)
+    }
+    fn diverged(&self) -> bool {
+        SimulatedRig::diverged(self)
+    }
+    fn metrics(&self) -> Metrics {
+        SimulatedRig::metrics(self)
     }
 }

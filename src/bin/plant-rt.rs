@@ -9,7 +9,6 @@ use rt_process::LoopArgs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use testbench::closed_loop::Sample;
 
 /// The ACC benchmark plant as a real-time process: steps the plant every controller period
 /// on absolute CLOCK_MONOTONIC deadlines, publishes sensor samples over iceoryx2 and applies
@@ -72,7 +71,7 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if opts.record_steps {
         // The time series is kept in memory (preallocated) until the end of the run.
         let steps = (cfg.run.duration_s / cfg.run.controller_period_s).round();
-        let bytes = steps * std::mem::size_of::<hil_runtime::plant_loop::RecordedStep>() as f64;
+        let bytes = steps * std::mem::size_of::<plant_rt::rig::StepRecord>() as f64;
         anyhow::ensure!(
             bytes <= MAX_TIMESERIES_BYTES,
             "{}: run.duration_s: the time series of {steps:e} steps would hold {:.1} GiB in memory; expected at most {:.0} GiB (a shorter run, or --no-timeseries)",
@@ -124,19 +123,7 @@ fn write_outputs(dir: &Path, r: &PlantReport) -> anyhow::Result<()> {
     let mut w = std::io::BufWriter::new(f);
     writeln!(w, "{}", testbench::timeseries::CSV_HEADER)?;
     for s in &r.recorded {
-        testbench::timeseries::write_row(
-            &mut w,
-            &Sample {
-                step: s.step,
-                time_s: s.time_s,
-                reference_m: s.reference_m,
-                y_measured_m: s.y_measured_m,
-                state: s.state,
-                spring_length_m: s.spring_length_m,
-                u_command_n: s.u_command_n,
-                u_applied_n: s.u_applied_n,
-            },
-        )?;
+        testbench::timeseries::write_row(&mut w, s)?;
     }
     w.flush()?;
     Ok(())
