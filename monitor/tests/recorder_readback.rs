@@ -108,7 +108,8 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
         "spring/r02".into(),
         "behavior/r01".into(),
     ];
-    rec.controller_info(&ControllerInfo::new("qrc", &names, 1)).expect("info");
+    rec.controller_info(&ControllerInfo::new("qrc", &names, 1))
+        .expect("info");
     let mut misses = 0u64;
     for k in 0..STEPS {
         rec.sensor(&SensorSample {
