@@ -7,30 +7,40 @@
 //! otherwise: then after each answer it sleeps until shortly before the next sample is due
 //! (the answered sample's publish time plus one period, minus the margin) and spins only
 //! then, so that a SCHED_FIFO controller stays clear of the kernel's real-time throttling.
-
 //!
 //! - [`config`]: the config sections the controller side reads;
-//! - [`faults`]: drop, delay, corrupt and freeze injected between the controller and the wire.
+//! - [`faults`]: drop, delay, corrupt and freeze injected between the controller and the wire;
+//! - [`report`]: what a run reports (`controller.json`);
+//! - [`pacing`]: the plant's liveness while waiting and the sleep between answers;
+//! - [`sequence`]: skipped samples and new runs from the sequence numbers.
 
 pub mod config;
 pub mod faults;
+pub mod pacing;
+pub mod report;
+pub mod sequence;
+
+pub use report::{ControllerEnd, ControllerReport, InjectedCounts};
 
 use crate::clock::{CLOCK_SOURCE, monotonic_ns, s_to_ns, sleep_until_ns};
 use crate::faults::FaultSpec;
-use crate::os::{self, SchedulingReport};
-use crate::stats::{LatencyRecorder, LatencySummary};
+use crate::os;
+use crate::stats::LatencyRecorder;
 use crate::{LoopMode, WaitStrategy};
 use config::ControllerProcessConfig;
 use controller_rt::Controller;
-use faults::Injector;
-use iceoryx2::port::notifier::NotifierNotifyError;
+use faults::{AnswerPlan, Injector};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
+use pacing::{Idle, Pacing, PlantWatch};
 use plant_rt::SensorReading;
-use serde::Serialize;
-use std::cell::Cell;
+use sequence::{SequenceTracker, SequenceVerdict};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-use wire_contract::ports::{self, NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
+use wire_contract::ports::{self, Ipc, NODE_CONTROLLER, NODE_PLANT, PortError};
 use wire_contract::validate::{SensorRefusal, check_sensor};
 use wire_contract::{
     ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, MAX_RULES, SENSOR_FLAG_END_OF_RUN,
@@ -40,8 +50,8 @@ use wire_contract::{
 /// Answers between two deliveries of the controller info to new subscribers.
 const INFO_CONNECT_EVERY: u64 = 64;
 
-/// Poll interval of a real-time busy-polling controller whose sample is overdue, ns.
-const LATE_POLL_NS: u64 = 20_000;
+/// A loaned, not yet written actuator sample.
+type AnswerSlot = iceoryx2::sample_mut_uninit::SampleMutUninit<Ipc, std::mem::MaybeUninit<ActuatorSample>, ()>;
 
 /// Options of one controller run that do not come from the config file.
 #[derive(Debug, Clone)]
@@ -52,91 +62,6 @@ pub struct ControllerOptions {
     pub rt: bool,
     /// The run's faults with their index in the run's list (kills are left to the launcher).
     pub faults: Vec<(usize, FaultSpec)>,
-}
-
-/// What the fault injector did.
-#[derive(Debug, Clone, Copy, Default, Serialize)]
-pub struct InjectedCounts {
-    /// Injections announced on `events`.
-    pub injected: u64,
-    /// Answers not sent (`drop`).
-    pub dropped: u64,
-    /// Answers sent with a replaced command (`corrupt`).
-    pub corrupted: u64,
-    /// Answers held back (`delay`).
-    pub delayed: u64,
-    /// Freezes.
-    pub frozen: u64,
-}
-
-/// Why the controller ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ControllerEnd {
-    /// The plant sent its end-of-run sample.
-    EndOfRun,
-    /// The plant's process died (node dead).
-    PlantDead,
-    /// The plant's node disappeared without an end-of-run sample.
-    PlantGone,
-    /// No plant published within the start-up time.
-    NoPlant,
-    /// Stopped by SIGINT or SIGTERM.
-    Interrupted,
-}
-
-impl ControllerEnd {
-    /// Process exit status for this end: 0 for a normal end or a stop by signal, 3 when the
-    /// plant is lost, 4 when no plant appeared.
-    pub fn exit_status(self) -> u8 {
-        match self {
-            ControllerEnd::EndOfRun | ControllerEnd::Interrupted => 0,
-            ControllerEnd::PlantDead | ControllerEnd::PlantGone => 3,
-            ControllerEnd::NoPlant => 4,
-        }
-    }
-}
-
-/// What a controller run produced.
-#[derive(Debug, Clone, Serialize)]
-pub struct ControllerReport {
-    /// Instance name.
-    pub instance: String,
-    /// `realtime` or `lockstep`.
-    pub mode: &'static str,
-    /// `busy_poll` or `event`.
-    pub wait: &'static str,
-    /// Why it ended.
-    pub ended: ControllerEnd,
-    /// Sensor samples answered.
-    pub answered: u64,
-    /// Sensor samples never answered because a newer one replaced them in the one-sample
-    /// queue before this process took them (gaps in the sequence numbers).
-    pub skipped_samples: u64,
-    /// Samples refused (bad version, non-finite values).
-    pub refused_samples: u64,
-    /// Controller resets (the plant's sequence went backwards: a new run).
-    pub resets: u64,
-    /// Notifications on `actuator_ready` that iceoryx2 reported past the service's deadline
-    /// (the controller was silent too long), the first one after creation not counted.
-    pub event_deadline_overruns: u64,
-    /// Failed loans, sends or receives.
-    pub port_errors: u64,
-    /// `CLOCK_MONOTONIC`.
-    pub clock_source: &'static str,
-    /// Scheduling actually in force.
-    pub scheduling: SchedulingReport,
-    /// Wall time of `Controller::step`.
-    pub execution: LatencySummary,
-    /// Sensor sample published (plant) to received (controller).
-    pub sensor_latency: LatencySummary,
-    /// Received to answer published (check, step, loan, write).
-    pub receive_to_publish: LatencySummary,
-    /// What the fault injector did.
-    pub faults: InjectedCounts,
-    /// Names of the rules whose firing strengths the telemetry carries, in order (the first
-    /// [`MAX_RULES`]; empty for controllers without rules).
-    pub rule_names: Vec<String>,
 }
 
 /// A controller run that could not start.
@@ -169,204 +94,202 @@ pub fn telemetry_of(controller: &Controller, sequence: u64, execution_ns: u64) -
     }
 }
 
-/// Runs the controller side of one instance until the plant's end-of-run sample, the loss
-/// of the plant, or `stop`.
-pub fn run(
-    cfg: &ControllerProcessConfig,
-    opts: &ControllerOptions,
-    stop: &AtomicBool,
-) -> Result<ControllerReport, ControllerRunError> {
-    let instance = opts.instance.as_str();
-    let rt = &cfg.realtime;
-    let period_s = cfg.run.controller_period_s;
-    let period_ns = s_to_ns(period_s);
-    let mut controller: Controller = cfg
-        .controller()
-        .map_err(|e| ControllerRunError::Controller(e.to_string()))?;
-    let mut rule_names = controller.rule_names();
-    rule_names.truncate(MAX_RULES);
-    let node = ports::create_node(instance, NODE_CONTROLLER)?;
-    let iox_config = node.config().clone();
-    let ev_deadline = Some(rt.event_service_deadline(period_s));
-    let realtime = rt.mode == LoopMode::Realtime;
-    // Order matters: the sensor subscriber (and listener) exist before the actuator
-    // publisher, whose appearance tells the plant that it may start.
-    let sensor_service = ports::open_stream::<SensorSample>(&node, instance, Stream::Sensor)?;
-    let sensor = ports::subscriber(&sensor_service, instance, Stream::Sensor, ports::NEWEST_SAMPLE_BUFFER)?;
-    let sensor_ready_service = ports::open_event(&node, instance, Stream::SensorReady, ev_deadline)?;
-    let sensor_ready = match rt.wait {
-        WaitStrategy::Event => Some(ports::listener(&sensor_ready_service, instance, Stream::SensorReady)?),
-        WaitStrategy::BusyPoll => None,
-    };
-    let telemetry_service = ports::open_stream::<ControllerTelemetry>(&node, instance, Stream::Telemetry)?;
-    let telemetry = ports::publisher(&telemetry_service, instance, Stream::Telemetry)?;
-    let events_service = ports::open_stream::<Event>(&node, instance, Stream::Events)?;
-    let events = ports::publisher(&events_service, instance, Stream::Events)?;
-    let actuator_ready_service = ports::open_event(&node, instance, Stream::ActuatorReady, ev_deadline)?;
-    let actuator_ready = ports::notifier(&actuator_ready_service, instance, Stream::ActuatorReady)?;
-    // Who this controller is and what its rules are called, once, kept by the service for
-    // recorders that join later (they receive it at the next update_connections).
-    let info_service = ports::open_stream::<ControllerInfo>(&node, instance, Stream::ControllerInfo)?;
-    let info = ports::publisher(&info_service, instance, Stream::ControllerInfo)?;
-    let info_sample = ControllerInfo::new(cfg.controller.kind(), &rule_names, monotonic_ns());
-    let info_sent = match info.loan_uninit() {
-        Ok(s) => s.write_payload(info_sample).send().is_ok(),
-        Err(_) => false,
-    };
-    let actuator_service = ports::open_stream::<ActuatorSample>(&node, instance, Stream::Actuator)?;
-    let actuator = ports::publisher(&actuator_service, instance, Stream::Actuator)?;
+/// The controller's ports on the wire.
+struct Ports {
+    sensor: Subscriber<Ipc, SensorSample, ()>,
+    sensor_ready: Option<Listener<Ipc>>,
+    telemetry: Publisher<Ipc, ControllerTelemetry, ()>,
+    events: Publisher<Ipc, Event, ()>,
+    actuator_ready: Notifier<Ipc>,
+    info: Publisher<Ipc, ControllerInfo, ()>,
+    actuator: Publisher<Ipc, ActuatorSample, ()>,
+    /// The next answer's sample, loaned while waiting (a failed loan is retried at the answer).
+    next_answer: Option<AnswerSlot>,
+}
 
-    let scheduling = os::prepare("controller-rt", opts.rt, rt.rt_priority, rt.controller_cpu);
-    // Silence longer than this makes the controller check the plant's liveness: the event
-    // service's deadline in real-time mode, the liveness interval in lockstep.
-    let silence_ns = if realtime {
-        s_to_ns(period_s + rt.deadline_s(period_s))
-    } else {
-        s_to_ns(rt.liveness_check_interval_s)
-    };
-    let liveness_interval_ns = s_to_ns(rt.liveness_check_interval_s);
-    // Busy-polling in real time: spin the whole period, or (SCHED_FIFO, or when configured)
-    // sleep after each answer until this long before the next sample is due.
-    let sleep_margin_ns = if realtime && rt.wait == WaitStrategy::BusyPoll {
-        rt.controller_spin_margin_ns(period_s, scheduling.policy == "SCHED_FIFO")
-    } else {
-        None
-    };
-    let started = monotonic_ns();
-    let no_plant_after_ns = started + 2 * s_to_ns(rt.startup_timeout_s);
+impl Ports {
+    /// Opens every port of the controller side. Order matters: the sensor subscriber (and
+    /// listener) exist before the actuator publisher, whose appearance tells the plant that
+    /// it may start; the controller info is published before that too.
+    fn open(
+        node: &iceoryx2::node::Node<Ipc>,
+        instance: &str,
+        cfg: &ControllerProcessConfig,
+        info: &ControllerInfo,
+    ) -> Result<(Self, bool), PortError> {
+        let rt = &cfg.realtime;
+        let ev_deadline = Some(rt.event_service_deadline(cfg.run.controller_period_s));
+        let sensor_service = ports::open_stream::<SensorSample>(node, instance, Stream::Sensor)?;
+        let sensor = ports::subscriber(&sensor_service, instance, Stream::Sensor, ports::NEWEST_SAMPLE_BUFFER)?;
+        let sensor_ready_service = ports::open_event(node, instance, Stream::SensorReady, ev_deadline)?;
+        let sensor_ready = match rt.wait {
+            WaitStrategy::Event => Some(ports::listener(&sensor_ready_service, instance, Stream::SensorReady)?),
+            WaitStrategy::BusyPoll => None,
+        };
+        let telemetry_service = ports::open_stream::<ControllerTelemetry>(node, instance, Stream::Telemetry)?;
+        let events_service = ports::open_stream::<Event>(node, instance, Stream::Events)?;
+        let actuator_ready_service = ports::open_event(node, instance, Stream::ActuatorReady, ev_deadline)?;
+        // Who this controller is and what its rules are called, once, kept by the service for
+        // recorders that join later (they receive it at the next update_connections).
+        let info_service = ports::open_stream::<ControllerInfo>(node, instance, Stream::ControllerInfo)?;
+        let info_pub = ports::publisher(&info_service, instance, Stream::ControllerInfo)?;
+        let info_sent = match info_pub.loan_uninit() {
+            Ok(s) => s.write_payload(*info).send().is_ok(),
+            Err(_) => false,
+        };
+        let actuator_service = ports::open_stream::<ActuatorSample>(node, instance, Stream::Actuator)?;
+        let actuator = ports::publisher(&actuator_service, instance, Stream::Actuator)?;
+        let next_answer = actuator.loan_uninit().ok();
+        let p = Self {
+            sensor,
+            sensor_ready,
+            telemetry: ports::publisher(&telemetry_service, instance, Stream::Telemetry)?,
+            events: ports::publisher(&events_service, instance, Stream::Events)?,
+            actuator_ready: ports::notifier(&actuator_ready_service, instance, Stream::ActuatorReady)?,
+            info: info_pub,
+            actuator,
+            next_answer,
+        };
+        Ok((p, info_sent))
+    }
+}
 
-    let mut execution = LatencyRecorder::new();
-    let mut sensor_latency = LatencyRecorder::new();
-    let mut receive_to_publish = LatencyRecorder::new();
-    let mut answered = 0u64;
-    let mut skipped = 0u64;
-    let mut refused = 0u64;
-    let mut resets = 0u64;
-    let mut overruns = 0u64;
-    let mut notify_calls = 0u64;
-    let mut port_errors = u64::from(!info_sent);
-    let mut last_seq: Option<u64> = None;
-    let mut last_rx_ns = started;
-    let mut next_liveness_ns = 0u64;
-    let mut seen_plant = false;
-    let deadline_ns = s_to_ns(rt.deadline_s(period_s));
-    let mut spin_until_ns = u64::MAX;
-    // The next answer's sample, loaned while waiting (a failed loan is retried at the answer).
-    let mut next_answer = actuator.loan_uninit().ok();
+/// The loop's state between samples.
+struct Loop<'a> {
+    ports: Ports,
+    controller: Controller,
+    injector: Injector,
+    stop: &'a AtomicBool,
+    realtime: bool,
+    iox_config: iceoryx2::config::Config,
+    watch: PlantWatch,
+    pacing: Pacing,
+    sequence: SequenceTracker,
+    execution: LatencyRecorder,
+    sensor_latency: LatencyRecorder,
+    receive_to_publish: LatencyRecorder,
+    answered: u64,
+    refused: u64,
+    overruns: u64,
+    notify_calls: u64,
+    port_errors: u64,
+}
 
-    let event_errors = Cell::new(0u64);
-    let publish_raw = |e: &Event| {
-        let sent = match events.loan_uninit() {
+impl Loop<'_> {
+    /// Publishes an event; a failed loan or send is counted.
+    fn publish_event(&mut self, e: &Event) {
+        let sent = match self.ports.events.loan_uninit() {
             Ok(s) => s.write_payload(*e).send().is_ok(),
             Err(_) => false,
         };
         if !sent {
-            event_errors.set(event_errors.get() + 1);
+            self.port_errors += 1;
         }
-    };
-    let publish_event = |kind: u32, seq: u64, value: f64, text: &'static str| -> bool {
-        match events.loan_uninit() {
-            Ok(s) => s
-                .write_payload(Event::new(kind, seq, monotonic_ns(), value, text))
-                .send()
-                .is_ok(),
-            Err(_) => false,
-        }
-    };
-    let mut injector = Injector::new(&opts.faults);
-    let mut publish_fault = |e: &Event| publish_raw(e);
+    }
 
-    let ended = 'run: loop {
-        // Wait for the newest valid sensor sample.
-        let (sample, received_ns) = loop {
-            // The queue holds one sample, the newest (ports::NEWEST_SAMPLE_BUFFER).
-            let mut newest: Option<SensorSample> = None;
-            match sensor.receive() {
-                Ok(Some(s)) => {
-                    let s = *s.payload();
-                    match check_sensor(&s) {
-                        Ok(()) => newest = Some(s),
-                        Err(why) => {
-                            refused += 1;
-                            if !publish_event(
-                                event_kind::SAMPLE_REFUSED,
-                                s.sequence,
-                                f64::from(why.code()),
-                                match why {
-                                    SensorRefusal::BadVersion => "sensor sample of another contract version refused",
-                                    SensorRefusal::NotFinite => "sensor sample with a non-finite value refused",
-                                    SensorRefusal::Impossible => {
-                                        "sensor sample with an impossible value, time or flag refused"
-                                    }
-                                },
-                            ) {
-                                port_errors += 1;
-                            }
-                        }
-                    }
-                }
-                Ok(None) => {}
-                Err(_) => port_errors += 1,
-            }
-            let now = monotonic_ns();
-            if let Some(s) = newest {
-                break (s, now);
-            }
-            if stop.load(Ordering::Relaxed) {
-                break 'run ControllerEnd::Interrupted;
-            }
-            if now.saturating_sub(last_rx_ns) > silence_ns && now >= next_liveness_ns {
-                next_liveness_ns = now + liveness_interval_ns;
-                match ports::peer_status(&iox_config, NODE_PLANT) {
-                    Ok(PeerStatus::Dead) => break 'run ControllerEnd::PlantDead,
-                    Ok(PeerStatus::Absent) if seen_plant => break 'run ControllerEnd::PlantGone,
-                    Ok(PeerStatus::Absent) if now > no_plant_after_ns => break 'run ControllerEnd::NoPlant,
-                    Ok(PeerStatus::Alive) => seen_plant = true,
-                    _ => {}
-                }
-            }
-            match &sensor_ready {
-                Some(l) => {
-                    if l.timed_wait(|_| {}, Duration::from_nanos(silence_ns)).is_err() {
-                        port_errors += 1;
-                    }
-                }
-                // Real time: spin only around the sample's due time; when the plant is late,
-                // poll with short sleeps so that a SCHED_FIFO controller never starves a
-                // plant sharing its CPU.
-                None if sleep_margin_ns.is_some() && now > spin_until_ns => sleep_until_ns(now + LATE_POLL_NS),
-                None => std::hint::spin_loop(),
+    /// Takes the queued sensor sample (the newest: a one-sample queue), if it is valid.
+    fn take_sample(&mut self) -> Option<SensorSample> {
+        let s = match self.ports.sensor.receive() {
+            Ok(Some(s)) => *s.payload(),
+            Ok(None) => return None,
+            Err(_) => {
+                self.port_errors += 1;
+                return None;
             }
         };
-        seen_plant = true;
-        last_rx_ns = received_ns;
-        sensor_latency.record(received_ns.saturating_sub(sample.published_monotonic_ns));
-        if sample.flags & SENSOR_FLAG_END_OF_RUN != 0 {
-            injector.finish(sample.sequence, received_ns, &mut publish_fault);
-            break 'run ControllerEnd::EndOfRun;
-        }
-        if let Some(freeze_ns) = injector.freeze_at(&sample, received_ns, &mut publish_fault) {
-            // Alive and silent: no answer, no receive, until the freeze is over (or a stop).
-            let until = received_ns.saturating_add(freeze_ns);
-            while monotonic_ns() < until && !stop.load(Ordering::Relaxed) {
-                sleep_until_ns(until.min(monotonic_ns() + 10_000_000));
+        match check_sensor(&s) {
+            Ok(()) => Some(s),
+            Err(why) => {
+                self.refused += 1;
+                let text = match why {
+                    SensorRefusal::BadVersion => "sensor sample of another contract version refused",
+                    SensorRefusal::NotFinite => "sensor sample with a non-finite value refused",
+                    SensorRefusal::Impossible => "sensor sample with an impossible value, time or flag refused",
+                };
+                let e = Event::new(
+                    event_kind::SAMPLE_REFUSED,
+                    s.sequence,
+                    monotonic_ns(),
+                    f64::from(why.code()),
+                    text,
+                );
+                self.publish_event(&e);
+                None
             }
-            injector.thawed(sample.sequence, monotonic_ns(), &mut publish_fault);
-            last_rx_ns = monotonic_ns();
-            spin_until_ns = u64::MAX;
-            continue 'run;
         }
-        match last_seq {
-            Some(prev) if sample.sequence <= prev => {
-                // The plant started a new run: start the controller afresh.
-                controller.reset();
-                resets += 1;
+    }
+
+    /// Waits for the newest valid sensor sample; `Err` ends the run (the plant is gone, or a
+    /// stop).
+    fn wait_sample(&mut self) -> Result<(SensorSample, u64), ControllerEnd> {
+        loop {
+            let sample = self.take_sample();
+            let now = monotonic_ns();
+            if let Some(s) = sample {
+                return Ok((s, now));
             }
-            // Samples overwritten by newer ones before this process took them.
-            Some(prev) => skipped = skipped.saturating_add(sample.sequence - prev - 1),
-            None => {}
+            if self.stop.load(Ordering::Relaxed) {
+                return Err(ControllerEnd::Interrupted);
+            }
+            let config = &self.iox_config;
+            if let Some(end) = self.watch.check(now, || ports::peer_status(config, NODE_PLANT)) {
+                return Err(end);
+            }
+            match &self.ports.sensor_ready {
+                Some(l) => {
+                    if l.timed_wait(|_| {}, Duration::from_nanos(self.watch_wait_ns()))
+                        .is_err()
+                    {
+                        self.port_errors += 1;
+                    }
+                }
+                None => match self.pacing.idle(now) {
+                    Idle::SleepUntil(t) => sleep_until_ns(t),
+                    Idle::Spin => std::hint::spin_loop(),
+                },
+            }
         }
-        last_seq = Some(sample.sequence);
+    }
+
+    /// How long an event wait blocks before the loop looks at the stop flag and the plant.
+    fn watch_wait_ns(&self) -> u64 {
+        self.watch.silence_ns()
+    }
+
+    /// Holds still (no answer, no receive) for a freeze of `freeze_ns` from `received_ns`.
+    fn freeze(&mut self, seq: u64, received_ns: u64, freeze_ns: u64) {
+        let until = received_ns.saturating_add(freeze_ns);
+        while monotonic_ns() < until && !self.stop.load(Ordering::Relaxed) {
+            sleep_until_ns(until.min(monotonic_ns() + 10_000_000));
+        }
+        self.inject(|inj, publish| inj.thawed(seq, monotonic_ns(), &mut |e| publish(e)));
+        self.watch.quiet_since(monotonic_ns());
+        self.pacing.forget_due();
+    }
+
+    /// Runs `f` on the injector with a publisher of its events (a failed loan or send is
+    /// counted).
+    fn inject<T>(&mut self, f: impl FnOnce(&mut Injector, &mut dyn FnMut(&Event)) -> T) -> T {
+        let events = &self.ports.events;
+        let errors = &mut self.port_errors;
+        let mut publish = |e: &Event| {
+            let sent = match events.loan_uninit() {
+                Ok(s) => s.write_payload(*e).send().is_ok(),
+                Err(_) => false,
+            };
+            if !sent {
+                *errors += 1;
+            }
+        };
+        f(&mut self.injector, &mut publish)
+    }
+
+    /// Steps the controller on `sample` and answers (or not, as the faults say).
+    fn answer(&mut self, sample: &SensorSample, received_ns: u64) {
+        if self.sequence.see(sample.sequence) == SequenceVerdict::NewRun {
+            // The plant started a new run: start the controller afresh.
+            self.controller.reset();
+        }
         let reading = SensorReading {
             step: sample.sequence,
             time_s: sample.sim_time_s,
@@ -375,12 +298,12 @@ pub fn run(
             reference_m: sample.reference_m,
         };
         let t_step = monotonic_ns();
-        let mut u = controller.step(&reading);
+        let mut u = self.controller.step(&reading);
         let t_done = monotonic_ns();
-        let plan = if injector.is_empty() {
-            faults::AnswerPlan::NORMAL
+        let plan = if self.injector.is_empty() {
+            AnswerPlan::NORMAL
         } else {
-            injector.plan(sample.sequence, t_done, &mut publish_fault)
+            self.inject(|inj, publish| inj.plan(sample.sequence, t_done, &mut |e| publish(e)))
         };
         if let Some(v) = plan.replace_n {
             u = v;
@@ -389,12 +312,12 @@ pub fn run(
             sleep_until_ns(monotonic_ns() + plan.delay_ns);
         }
         // The answer's sample was loaned after the previous answer, off this path.
-        let slot = match next_answer.take() {
+        let slot = match self.ports.next_answer.take() {
             Some(s) => Ok(s),
-            None => actuator.loan_uninit(),
+            None => self.ports.actuator.loan_uninit(),
         };
         match slot {
-            Ok(s) if plan.drop => next_answer = Some(s),
+            Ok(s) if plan.drop => self.ports.next_answer = Some(s),
             Ok(s) => {
                 let published = monotonic_ns();
                 let answer = ActuatorSample {
@@ -407,69 +330,160 @@ pub fn run(
                     published_monotonic_ns: published,
                 };
                 if s.write_payload(answer).send().is_err() {
-                    port_errors += 1;
+                    self.port_errors += 1;
                 }
-                receive_to_publish.record(published - received_ns);
+                self.receive_to_publish.record(published - received_ns);
             }
-            Err(_) => port_errors += 1,
+            Err(_) => self.port_errors += 1,
         }
-        notify_calls += 1;
-        if let Err(NotifierNotifyError::MissedDeadline) = actuator_ready.notify() {
+        self.notify_calls += 1;
+        if let Err(NotifierNotifyError::MissedDeadline) = self.ports.actuator_ready.notify() {
             // The deadline clock starts at the service's creation: the first notification
             // may report a miss that is none; in lockstep mode none is one.
-            if notify_calls > 1 && realtime {
-                overruns += 1;
+            if self.notify_calls > 1 && self.realtime {
+                self.overruns += 1;
             }
         }
-        execution.record(t_done - t_step);
-        answered += 1;
-        match telemetry.loan_uninit() {
-            Ok(s) => {
-                let t = telemetry_of(&controller, sample.sequence, t_done - t_step);
-                if s.write_payload(t).send().is_err() {
-                    port_errors += 1;
-                }
-            }
-            Err(_) => port_errors += 1,
-        }
-        if next_answer.is_none() {
-            next_answer = actuator.loan_uninit().ok();
-        }
-        if answered % INFO_CONNECT_EVERY == 1 && info.update_connections().is_err() {
-            // Hands the kept info sample to recorders that subscribed since.
-            port_errors += 1;
-        }
-        if let Some(margin_ns) = sleep_margin_ns {
-            let due = sample.published_monotonic_ns.saturating_add(period_ns);
-            spin_until_ns = due.saturating_add(deadline_ns);
-            if due > margin_ns && monotonic_ns() + margin_ns < due {
-                sleep_until_ns(due - margin_ns);
-            }
-        }
-    };
+        self.execution.record(t_done - t_step);
+        self.answered += 1;
+        self.after_answer(sample, t_done - t_step);
+    }
 
+    /// Off the sensor-to-actuator path: telemetry, the next loan, the info for late
+    /// recorders, and the sleep until the next sample is near.
+    fn after_answer(&mut self, sample: &SensorSample, execution_ns: u64) {
+        let sent = match self.ports.telemetry.loan_uninit() {
+            Ok(s) => s
+                .write_payload(telemetry_of(&self.controller, sample.sequence, execution_ns))
+                .send()
+                .is_ok(),
+            Err(_) => false,
+        };
+        if !sent {
+            self.port_errors += 1;
+        }
+        if self.ports.next_answer.is_none() {
+            self.ports.next_answer = self.ports.actuator.loan_uninit().ok();
+        }
+        if self.answered % INFO_CONNECT_EVERY == 1 && self.ports.info.update_connections().is_err() {
+            // Hands the kept info sample to recorders that subscribed since.
+            self.port_errors += 1;
+        }
+        if let Some(t) = self.pacing.after_answer(sample.published_monotonic_ns, monotonic_ns()) {
+            sleep_until_ns(t);
+        }
+    }
+
+    /// Every sample of the run, until its end.
+    fn samples(&mut self) -> ControllerEnd {
+        loop {
+            let (sample, received_ns) = match self.wait_sample() {
+                Ok(s) => s,
+                Err(end) => return end,
+            };
+            self.watch.received(received_ns);
+            self.sensor_latency
+                .record(received_ns.saturating_sub(sample.published_monotonic_ns));
+            if sample.flags & SENSOR_FLAG_END_OF_RUN != 0 {
+                self.inject(|inj, publish| inj.finish(sample.sequence, received_ns, &mut |e| publish(e)));
+                return ControllerEnd::EndOfRun;
+            }
+            let freeze = self.inject(|inj, publish| inj.freeze_at(&sample, received_ns, &mut |e| publish(e)));
+            if let Some(freeze_ns) = freeze {
+                // Alive and silent: no answer, no receive, until the freeze is over (or a stop).
+                self.freeze(sample.sequence, received_ns, freeze_ns);
+                continue;
+            }
+            self.answer(&sample, received_ns);
+        }
+    }
+}
+
+/// Runs the controller side of one instance until the plant's end-of-run sample, the loss
+/// of the plant, or `stop`.
+pub fn run(
+    cfg: &ControllerProcessConfig,
+    opts: &ControllerOptions,
+    stop: &AtomicBool,
+) -> Result<ControllerReport, ControllerRunError> {
+    let instance = opts.instance.as_str();
+    let rt = &cfg.realtime;
+    let period_s = cfg.run.controller_period_s;
+    let controller: Controller = cfg
+        .controller()
+        .map_err(|e| ControllerRunError::Controller(e.to_string()))?;
+    let mut rule_names = controller.rule_names();
+    rule_names.truncate(MAX_RULES);
+    let node = ports::create_node(instance, NODE_CONTROLLER)?;
+    let iox_config = node.config().clone();
+    let realtime = rt.mode == LoopMode::Realtime;
+    let info = ControllerInfo::new(cfg.controller.kind(), &rule_names, monotonic_ns());
+    let (ports, info_sent) = Ports::open(&node, instance, cfg, &info)?;
+
+    let scheduling = os::prepare("controller-rt", opts.rt, rt.rt_priority, rt.controller_cpu);
+    // Silence longer than this makes the controller check the plant's liveness: the event
+    // service's deadline in real-time mode, the liveness interval in lockstep.
+    let silence_ns = if realtime {
+        s_to_ns(period_s + rt.deadline_s(period_s))
+    } else {
+        s_to_ns(rt.liveness_check_interval_s)
+    };
+    // Busy-polling in real time: spin the whole period, or (SCHED_FIFO, or when configured)
+    // sleep after each answer until this long before the next sample is due.
+    let sleep_margin_ns = if realtime && rt.wait == WaitStrategy::BusyPoll {
+        rt.controller_spin_margin_ns(period_s, scheduling.policy == "SCHED_FIFO")
+    } else {
+        None
+    };
+    let started = monotonic_ns();
+    let mut lp = Loop {
+        ports,
+        controller,
+        injector: Injector::new(&opts.faults),
+        stop,
+        realtime,
+        iox_config,
+        watch: PlantWatch::new(
+            silence_ns,
+            s_to_ns(rt.liveness_check_interval_s),
+            started,
+            started + 2 * s_to_ns(rt.startup_timeout_s),
+        ),
+        pacing: Pacing::new(sleep_margin_ns, s_to_ns(period_s), s_to_ns(rt.deadline_s(period_s))),
+        sequence: SequenceTracker::default(),
+        execution: LatencyRecorder::new(),
+        sensor_latency: LatencyRecorder::new(),
+        receive_to_publish: LatencyRecorder::new(),
+        answered: 0,
+        refused: 0,
+        overruns: 0,
+        notify_calls: 0,
+        port_errors: u64::from(!info_sent),
+    };
+    let ended = lp.samples();
+    let inj = &lp.injector;
     Ok(ControllerReport {
         instance: instance.to_string(),
         mode: rt.mode.name(),
         wait: rt.wait.name(),
         ended,
-        answered,
-        skipped_samples: skipped,
-        refused_samples: refused,
-        resets,
-        event_deadline_overruns: overruns,
-        port_errors: port_errors + event_errors.get(),
+        answered: lp.answered,
+        skipped_samples: lp.sequence.skipped,
+        refused_samples: lp.refused,
+        resets: lp.sequence.resets,
+        event_deadline_overruns: lp.overruns,
+        port_errors: lp.port_errors,
         clock_source: CLOCK_SOURCE,
         scheduling,
-        execution: execution.summary(),
-        sensor_latency: sensor_latency.summary(),
-        receive_to_publish: receive_to_publish.summary(),
+        execution: lp.execution.summary(),
+        sensor_latency: lp.sensor_latency.summary(),
+        receive_to_publish: lp.receive_to_publish.summary(),
         faults: InjectedCounts {
-            injected: injector.injected,
-            dropped: injector.dropped,
-            corrupted: injector.corrupted,
-            delayed: injector.delayed,
-            frozen: injector.frozen,
+            injected: inj.injected,
+            dropped: inj.dropped,
+            corrupted: inj.corrupted,
+            delayed: inj.delayed,
+            frozen: inj.frozen,
         },
         rule_names,
     })
