@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
 /// How the plant paces the loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum LoopMode {
     /// Wall-clock ticks of `run.controller_period_s` on CLOCK_MONOTONIC; an answer must
@@ -29,7 +29,7 @@ impl LoopMode {
 }
 
 /// How a process waits for the sample it answers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum WaitStrategy {
     /// Spin on the subscriber (lowest latency, one core busy while waiting; in real-time mode

@@ -3,7 +3,6 @@
 //! report and how an error ends them. Included by each with `mod rt_process;` (a folder
 //! without `main.rs`, so not an executable of its own).
 
-use clap::ValueEnum;
 use hil_runtime::{LoopMode, RealtimeConfig, WaitStrategy};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -22,31 +21,13 @@ pub struct LoopArgs {
     pub config: PathBuf,
     /// Override [realtime].mode.
     #[arg(long, value_enum)]
-    pub mode: Option<Mode>,
+    pub mode: Option<LoopMode>,
     /// Override [realtime].wait (how this process waits for its peer's samples).
     #[arg(long, value_enum)]
-    pub wait: Option<Wait>,
+    pub wait: Option<WaitStrategy>,
     /// Ask for SCHED_FIFO ([realtime].rt_priority) and mlockall; falls back with a warning.
     #[arg(long)]
     pub rt: bool,
-}
-
-/// Loop mode.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum Mode {
-    /// Wall-clock ticks with deadlines.
-    Realtime,
-    /// Wait for each answer (deterministic).
-    Lockstep,
-}
-
-/// Wait strategy.
-#[derive(Clone, Copy, ValueEnum)]
-pub enum Wait {
-    /// Spin on the subscriber.
-    BusyPoll,
-    /// Block on the iceoryx2 event service.
-    Event,
 }
 
 impl LoopArgs {
@@ -61,16 +42,10 @@ impl LoopArgs {
     /// Applies `--mode` and `--wait` to the config's `[realtime]`.
     pub fn override_realtime(&self, realtime: &mut RealtimeConfig) {
         if let Some(m) = self.mode {
-            realtime.mode = match m {
-                Mode::Realtime => LoopMode::Realtime,
-                Mode::Lockstep => LoopMode::Lockstep,
-            };
+            realtime.mode = m;
         }
         if let Some(w) = self.wait {
-            realtime.wait = match w {
-                Wait::BusyPoll => WaitStrategy::BusyPoll,
-                Wait::Event => WaitStrategy::Event,
-            };
+            realtime.wait = w;
         }
     }
 }
