@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use wire_contract::ports::{self, NODE_CONTROLLER, NODE_PLANT};
 use wire_contract::validate::{ActuatorVerdict, SENSOR_VALUE_LIMIT, SensorRefusal, check_actuator, check_sensor};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, GroundTruth, SENSOR_FLAG_END_OF_RUN, SensorSample, Stream, answer, event_kind,
+    ActuatorSample, CONTRACT_VERSION, GroundTruth, SENSOR_FLAG_END_OF_RUN, SensorSample, Stream, event_kind,
 };
 
 fn cases(default: u32) -> u32 {
@@ -122,7 +122,7 @@ fn the_actuator_validator_accepts_exactly_the_valid_answers() {
                 other => {
                     prop_assert!(!valid, "{s:?} refused as {other:?}");
                     // Every refusal has a miss code.
-                    prop_assert!(other.code() != answer::ON_TIME);
+                    prop_assert!(other.code().is_miss());
                     if s.contract_version != CONTRACT_VERSION {
                         prop_assert_eq!(other, ActuatorVerdict::BadVersion);
                     }

@@ -38,7 +38,7 @@ pub const MAX_RULES: usize = 32;
 pub const EVENT_TEXT_BYTES: usize = 112;
 
 /// Bytes of a name in [`ControllerInfo`] (UTF-8, NUL-padded).
-pub const NAME_BYTES: usize = 48;
+pub const NAME_BYTES: usize = 96;
 
 /// `text` as UTF-8 in a NUL-padded buffer of `N` bytes, cut on a character boundary.
 pub fn padded_text<const N: usize>(text: &str) -> [u8; N] {
@@ -149,22 +149,86 @@ pub struct GroundTruth {
     pub u_applied_n: f64,
 }
 
-/// `StepTiming.answer`: how the answer to the previous sensor sample arrived.
-pub mod answer {
+/// How the answer to a sensor sample arrived: `StepTiming.answer`, and the `value` of
+/// `DEADLINE_MISS` and `SAMPLE_REFUSED` events. On the wire a `u32`; received codes are
+/// read with [`Answer::from_code`], which refuses the ones this contract does not define.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Answer {
     /// On time, right sequence, finite, in range.
-    pub const ON_TIME: u32 = 0;
+    OnTime = 0,
     /// Arrived after the deadline.
-    pub const LATE: u32 = 1;
+    Late = 1,
     /// Did not arrive by the time the plant needed it.
-    pub const MISSING: u32 = 2;
+    Missing = 2,
     /// Answered another sensor sample.
-    pub const WRONG_SEQUENCE: u32 = 3;
+    WrongSequence = 3,
     /// The command was NaN or infinite.
-    pub const NOT_FINITE: u32 = 4;
+    NotFinite = 4,
     /// The command exceeded the configured plausibility limit.
-    pub const OUT_OF_RANGE: u32 = 5;
+    OutOfRange = 5,
     /// The sample's `contract_version` was not ours.
-    pub const BAD_VERSION: u32 = 6;
+    BadVersion = 6,
+}
+
+impl Answer {
+    /// Every answer, in code order.
+    pub const ALL: [Answer; 7] = [
+        Answer::OnTime,
+        Answer::Late,
+        Answer::Missing,
+        Answer::WrongSequence,
+        Answer::NotFinite,
+        Answer::OutOfRange,
+        Answer::BadVersion,
+    ];
+
+    /// The code on the wire.
+    pub const fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// The answer of a received code; `None` for a code this contract does not define.
+    pub fn from_code(code: u32) -> Option<Self> {
+        Self::ALL.get(code as usize).copied()
+    }
+
+    /// The name of the code in docs/wire-contract.md (`ON_TIME`, `LATE`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Answer::OnTime => "ON_TIME",
+            Answer::Late => "LATE",
+            Answer::Missing => "MISSING",
+            Answer::WrongSequence => "WRONG_SEQUENCE",
+            Answer::NotFinite => "NOT_FINITE",
+            Answer::OutOfRange => "OUT_OF_RANGE",
+            Answer::BadVersion => "BAD_VERSION",
+        }
+    }
+
+    /// Every answer but `OnTime` is a miss.
+    pub fn is_miss(self) -> bool {
+        self != Answer::OnTime
+    }
+}
+
+/// The [`Answer`] codes as `u32`, for comparing received fields and for foreign peers.
+pub mod answer {
+    use super::Answer;
+    /// [`Answer::OnTime`].
+    pub const ON_TIME: u32 = Answer::OnTime.code();
+    /// [`Answer::Late`].
+    pub const LATE: u32 = Answer::Late.code();
+    /// [`Answer::Missing`].
+    pub const MISSING: u32 = Answer::Missing.code();
+    /// [`Answer::WrongSequence`].
+    pub const WRONG_SEQUENCE: u32 = Answer::WrongSequence.code();
+    /// [`Answer::NotFinite`].
+    pub const NOT_FINITE: u32 = Answer::NotFinite.code();
+    /// [`Answer::OutOfRange`].
+    pub const OUT_OF_RANGE: u32 = Answer::OutOfRange.code();
+    /// [`Answer::BadVersion`].
+    pub const BAD_VERSION: u32 = Answer::BadVersion.code();
 }
 
 /// Plant to monitor, once per step, published as soon as the step's answer is settled (at the
@@ -175,7 +239,7 @@ pub mod answer {
 pub struct StepTiming {
     /// [`crate::CONTRACT_VERSION`].
     pub contract_version: u32,
-    /// One of [`answer`]'s codes for the answer to sensor sample `sequence`.
+    /// The [`Answer`] code of the answer to sensor sample `sequence`.
     pub answer: u32,
     /// The step: the sequence of the sensor sample this timing describes.
     pub sequence: u64,
@@ -346,12 +410,23 @@ mod tests {
     }
 
     #[test]
+    fn answer_codes_round_trip_and_unknown_ones_are_refused() {
+        for a in Answer::ALL {
+            assert_eq!(Answer::from_code(a.code()), Some(a));
+        }
+        assert_eq!(Answer::from_code(7), None);
+        assert_eq!(Answer::from_code(u32::MAX), None);
+        assert_eq!(answer::BAD_VERSION, 6);
+        assert!(!Answer::OnTime.is_miss() && Answer::Late.is_miss());
+    }
+
+    #[test]
     fn controller_info_round_trips_names_and_cuts_what_does_not_fit() {
         let names: Vec<String> = (0..40).map(|i| format!("spring/rule_{i:02}")).collect();
         let info = ControllerInfo::new("qrc", &names, 1);
         assert_eq!(info.controller_name(), "qrc");
         assert_eq!(info.rule_names(), names[..MAX_RULES].to_vec());
-        let long = ControllerInfo::new(&"x".repeat(100), &["é".repeat(40)], 1);
+        let long = ControllerInfo::new(&"x".repeat(100), &["é".repeat(60)], 1);
         assert_eq!(long.controller_name().len(), NAME_BYTES);
         assert_eq!(long.rule_names()[0].chars().count(), NAME_BYTES / 2);
         let mut forged = info;

@@ -1,7 +1,7 @@
 //! Checks of received samples. A receiver applies nothing it has not checked here; every
-//! refusal has a code of [`crate::answer`] and is counted by the receiver.
+//! refusal has an [`Answer`] code and is counted by the receiver.
 
-use crate::samples::{ActuatorSample, SensorSample, answer};
+use crate::samples::{ActuatorSample, Answer, SensorSample};
 
 /// What an actuator sample means for the step the plant is waiting on.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,15 +21,15 @@ pub enum ActuatorVerdict {
 }
 
 impl ActuatorVerdict {
-    /// The [`answer`] code of this verdict.
-    pub fn code(self) -> u32 {
+    /// The [`Answer`] of this verdict.
+    pub fn code(self) -> Answer {
         match self {
-            ActuatorVerdict::Answer(_) => answer::ON_TIME,
-            ActuatorVerdict::Stale => answer::LATE,
-            ActuatorVerdict::Future => answer::WRONG_SEQUENCE,
-            ActuatorVerdict::BadVersion => answer::BAD_VERSION,
-            ActuatorVerdict::NotFinite => answer::NOT_FINITE,
-            ActuatorVerdict::OutOfRange => answer::OUT_OF_RANGE,
+            ActuatorVerdict::Answer(_) => Answer::OnTime,
+            ActuatorVerdict::Stale => Answer::Late,
+            ActuatorVerdict::Future => Answer::WrongSequence,
+            ActuatorVerdict::BadVersion => Answer::BadVersion,
+            ActuatorVerdict::NotFinite => Answer::NotFinite,
+            ActuatorVerdict::OutOfRange => Answer::OutOfRange,
         }
     }
 }
@@ -75,12 +75,12 @@ pub enum SensorRefusal {
 }
 
 impl SensorRefusal {
-    /// The [`answer`] code used when the refusal is reported.
-    pub fn code(self) -> u32 {
+    /// The [`Answer`] code used when the refusal is reported.
+    pub fn code(self) -> Answer {
         match self {
-            SensorRefusal::BadVersion => answer::BAD_VERSION,
-            SensorRefusal::NotFinite => answer::NOT_FINITE,
-            SensorRefusal::Impossible => answer::OUT_OF_RANGE,
+            SensorRefusal::BadVersion => Answer::BadVersion,
+            SensorRefusal::NotFinite => Answer::NotFinite,
+            SensorRefusal::Impossible => Answer::OutOfRange,
         }
     }
 }

@@ -210,7 +210,7 @@ impl Loop<'_> {
                     event_kind::SAMPLE_REFUSED,
                     s.sequence,
                     monotonic_ns(),
-                    f64::from(why.code()),
+                    f64::from(why.code().code()),
                     text,
                 );
                 self.publish_event(&e);

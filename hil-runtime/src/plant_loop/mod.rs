@@ -36,7 +36,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use wire_contract::ports::{NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
 use wire_contract::validate::{ActuatorVerdict, check_actuator};
-use wire_contract::{CONTRACT_VERSION, Event, SENSOR_FLAG_END_OF_RUN, StepTiming, answer, event_kind};
+use wire_contract::{Answer, CONTRACT_VERSION, Event, SENSOR_FLAG_END_OF_RUN, StepTiming, event_kind};
 
 /// Options of one plant run that do not come from the config file.
 #[derive(Debug, Clone)]
@@ -83,17 +83,26 @@ const STARTUP_SETTLE_NS: u64 = 50_000_000;
 /// stuck): said once, while the plant goes on waiting.
 const REFUSED_PEER_AFTER_NS: u64 = 1_000_000_000;
 
-fn event_text(kind: u32, value: u32) -> &'static str {
-    match (kind, value) {
-        (event_kind::DEADLINE_MISS, answer::LATE) => "answer arrived after the deadline",
-        (event_kind::DEADLINE_MISS, answer::MISSING) => "no answer by the deadline",
-        (event_kind::DEADLINE_MISS, answer::WRONG_SEQUENCE) => "only answers to other steps",
-        (event_kind::DEADLINE_MISS, answer::NOT_FINITE) => "command not finite",
-        (event_kind::DEADLINE_MISS, answer::OUT_OF_RANGE) => "command outside the plausibility range",
-        (event_kind::DEADLINE_MISS, answer::BAD_VERSION) => "only answers of another contract version",
-        (event_kind::SAMPLE_REFUSED, answer::BAD_VERSION) => "actuator sample of another contract version refused",
-        (event_kind::SAMPLE_REFUSED, _) => "actuator sample for a step not yet published refused",
-        _ => "",
+/// The text of a miss event.
+fn miss_text(code: Answer) -> &'static str {
+    match code {
+        Answer::OnTime => "",
+        Answer::Late => "answer arrived after the deadline",
+        Answer::Missing => "no answer by the deadline",
+        Answer::WrongSequence => "only answers to other steps",
+        Answer::NotFinite => "command not finite",
+        Answer::OutOfRange => "command outside the plausibility range",
+        Answer::BadVersion => "only answers of another contract version",
+    }
+}
+
+/// The text of a refused actuator sample: another contract version, or an answer to a step
+/// not yet published (the only two refusals, [`ActuatorVerdict::BadVersion`] and `Future`).
+fn refusal_text(code: Answer) -> &'static str {
+    if code == Answer::BadVersion {
+        "actuator sample of another contract version refused"
+    } else {
+        "actuator sample for a step not yet published refused"
     }
 }
 
@@ -171,20 +180,20 @@ impl<C: Clock> Loop<'_, C> {
         }
     }
 
-    fn refuse(&mut self, n: u64, at_ns: u64, code: u32) {
+    fn refuse(&mut self, n: u64, at_ns: u64, code: Answer) {
         self.refused += 1;
         self.event(
             event_kind::SAMPLE_REFUSED,
             n,
             at_ns,
-            f64::from(code),
-            event_text(event_kind::SAMPLE_REFUSED, code),
+            f64::from(code.code()),
+            refusal_text(code),
         );
     }
 
     /// Waits for the answer to step `n` until `until_ns`.
     fn await_answer(&mut self, n: u64, published_ns: u64, until_ns: u64) -> StepAnswer {
-        let mut last_bad = answer::MISSING;
+        let mut last_bad = Answer::Missing;
         loop {
             loop {
                 let s = match self.ports.actuator.receive() {
@@ -204,7 +213,7 @@ impl<C: Clock> Loop<'_, C> {
                     execution_ns: s.published_monotonic_ns.saturating_sub(s.received_monotonic_ns),
                 };
                 match verdict {
-                    ActuatorVerdict::Answer(u) => return answered(answer::ON_TIME, u),
+                    ActuatorVerdict::Answer(u) => return answered(Answer::OnTime, u),
                     ActuatorVerdict::NotFinite | ActuatorVerdict::OutOfRange => return answered(verdict.code(), 0.0),
                     ActuatorVerdict::Stale => self.stale += 1,
                     ActuatorVerdict::Future | ActuatorVerdict::BadVersion => {
@@ -249,18 +258,18 @@ impl<C: Clock> Loop<'_, C> {
             let verdict = check_actuator(&s, n, self.limit_n);
             match verdict {
                 ActuatorVerdict::Answer(_) | ActuatorVerdict::NotFinite | ActuatorVerdict::OutOfRange
-                    if matches!(a.code, answer::MISSING | answer::WRONG_SEQUENCE | answer::BAD_VERSION) =>
+                    if matches!(a.code, Answer::Missing | Answer::WrongSequence | Answer::BadVersion) =>
                 {
                     // A late command that is not finite or out of range is told as such.
                     a.code = match verdict {
-                        ActuatorVerdict::Answer(_) => answer::LATE,
+                        ActuatorVerdict::Answer(_) => Answer::Late,
                         other => other.code(),
                     };
                     a.round_trip_ns = now.saturating_sub(published_ns);
                     a.execution_ns = s.published_monotonic_ns.saturating_sub(s.received_monotonic_ns);
                 }
                 ActuatorVerdict::BadVersion | ActuatorVerdict::Future => {
-                    if a.code == answer::MISSING {
+                    if a.code == Answer::Missing {
                         a.code = verdict.code();
                     }
                     self.refuse(n, now, verdict.code());
@@ -289,8 +298,8 @@ impl<C: Clock> Loop<'_, C> {
                 event_kind::DEADLINE_MISS,
                 step,
                 at_ns,
-                f64::from(a.code),
-                event_text(event_kind::DEADLINE_MISS, a.code),
+                f64::from(a.code.code()),
+                miss_text(a.code),
             );
         }
         if let Some(r) = self.recorded.as_mut() {
@@ -298,7 +307,7 @@ impl<C: Clock> Loop<'_, C> {
         }
         let timing = StepTiming {
             contract_version: CONTRACT_VERSION,
-            answer: a.code,
+            answer: a.code.code(),
             sequence: step,
             tick_monotonic_ns: at.tick.at_ns,
             wakeup_error_ns: at.tick.wakeup_error_ns.unwrap_or(0) as i64,
@@ -321,7 +330,7 @@ impl<C: Clock> Loop<'_, C> {
         let answer = self.await_answer(n, published_ns, until);
         self.publish_truth(&truth);
         self.ports.loan_next_sensor();
-        if answer.code == answer::ON_TIME {
+        if !answer.code.is_miss() {
             let news = self.peer.answered(published_ns + answer.round_trip_ns, &self.clock);
             self.news(n, news);
         } else {

@@ -6,7 +6,7 @@ use crate::stats::LatencySummary;
 use plant_rt::metrics::Metrics;
 use plant_rt::rig::StepRecord;
 use serde::Serialize;
-use wire_contract::answer;
+use wire_contract::Answer;
 
 /// Why the run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -44,19 +44,20 @@ pub struct MissCounts {
 }
 
 impl MissCounts {
-    /// Counts one miss of answer code `code` (an [`answer`] code other than `ON_TIME`);
-    /// `max_consecutive` is the caller's.
-    pub fn add(&mut self, code: u32) {
+    /// Counts one miss of kind `code` (`OnTime` counts nothing); `max_consecutive` is the
+    /// caller's.
+    pub fn add(&mut self, code: Answer) {
+        let kind = match code {
+            Answer::OnTime => return,
+            Answer::Late => &mut self.late,
+            Answer::Missing => &mut self.missing,
+            Answer::WrongSequence => &mut self.wrong_sequence,
+            Answer::NotFinite => &mut self.not_finite,
+            Answer::OutOfRange => &mut self.out_of_range,
+            Answer::BadVersion => &mut self.bad_version,
+        };
+        *kind += 1;
         self.total += 1;
-        match code {
-            answer::LATE => self.late += 1,
-            answer::MISSING => self.missing += 1,
-            answer::WRONG_SEQUENCE => self.wrong_sequence += 1,
-            answer::NOT_FINITE => self.not_finite += 1,
-            answer::OUT_OF_RANGE => self.out_of_range += 1,
-            answer::BAD_VERSION => self.bad_version += 1,
-            _ => {}
-        }
     }
 }
 

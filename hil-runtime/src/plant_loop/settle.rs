@@ -4,13 +4,13 @@
 
 use super::report::MissCounts;
 use crate::MissPolicy;
-use wire_contract::answer;
+use wire_contract::Answer;
 
 /// How the answer to the step being waited on came out.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepAnswer {
-    /// [`answer`] code: `ON_TIME`, or the kind of miss.
-    pub code: u32,
+    /// `OnTime`, or the kind of miss.
+    pub code: Answer,
     /// The command, N (meaningful when `code` is `ON_TIME`).
     pub u_n: f64,
     /// Sensor publish to the plant's receipt of the answer, ns (0: no answer).
@@ -22,7 +22,7 @@ pub struct StepAnswer {
 impl StepAnswer {
     /// No answer (yet).
     pub const NONE: StepAnswer = StepAnswer {
-        code: answer::MISSING,
+        code: Answer::Missing,
         u_n: 0.0,
         round_trip_ns: 0,
         execution_ns: 0,
@@ -71,7 +71,7 @@ impl Settler {
     /// Settles one step with the answer `a`: an on-time answer is applied; a miss is counted
     /// and replaced by the policy (the last applied command, or zero).
     pub fn settle(&mut self, a: &StepAnswer) -> Settled {
-        let missed = a.code != answer::ON_TIME;
+        let missed = a.code.is_miss();
         let applied_n = if missed {
             self.misses.add(a.code);
             self.consecutive += 1;
@@ -102,14 +102,14 @@ mod tests {
 
     fn on_time(u: f64) -> StepAnswer {
         StepAnswer {
-            code: answer::ON_TIME,
+            code: Answer::OnTime,
             u_n: u,
             round_trip_ns: 10,
             execution_ns: 5,
         }
     }
 
-    fn miss(code: u32) -> StepAnswer {
+    fn miss(code: Answer) -> StepAnswer {
         StepAnswer {
             code,
             ..StepAnswer::NONE
@@ -120,7 +120,7 @@ mod tests {
     fn hold_last_repeats_the_last_applied_command_through_a_streak() {
         let mut s = Settler::new(MissPolicy::HoldLast, None);
         assert_eq!(s.settle(&on_time(0.25)).applied_n, 0.25);
-        for code in [answer::MISSING, answer::LATE, answer::NOT_FINITE] {
+        for code in [Answer::Missing, Answer::Late, Answer::NotFinite] {
             let st = s.settle(&miss(code));
             assert!(st.missed && !st.safe_stop);
             assert_eq!(st.applied_n, 0.25);
@@ -128,7 +128,7 @@ mod tests {
         assert_eq!(s.consecutive(), 3);
         assert_eq!(s.settle(&on_time(-0.5)).applied_n, -0.5);
         assert_eq!(s.consecutive(), 0);
-        assert_eq!(s.settle(&miss(answer::OUT_OF_RANGE)).applied_n, -0.5);
+        assert_eq!(s.settle(&miss(Answer::OutOfRange)).applied_n, -0.5);
         let m = s.misses;
         assert_eq!(
             (m.total, m.missing, m.late, m.not_finite, m.out_of_range),
@@ -140,12 +140,12 @@ mod tests {
     #[test]
     fn zero_applies_no_force_and_a_first_miss_holds_zero_too() {
         let mut s = Settler::new(MissPolicy::Zero, None);
-        assert_eq!(s.settle(&miss(answer::MISSING)).applied_n, 0.0);
+        assert_eq!(s.settle(&miss(Answer::Missing)).applied_n, 0.0);
         assert_eq!(s.settle(&on_time(1.5)).applied_n, 1.5);
-        assert_eq!(s.settle(&miss(answer::WRONG_SEQUENCE)).applied_n, 0.0);
+        assert_eq!(s.settle(&miss(Answer::WrongSequence)).applied_n, 0.0);
         assert_eq!(s.misses.wrong_sequence, 1);
         let mut h = Settler::new(MissPolicy::HoldLast, None);
-        assert_eq!(h.settle(&miss(answer::BAD_VERSION)).applied_n, 0.0, "nothing held yet");
+        assert_eq!(h.settle(&miss(Answer::BadVersion)).applied_n, 0.0, "nothing held yet");
         assert_eq!(h.misses.bad_version, 1);
     }
 
@@ -153,11 +153,11 @@ mod tests {
     fn the_safe_stop_comes_exactly_at_the_configured_streak() {
         let mut s = Settler::new(MissPolicy::HoldLast, Some(3));
         s.settle(&on_time(2.0));
-        assert!(!s.settle(&miss(answer::MISSING)).safe_stop);
-        assert!(!s.settle(&miss(answer::MISSING)).safe_stop);
+        assert!(!s.settle(&miss(Answer::Missing)).safe_stop);
+        assert!(!s.settle(&miss(Answer::Missing)).safe_stop);
         s.settle(&on_time(2.0));
-        assert!(!s.settle(&miss(answer::MISSING)).safe_stop, "the streak starts again");
-        assert!(!s.settle(&miss(answer::MISSING)).safe_stop);
-        assert!(s.settle(&miss(answer::MISSING)).safe_stop);
+        assert!(!s.settle(&miss(Answer::Missing)).safe_stop, "the streak starts again");
+        assert!(!s.settle(&miss(Answer::Missing)).safe_stop);
+        assert!(s.settle(&miss(Answer::Missing)).safe_stop);
     }
 }
