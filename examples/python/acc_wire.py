@@ -211,14 +211,25 @@ LOOP_SUBSCRIBER_BUFFER = 16  # the controller on `sensor`, the plant on `actuato
 EVENT_MAX_NOTIFIERS = EVENT_MAX_LISTENERS = 4
 
 
+def instance_key(instance: str) -> str:
+    """The instance's key in file names: FNV-1a 64 of the name's bytes, 16 lowercase hex digits.
+
+    Fixed-length, so that an event listener's socket path stays within 108 bytes for every
+    name of up to 64 characters (docs/wire-contract.md, "Instance")."""
+    h = 0xCBF29CE484222325
+    for b in instance.encode():
+        h = ((h ^ b) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return f"{h:016x}"
+
+
 def shm_prefix(instance: str) -> str:
-    """iceoryx2 `global.prefix` of an instance."""
-    return f"acchil_{instance}."
+    """iceoryx2 `global.prefix` of an instance: `acchil_<key>.`."""
+    return f"acchil_{instance_key(instance)}."
 
 
 def root_path(instance: str) -> str:
-    """iceoryx2 `global.root_path` of an instance."""
-    return f"/tmp/acc-hil/{instance}/"
+    """iceoryx2 `global.root_path` of an instance: `/tmp/acc-hil/<key>/`."""
+    return f"/tmp/acc-hil/{instance_key(instance)}/"
 
 
 def check_instance(instance: str) -> None:

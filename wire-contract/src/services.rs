@@ -53,16 +53,34 @@ impl Stream {
     }
 }
 
-/// An instance name was not usable.
+/// Longest instance name, characters (bytes: the name is ASCII).
+pub const MAX_INSTANCE_LEN: usize = 64;
+
+/// An instance name was not usable: one line naming it, what is wrong and the rule.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("instance name {0:?}: expected 1 to 64 characters of [A-Za-z0-9_-]")]
+#[error("instance name {0:?}: {problem}; expected 1 to {MAX_INSTANCE_LEN} characters of [A-Za-z0-9_-]", problem = name_problem(.0))]
 pub struct InstanceNameError(pub String);
 
-/// Checks an instance name: it becomes part of service names and of the shared-memory
-/// prefix, so it is restricted to `[A-Za-z0-9_-]{1,64}`.
+/// What is wrong with a refused name.
+fn name_problem(instance: &str) -> String {
+    if instance.is_empty() {
+        "empty".to_string()
+    } else if let Some(c) = instance
+        .chars()
+        .find(|&c| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+    {
+        format!("contains {c:?}")
+    } else {
+        format!("{} characters", instance.len())
+    }
+}
+
+/// Checks an instance name: it becomes part of service names (and, hashed, of the
+/// shared-memory prefix and root path: [`crate::instance::instance_key`]), so it is
+/// restricted to `[A-Za-z0-9_-]{1,64}`. Every name that passes works in both wait modes.
 pub fn validate_instance(instance: &str) -> Result<(), InstanceNameError> {
     let ok = !instance.is_empty()
-        && instance.len() <= 64
+        && instance.len() <= MAX_INSTANCE_LEN
         && instance
             .bytes()
             .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
@@ -76,4 +94,29 @@ pub fn validate_instance(instance: &str) -> Result<(), InstanceNameError> {
 /// `<instance>/<stream>`.
 pub fn service_name(instance: &str, stream: Stream) -> String {
     format!("{instance}/{}", stream.name())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_refused_name_is_named_with_its_problem_and_the_rule_in_one_line() {
+        assert!(validate_instance(&"a".repeat(MAX_INSTANCE_LEN)).is_ok());
+        let long = "a".repeat(MAX_INSTANCE_LEN + 1);
+        let e = validate_instance(&long).expect_err("65 characters").to_string();
+        assert_eq!(
+            e,
+            format!("instance name \"{long}\": 65 characters; expected 1 to 64 characters of [A-Za-z0-9_-]")
+        );
+        let e = validate_instance("bad/name").expect_err("slash").to_string();
+        assert!(e.contains("contains '/'"), "{e}");
+        assert!(
+            validate_instance("")
+                .expect_err("empty")
+                .to_string()
+                .contains(": empty;")
+        );
+        assert!(!e.contains('\n'));
+    }
 }
