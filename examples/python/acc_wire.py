@@ -132,11 +132,11 @@ class Event(_Payload):
     ]
 
 
-NAME_BYTES = 48
+NAME_BYTES = 96
 
 
 class ControllerInfo(_Payload):
-    """Controller to recorder, once at start: its name and rule names (1600 bytes)."""
+    """Controller to recorder, once at start: its name and rule names (3184 bytes)."""
 
     TYPE_NAME = "acc_hil_v1_ControllerInfo"
     _fields_ = [
