@@ -19,8 +19,8 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SensorSample,
-    StepTiming, event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, EventKind, GroundTruth, MAX_RULES,
+    SensorSample, StepTiming, event_kind,
 };
 
 /// Rerun application id of every testbench recording: recordings of the same application
@@ -859,21 +859,23 @@ impl NoteLevel {
 
 /// Text label and log level of an event kind.
 pub fn event_label(kind: u32) -> (&'static str, &'static str) {
-    match kind {
-        event_kind::DEADLINE_MISS => ("deadline miss", TextLogLevel::WARN),
-        event_kind::FAULT_INJECTED => ("fault injected", TextLogLevel::WARN),
-        event_kind::PEER_DEAD => ("peer dead", TextLogLevel::ERROR),
-        event_kind::PEER_JOINED => ("peer joined", TextLogLevel::INFO),
-        event_kind::SAFE_STOP => ("safe stop", TextLogLevel::ERROR),
-        event_kind::SAMPLE_REFUSED => ("sample refused", TextLogLevel::WARN),
-        event_kind::RUN_STARTED => ("run started", TextLogLevel::INFO),
-        event_kind::RUN_ENDED => ("run ended", TextLogLevel::INFO),
-        event_kind::PEER_SILENT => ("peer silent", TextLogLevel::WARN),
-        event_kind::FAULT_CLEARED => ("fault cleared", TextLogLevel::INFO),
-        event_kind::PROCESS_RESTARTED => ("process restarted", TextLogLevel::WARN),
+    let Some(kind) = EventKind::from_code(kind) else {
         // A kind of a newer contract revision: still recorded, with its code in the text of
         // the line (see `Recorder::event`).
-        _ => ("event", TextLogLevel::WARN),
+        return ("event", TextLogLevel::WARN);
+    };
+    match kind {
+        EventKind::DeadlineMiss => ("deadline miss", TextLogLevel::WARN),
+        EventKind::FaultInjected => ("fault injected", TextLogLevel::WARN),
+        EventKind::PeerDead => ("peer dead", TextLogLevel::ERROR),
+        EventKind::PeerJoined => ("peer joined", TextLogLevel::INFO),
+        EventKind::SafeStop => ("safe stop", TextLogLevel::ERROR),
+        EventKind::SampleRefused => ("sample refused", TextLogLevel::WARN),
+        EventKind::RunStarted => ("run started", TextLogLevel::INFO),
+        EventKind::RunEnded => ("run ended", TextLogLevel::INFO),
+        EventKind::PeerSilent => ("peer silent", TextLogLevel::WARN),
+        EventKind::FaultCleared => ("fault cleared", TextLogLevel::INFO),
+        EventKind::ProcessRestarted => ("process restarted", TextLogLevel::WARN),
     }
 }
 

@@ -257,36 +257,109 @@ pub struct StepTiming {
     pub misses_total: u64,
 }
 
-/// `Event.kind` codes.
-pub mod event_kind {
-    /// A miss of step `sequence` (its [`super::answer`] code is in `value`); `monotonic_ns`
-    /// is the step's deadline.
-    pub const DEADLINE_MISS: u32 = 1;
-    /// A fault was injected; `value`: the fault's code (`FaultKind::code` of the runtime, docs/faults.md), text
-    /// `#<fault>.<occurrence> <kind>: ...`.
-    pub const FAULT_INJECTED: u32 = 2;
+/// What an [`Event`] tells (`Event.kind`). On the wire a `u32`; received kinds are read with
+/// [`EventKind::from_code`]: a kind of a newer contract revision is `None`, still recorded.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum EventKind {
+    /// A miss of step `sequence` (its [`Answer`] code is in `value`); `monotonic_ns` is the
+    /// step's deadline.
+    DeadlineMiss = 1,
+    /// A fault was injected; `value`: the fault's code (`FaultKind::code` of the runtime,
+    /// docs/faults.md), text `#<fault>.<occurrence> <kind>: ...`.
+    FaultInjected = 2,
     /// A peer process was found dead (node liveness); `value`: seconds since its last valid
     /// sample.
-    pub const PEER_DEAD: u32 = 3;
+    PeerDead = 3,
     /// A peer (re)joined: its first valid sample after a start or a gap.
-    pub const PEER_JOINED: u32 = 4;
+    PeerJoined = 4,
     /// The plant stopped safely (policy).
-    pub const SAFE_STOP: u32 = 5;
-    /// A sample was refused (bad version or impossible value); `value`: the
-    /// [`super::answer`] code of the reason.
-    pub const SAMPLE_REFUSED: u32 = 6;
+    SafeStop = 5,
+    /// A sample was refused (bad version or impossible value); `value`: the [`Answer`] code
+    /// of the reason.
+    SampleRefused = 6,
     /// Run started.
-    pub const RUN_STARTED: u32 = 7;
+    RunStarted = 7,
     /// Run ended.
-    pub const RUN_ENDED: u32 = 8;
-    /// A peer is alive but silent for longer than the liveness interval (stalled);
-    /// `value`: seconds since its last valid sample.
-    pub const PEER_SILENT: u32 = 9;
-    /// A fault that lasted (a window of steps, a freeze) is over; `value`: the fault's
-    /// code (`FaultKind::code` of the runtime, docs/faults.md).
-    pub const FAULT_CLEARED: u32 = 10;
+    RunEnded = 8,
+    /// A peer is alive but silent for longer than the liveness interval (stalled); `value`:
+    /// seconds since its last valid sample.
+    PeerSilent = 9,
+    /// A fault that lasted (a window of steps, a freeze) is over; `value`: the fault's code.
+    FaultCleared = 10,
     /// The launcher restarted a process (supervision); `value`: restarts of that role so far.
-    pub const PROCESS_RESTARTED: u32 = 11;
+    ProcessRestarted = 11,
+}
+
+impl EventKind {
+    /// Every kind, in code order.
+    pub const ALL: [EventKind; 11] = [
+        EventKind::DeadlineMiss,
+        EventKind::FaultInjected,
+        EventKind::PeerDead,
+        EventKind::PeerJoined,
+        EventKind::SafeStop,
+        EventKind::SampleRefused,
+        EventKind::RunStarted,
+        EventKind::RunEnded,
+        EventKind::PeerSilent,
+        EventKind::FaultCleared,
+        EventKind::ProcessRestarted,
+    ];
+
+    /// The code on the wire.
+    pub const fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// The kind of a received code; `None` for a code this contract does not define.
+    pub fn from_code(code: u32) -> Option<Self> {
+        Self::ALL.get((code as usize).checked_sub(1)?).copied()
+    }
+
+    /// The name of the kind in docs/wire-contract.md (`DEADLINE_MISS`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::DeadlineMiss => "DEADLINE_MISS",
+            EventKind::FaultInjected => "FAULT_INJECTED",
+            EventKind::PeerDead => "PEER_DEAD",
+            EventKind::PeerJoined => "PEER_JOINED",
+            EventKind::SafeStop => "SAFE_STOP",
+            EventKind::SampleRefused => "SAMPLE_REFUSED",
+            EventKind::RunStarted => "RUN_STARTED",
+            EventKind::RunEnded => "RUN_ENDED",
+            EventKind::PeerSilent => "PEER_SILENT",
+            EventKind::FaultCleared => "FAULT_CLEARED",
+            EventKind::ProcessRestarted => "PROCESS_RESTARTED",
+        }
+    }
+}
+
+/// The [`EventKind`] codes as `u32`, for comparing received fields and for foreign peers.
+pub mod event_kind {
+    use super::EventKind;
+    /// [`EventKind::DeadlineMiss`].
+    pub const DEADLINE_MISS: u32 = EventKind::DeadlineMiss.code();
+    /// [`EventKind::FaultInjected`].
+    pub const FAULT_INJECTED: u32 = EventKind::FaultInjected.code();
+    /// [`EventKind::PeerDead`].
+    pub const PEER_DEAD: u32 = EventKind::PeerDead.code();
+    /// [`EventKind::PeerJoined`].
+    pub const PEER_JOINED: u32 = EventKind::PeerJoined.code();
+    /// [`EventKind::SafeStop`].
+    pub const SAFE_STOP: u32 = EventKind::SafeStop.code();
+    /// [`EventKind::SampleRefused`].
+    pub const SAMPLE_REFUSED: u32 = EventKind::SampleRefused.code();
+    /// [`EventKind::RunStarted`].
+    pub const RUN_STARTED: u32 = EventKind::RunStarted.code();
+    /// [`EventKind::RunEnded`].
+    pub const RUN_ENDED: u32 = EventKind::RunEnded.code();
+    /// [`EventKind::PeerSilent`].
+    pub const PEER_SILENT: u32 = EventKind::PeerSilent.code();
+    /// [`EventKind::FaultCleared`].
+    pub const FAULT_CLEARED: u32 = EventKind::FaultCleared.code();
+    /// [`EventKind::ProcessRestarted`].
+    pub const PROCESS_RESTARTED: u32 = EventKind::ProcessRestarted.code();
 }
 
 /// Anyone to monitor: something happened at a step.
@@ -324,6 +397,11 @@ impl Event {
     /// The text up to the first NUL (invalid UTF-8 is replaced).
     pub fn text(&self) -> String {
         text_of(&self.text)
+    }
+
+    /// The kind, if this contract defines it.
+    pub fn event_kind(&self) -> Option<EventKind> {
+        EventKind::from_code(self.kind)
     }
 }
 
@@ -418,6 +496,16 @@ mod tests {
         assert_eq!(Answer::from_code(u32::MAX), None);
         assert_eq!(answer::BAD_VERSION, 6);
         assert!(!Answer::OnTime.is_miss() && Answer::Late.is_miss());
+    }
+
+    #[test]
+    fn event_kinds_round_trip_and_unknown_ones_are_none() {
+        for k in EventKind::ALL {
+            assert_eq!(EventKind::from_code(k.code()), Some(k));
+        }
+        assert_eq!(EventKind::from_code(0), None);
+        assert_eq!(EventKind::from_code(12), None);
+        assert_eq!(event_kind::PROCESS_RESTARTED, 11);
     }
 
     #[test]
