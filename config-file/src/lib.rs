@@ -2,11 +2,22 @@
 //! Reading TOML config files with one-line errors: `<file>: <field>: <what was expected>`.
 //!
 //! Every loader of the testbench (the launcher's run config, the sections plant-rt and
-//! controller-rt read, the fuzzy rule bases) goes through [`parse_toml`] or [`load_toml`], so
-//! they all name a bad field the same way: the dotted serde path (`plant.m1_kg`,
-//! `inputs[0].terms[2].triangle`) and the line it is on, `line N` for a syntax error,
-//! `(top level)` for the whole document and `(file)` for a file that cannot be read.
+//! controller-rt read, the monitor, the fuzzy rule bases) goes through [`parse_toml`] or
+//! [`load_toml`], so they all name a bad field the same way: the dotted serde path
+//! (`plant.m1_kg`, `inputs[0].terms[2].triangle`) and the line it is on, `line N` for a
+//! syntax error, `(top level)` for the whole document and `(file)` for a file that cannot be
+//! read.
+//!
+//! A file can be made of base files plus its own overrides: a top-level
+//! `extends = ["../scenarios/scenario1.toml", ...]` ([`resolve`], docs/configs.md). Both
+//! loaders resolve it; [`resolved_text`] gives the merged document as text. An error in a
+//! value a base wrote names the base and its line, `plant.m1_kg (in configs/base.toml line
+//! 9)`; a base that cannot be used is named by the `extends` entry that leads to it,
+//! `extends[1] (line 2): cannot read configs/controllers/x.toml: ...`.
 
+mod resolve;
+
+pub use resolve::{EXTENDS, Resolved, resolve, resolve_str};
 use serde::de::DeserializeOwned;
 use std::ops::Range;
 use std::path::Path;
@@ -43,19 +54,25 @@ pub fn one_line(s: &str) -> String {
 
 /// The 1-based line of a byte offset of `text`: the newlines before it, plus one. Offsets
 /// beyond the text count the whole text; never panics.
-fn line_of(text: &str, offset: usize) -> usize {
+pub(crate) fn line_of(text: &str, offset: usize) -> usize {
     let before = text.as_bytes().get(..offset).unwrap_or(text.as_bytes());
     before.iter().filter(|&&b| b == b'\n').count() + 1
 }
 
-/// Parses TOML text into `T`; `file` names it in errors. Unknown fields are refused where
-/// `T`'s types deny them; sections `T` does not declare are ignored.
-pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigFileError> {
+/// `<file>: line N: <message>` for a TOML syntax error at `span` of `text`.
+pub(crate) fn syntax_error(text: &str, file: &str, span: Option<Range<usize>>, message: &str) -> ConfigFileError {
+    let field = span.map_or_else(
+        || "(syntax)".to_string(),
+        |s| format!("line {}", line_of(text, s.start)),
+    );
+    ConfigFileError::new(file, field, message)
+}
+
+/// Deserializes TOML text into `T` straight from the parser, whose spans give every error
+/// its line.
+pub(crate) fn deserialize_text<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigFileError> {
     let line = |span: Option<Range<usize>>| span.map(|s| line_of(text, s.start));
-    let de = toml::Deserializer::parse(text).map_err(|e| {
-        let field = line(e.span()).map_or_else(|| "(syntax)".to_string(), |l| format!("line {l}"));
-        ConfigFileError::new(file, field, e.message())
-    })?;
+    let de = toml::Deserializer::parse(text).map_err(|e| syntax_error(text, file, e.span(), e.message()))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
@@ -69,13 +86,24 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, Conf
     })
 }
 
-/// Reads a file and parses it into `T` ([`parse_toml`]); the file is named as
-/// `path.display()`.
+/// Parses TOML text into `T`, its `extends` resolved ([`resolve_str`]); `file` names it in
+/// errors and is the path `extends` entries are relative to. Unknown fields are refused
+/// where `T`'s types deny them; sections `T` does not declare are ignored.
+pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigFileError> {
+    resolve_str(text, file)?.deserialize()
+}
+
+/// Reads a file and parses it into `T`, its `extends` resolved ([`resolve`]); the file is
+/// named as `path.display()`.
 pub fn load_toml<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigFileError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ConfigFileError::new(file.as_str(), "(file)", format!("cannot read: {e}")))?;
-    parse_toml(&text, &file)
+    resolve(path)?.deserialize()
+}
+
+/// The file at `path` with its `extends` resolved, as TOML text ([`Resolved::text`]): what a
+/// run folder keeps and a recording holds, so that they show the values that ran, not the
+/// names of files that may change.
+pub fn resolved_text(path: &Path) -> Result<String, ConfigFileError> {
+    resolve(path)?.text()
 }
 
 #[cfg(test)]
