@@ -239,7 +239,11 @@ impl TimingTally {
         if t.answer == answer::ON_TIME {
             self.consecutive = 0;
         } else {
-            self.misses.add(t.answer);
+            match wire_contract::Answer::from_code(t.answer) {
+                Some(a) => self.misses.add(a),
+                // A code of a newer contract: a miss of no known kind.
+                None => self.misses.total += 1,
+            }
             self.consecutive += 1;
             self.misses.max_consecutive = self.misses.max_consecutive.max(self.consecutive);
         }
