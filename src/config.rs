@@ -39,27 +39,31 @@ pub struct RunConfig {
 pub type ConfigError = config_file::ConfigFileError;
 
 impl RunConfig {
-    /// Reads, parses and validates a config file.
+    /// Reads, parses and validates a config file, its `extends` resolved
+    /// ([`config_file::resolve`], docs/configs.md).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::new(file.as_str(), "(file)", format!("cannot read: {e}")))?;
-        Self::parse(&text, &file)
+        Self::from_resolved(&config_file::resolve(path)?)
     }
 
-    /// Parses and validates config text; `file` names it in errors. A QRC controller's rule
-    /// bases are loaded relative to `file`'s folder; their errors name the run config's field
-    /// and then the rule base's file, field and what was expected.
+    /// Parses and validates config text; `file` names it in errors and is the path its
+    /// `extends` entries are relative to. A QRC controller's rule bases are loaded relative to
+    /// `file`'s folder; their errors name the run config's field and then the rule base's
+    /// file, field and what was expected.
     pub fn parse(text: &str, file: &str) -> Result<Self, ConfigError> {
-        let mut config: RunConfig = config_file::parse_toml(text, file)?;
+        Self::from_resolved(&config_file::resolve_str(text, file)?)
+    }
+
+    /// The config of a resolved document, validated. An error a base's value causes names
+    /// the base and its line after the field ([`config_file::Resolved::error`]).
+    fn from_resolved(doc: &config_file::Resolved) -> Result<Self, ConfigError> {
+        let mut config: RunConfig = doc.deserialize()?;
         if let ControllerConfig::Qrc(q) = &mut config.controller {
-            let base = Path::new(file).parent().unwrap_or(Path::new("."));
-            q.load_rule_bases(base)
-                .map_err(|e| ConfigError::new(file, e.field, e.message))?;
+            let base = Path::new(doc.file()).parent().unwrap_or(Path::new("."));
+            q.load_rule_bases(base).map_err(|e| doc.error(&e.field, e.message))?;
         }
         config
             .validate()
-            .map_err(|(field, message)| ConfigError::new(file, field, message))?;
+            .map_err(|(field, message)| doc.error(&field, message))?;
         Ok(config)
     }
 

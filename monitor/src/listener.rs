@@ -153,8 +153,10 @@ pub enum MonitorError {
 
 /// What the monitor takes from a run config: `run.name`, `run.seed` and
 /// `run.controller_period_s` (read from the TOML directly, so a config that only part of the
-/// testbench understands still records) and the text. The rule names come from the
-/// controller itself, on `<instance>/controller_info` (rules stay `rule_NN` until it says).
+/// testbench understands still records) and the config's text with its `extends` resolved
+/// ([`config_file::resolved_text`]): the values that ran, whatever files they came from. The
+/// rule names come from the controller itself, on `<instance>/controller_info` (rules stay
+/// `rule_NN` until it says).
 pub fn run_info_from_config(path: &Path, source: Source) -> Result<RunInfo, String> {
     /// The part of a run config the monitor reads; everything else is left to the others.
     #[derive(serde::Deserialize)]
@@ -167,24 +169,23 @@ pub fn run_info_from_config(path: &Path, source: Source) -> Result<RunInfo, Stri
         seed: Option<u64>,
         controller_period_s: Option<f64>,
     }
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: (file): cannot read: {e}"))?;
+    let doc = config_file::resolve(path).map_err(|e| e.to_string())?;
     let mut info = RunInfo::new(source);
-    let lenient: Lenient = config_file::parse_toml(&text, &file).map_err(|e| e.to_string())?;
+    let lenient: Lenient = doc.deserialize().map_err(|e| e.to_string())?;
     if let Some(run) = lenient.run {
         if let Some(p) = run.controller_period_s
             && !(p.is_finite() && p > 0.0)
         {
-            return Err(format!(
-                "{file}: run.controller_period_s: expected a number > 0, got {p}"
-            ));
+            return Err(doc
+                .error("run.controller_period_s", format!("expected a number > 0, got {p}"))
+                .to_string());
         }
         info.name = run.name;
         info.seed = run.seed;
         info.controller_period_s = run.controller_period_s;
     }
-    info.config_file = Some(file);
-    info.config_text = Some(text);
+    info.config_file = Some(doc.file().to_string());
+    info.config_text = Some(doc.text().map_err(|e| e.to_string())?);
     Ok(info)
 }
 
