@@ -14,7 +14,9 @@
 //! Never regenerate them from today's `configs/`: that would compare the resolution with
 //! itself.
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use testbench::config::RunConfig;
 
 fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
@@ -60,4 +62,290 @@ fn regenerate_fixtures() {
         let json = serde_json::to_string_pretty(&value).expect("json");
         std::fs::write(&out, format!("{json}\n")).unwrap_or_else(|e| panic!("{}: {e}", out.display()));
     }
+}
+
+/// Where `got` and `want` differ: every path whose values differ in type or value, floats
+/// bit for bit (an integer is not a float, -0.0 is not 0.0).
+fn differences(got: &serde_json::Value, want: &serde_json::Value, path: &str, out: &mut Vec<String>) {
+    use serde_json::Value as J;
+    match (got, want) {
+        (J::Object(g), J::Object(w)) => {
+            let keys: BTreeSet<&String> = g.keys().chain(w.keys()).collect();
+            for k in keys {
+                let p = format!("{path}.{k}");
+                match (g.get(k), w.get(k)) {
+                    (Some(a), Some(b)) => differences(a, b, &p, out),
+                    (a, _) => out.push(format!(
+                        "{p}: only in {}",
+                        if a.is_some() { "the resolution" } else { "the fixture" }
+                    )),
+                }
+            }
+        }
+        (J::Array(g), J::Array(w)) if g.len() == w.len() => {
+            for (i, (a, b)) in g.iter().zip(w).enumerate() {
+                differences(a, b, &format!("{path}[{i}]"), out);
+            }
+        }
+        (J::Number(a), J::Number(b)) => {
+            let same = match (a.is_f64(), b.is_f64()) {
+                (true, true) => a.as_f64().map(f64::to_bits) == b.as_f64().map(f64::to_bits),
+                (false, false) => a == b,
+                _ => false,
+            };
+            if !same {
+                out.push(format!("{path}: {a} here, {b} in the fixture"));
+            }
+        }
+        (a, b) if a == b => {}
+        (a, b) => out.push(format!("{path}: {a} here, {b} in the fixture")),
+    }
+}
+
+fn resolved(path: &Path) -> config_file::Resolved {
+    config_file::resolve(path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn every_experiment_resolves_to_exactly_its_values_before_the_split() {
+    let configs = repo("configs");
+    let names = experiments(&configs);
+    // the same experiments as then: none lost, none added without a fixture
+    let fixtures: Vec<String> = experiments_with_fixtures();
+    assert_eq!(
+        names, fixtures,
+        "experiments of configs/ against tests/fixtures/config_values/"
+    );
+    assert_eq!(names.len(), 37);
+    let mut wrong = Vec::new();
+    for name in &names {
+        let got = serde_json::to_value(resolved(&configs.join(name)).table()).expect("json");
+        let text = std::fs::read_to_string(fixture(name)).expect("fixture");
+        let want: serde_json::Value = serde_json::from_str(&text).expect("fixture json");
+        let mut d = Vec::new();
+        differences(&got, &want, "", &mut d);
+        if !d.is_empty() {
+            wrong.push(format!("{name}: {}", d.join("; ")));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+/// The fixture names as experiment names (`realtime/x.json` -> `realtime/x.toml`).
+fn experiments_with_fixtures() -> Vec<String> {
+    let dir = repo("tests/fixtures/config_values");
+    let mut out = Vec::new();
+    for sub in ["", "realtime"] {
+        for e in std::fs::read_dir(dir.join(sub)).expect("fixtures").flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "json") {
+                let name = p.file_name().expect("name").to_string_lossy().replace(".json", ".toml");
+                out.push(if sub.is_empty() { name } else { format!("{sub}/{name}") });
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The resolved text is a whole config: read back in place of the file, it gives the same
+/// run config, and the same values bit for bit.
+#[test]
+fn the_resolved_text_is_the_same_config() {
+    let configs = repo("configs");
+    for name in experiments(&configs) {
+        let path = configs.join(&name);
+        let file = path.display().to_string();
+        let doc = resolved(&path);
+        let text = config_file::resolved_text(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!text.contains("extends"), "{name}");
+        let back: toml::Table = toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let mut d = Vec::new();
+        differences(
+            &serde_json::to_value(&back).expect("json"),
+            &serde_json::to_value(doc.table()).expect("json"),
+            "",
+            &mut d,
+        );
+        assert!(d.is_empty(), "{name}: {d:?}");
+        let loaded = RunConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let from_text = RunConfig::parse(&text, &file).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(loaded, from_text, "{name}");
+    }
+}
+
+/// plant-rt, controller-rt and the monitor read the same resolved config as the launcher.
+#[test]
+fn every_process_reads_the_resolved_config() {
+    use hil_runtime::controller_loop::config::ControllerProcessConfig;
+    use hil_runtime::plant_loop::config::PlantProcessConfig;
+    let configs = repo("configs");
+    for name in experiments(&configs) {
+        let path = configs.join(&name);
+        let run = RunConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let plant = PlantProcessConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            (
+                &plant.run,
+                &plant.plant,
+                &plant.scenario,
+                &plant.noise,
+                &plant.metrics,
+                &plant.realtime
+            ),
+            (
+                &run.run,
+                &run.plant,
+                &run.scenario,
+                &run.noise,
+                &run.metrics,
+                &run.realtime
+            ),
+            "{name}"
+        );
+        let controller = ControllerProcessConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(controller.controller, run.controller, "{name}");
+        let info = monitor::listener::run_info_from_config(&path, monitor::Source::InProcess)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(info.config_text, Some(resolved(&path).text().expect("text")), "{name}");
+        assert_eq!(info.seed, Some(run.run.seed), "{name}");
+    }
+}
+
+/// Every base is used by some experiment: no orphan left behind when an experiment goes.
+#[test]
+fn every_base_file_is_used() {
+    let configs = repo("configs");
+    let mut used = BTreeSet::new();
+    for name in experiments(&configs) {
+        for f in resolved(&configs.join(&name)).files() {
+            used.insert(std::fs::canonicalize(f).unwrap_or_else(|e| panic!("{f}: {e}")));
+        }
+    }
+    for dir in ["common", "scenarios", "controllers", "estimators"] {
+        for e in std::fs::read_dir(configs.join(dir)).expect("bases").flatten() {
+            let p = std::fs::canonicalize(e.path()).expect("canonical");
+            assert!(used.contains(&p), "{} is extended by no experiment", p.display());
+        }
+    }
+}
+
+/// Experiments written out in full (tests copy their text to other folders) and the keys
+/// each sets itself; the bases they equal are named in their header comment,
+/// `#   extends = [...]`.
+const WRITTEN_OUT: &[(&str, &[&str])] = &[
+    ("scenario1_comp1.toml", &["run.name"]),
+    ("scenario1_ly.toml", &["run.name"]),
+    ("scenario1_lqg.toml", &["run.name"]),
+    ("scenario1_qrc_a_kalman.toml", &["run.name"]),
+    ("scenario1_qrc_b_pfi.toml", &["run.name"]),
+    ("scenario4_comp1.toml", &["run.name"]),
+    (
+        "realtime/scenario1_comp1_10s.toml",
+        &["run.name", "run.duration_s", "realtime"],
+    ),
+];
+
+#[test]
+fn experiments_written_out_in_full_equal_their_bases() {
+    let configs = repo("configs");
+    for (name, own) in WRITTEN_OUT {
+        let path = configs.join(name);
+        let text = std::fs::read_to_string(&path).expect("config");
+        let full: toml::Table = toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!full.contains_key("extends"), "{name} is written out in full");
+        let line = text
+            .lines()
+            .find_map(|l| l.strip_prefix("#   extends = "))
+            .unwrap_or_else(|| panic!("{name}: no `#   extends = [...]` comment"));
+        let mut want = config_file::resolve_str(&format!("extends = {line}\n"), &path.display().to_string())
+            .unwrap_or_else(|e| panic!("{e}"))
+            .table();
+        for key in *own {
+            let (section, field) = key.split_once('.').map_or((*key, None), |(s, f)| (s, Some(f)));
+            match field {
+                None => {
+                    want.insert(section.to_string(), full[section].clone());
+                }
+                Some(f) => {
+                    let t = want
+                        .entry(section.to_string())
+                        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                    t.as_table_mut()
+                        .expect("a table")
+                        .insert(f.to_string(), full[section][f].clone());
+                }
+            }
+        }
+        let mut d = Vec::new();
+        differences(
+            &serde_json::to_value(&full).expect("json"),
+            &serde_json::to_value(&want).expect("json"),
+            "",
+            &mut d,
+        );
+        assert!(d.is_empty(), "{name} differs from {line} plus {own:?}: {d:?}");
+    }
+}
+
+/// An experiment elsewhere can extend the repository's: its rule-base paths follow, and its
+/// errors name the file and line that wrote the bad value.
+#[test]
+fn an_experiment_elsewhere_extends_the_repository_configs() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let exp = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).expect("write");
+        p
+    };
+    let qrc = repo("configs/scenario1_qrc_b_fsfb.toml");
+    let p = exp(
+        "qrc.toml",
+        &format!("extends = [{:?}]\n[run]\nduration_s = 2.0\n", qrc.display().to_string()),
+    );
+    let cfg = RunConfig::load(&p).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(cfg.run.duration_s, 2.0);
+    let (controller_rt::ControllerConfig::Qrc(got), controller_rt::ControllerConfig::Qrc(want)) =
+        (cfg.controller, RunConfig::load(&qrc).expect("loads").controller)
+    else {
+        panic!("a QRC controller");
+    };
+    assert_eq!(got.behaviors, want.behaviors);
+    assert_eq!(Path::new(&got.behaviors_file), repo("configs/qrc/behaviors_b.toml"));
+    assert_eq!(Path::new(&got.spring_model_file), repo("configs/qrc/spring_model.toml"));
+    // a bad override: named in the experiment, the field and its line
+    let ly = repo("configs/scenario1_ly.toml").display().to_string();
+    let p = exp(
+        "bad.toml",
+        &format!("extends = [{ly:?}]\n\n[plant]\nm1_kg = \"heavy\"\n"),
+    );
+    let e = RunConfig::load(&p).expect_err("a string mass").to_string();
+    assert!(
+        e.starts_with(&format!("{}: plant.m1_kg (line 4): invalid type", p.display())),
+        "{e}"
+    );
+    // a value a base wrote that validation refuses: named in the base, with its line
+    let base = exp("heavy.toml", "# a heavier m2\n[plant]\nm2_kg = -2.0\n");
+    let p = exp("bad2.toml", &format!("extends = [{ly:?}, \"heavy.toml\"]\n"));
+    let e = RunConfig::load(&p).expect_err("a negative mass").to_string();
+    assert!(
+        e.starts_with(&format!(
+            "{}: plant.m2_kg (in {} line 3): ",
+            p.display(),
+            base.display()
+        )),
+        "{e}"
+    );
+    assert_eq!(e.lines().count(), 1, "{e}");
+    // a base that is missing: the entry that names it
+    let p = exp("bad3.toml", &format!("extends = [{ly:?},\n  \"nowhere.toml\"]\n"));
+    let e = RunConfig::load(&p).expect_err("no such base").to_string();
+    assert!(
+        e.starts_with(&format!(
+            "{}: extends[1] (line 2): cannot read {}: ",
+            p.display(),
+            dir.path().join("nowhere.toml").display()
+        )),
+        "{e}"
+    );
 }
