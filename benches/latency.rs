@@ -162,7 +162,8 @@ fn loop_run(
     dir: &Path,
 ) -> anyhow::Result<Value> {
     let instance = format!("bench_loop_{}_{wait}_{}", std::process::id(), rt as u8);
-    let text = std::fs::read_to_string(config)?;
+    // The resolved config (bases merged, `*_file` paths relative to `config`'s folder).
+    let text = config_file::resolved_text(config)?;
     let mut out = String::new();
     // Absolute: the processes run in the copy's folder.
     let base = std::fs::canonicalize(config)?

@@ -25,8 +25,8 @@ const SAMPLES: usize = 4096;
 fn controller(config: &str) -> Controller {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
     let path = dir.join(config);
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let value: toml::Table = toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    // Bases merged (`extends`), rule-base paths relative to the experiment's folder.
+    let value = config_file::resolve(&path).unwrap_or_else(|e| panic!("{e}")).table();
     let section = value
         .get("controller")
         .cloned()

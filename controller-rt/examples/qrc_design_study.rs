@@ -55,8 +55,8 @@ fn configs_dir() -> PathBuf {
 
 fn load_run(name: &str) -> Res<RunFile> {
     let path = configs_dir().join(name);
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut run: RunFile = toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    // Bases merged (`extends`), rule-base paths relative to the experiment's folder.
+    let mut run: RunFile = config_file::load_toml(&path).map_err(|e| e.to_string())?;
     if let ControllerConfig::Qrc(q) = &mut run.controller {
         q.load_rule_bases(&configs_dir())?;
     }
