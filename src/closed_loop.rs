@@ -11,13 +11,7 @@ use plant_rt::metrics::Metrics;
 use serde::Serialize;
 
 /// A build error: the config field and what was expected.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BuildError {
-    /// Dotted config path.
-    pub field: String,
-    /// What was expected.
-    pub message: String,
-}
+pub type BuildError = config_file::FieldError;
 
 /// One controller sample of a run: the step record every loop writes
 /// ([`plant_rt::rig::StepRecord`]).
@@ -65,16 +59,8 @@ impl ClosedLoop {
             config.scenario,
             &config.noise,
             config.metrics,
-        )
-        .map_err(|e| BuildError {
-            field: e.field,
-            message: e.message,
-        })?;
-        let controller =
-            Controller::from_config(&config.controller, config.run.controller_period_s).map_err(|e| BuildError {
-                field: e.field,
-                message: e.message,
-            })?;
+        )?;
+        let controller = Controller::from_config(&config.controller, config.run.controller_period_s)?;
         Ok(Self { rig, controller })
     }
 

@@ -1,5 +1,6 @@
 //! The run configuration: one TOML file per experiment, unknown fields refused.
 
+use config_file::FieldError;
 use controller_rt::ControllerConfig;
 use plant_rt::{MetricsConfig, NoiseConfig, PlantConfig, RunSection, Scenario};
 use serde::{Deserialize, Serialize};
@@ -61,25 +62,23 @@ impl RunConfig {
             let base = Path::new(doc.file()).parent().unwrap_or(Path::new("."));
             q.load_rule_bases(base).map_err(|e| doc.error(&e.field, e.message))?;
         }
-        config
-            .validate()
-            .map_err(|(field, message)| doc.error(&field, message))?;
+        config.validate().map_err(|e| doc.error(&e.field, e.message))?;
         Ok(config)
     }
 
     /// Checks the values serde cannot: ranges, multiples, and that every part builds.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         let positive = |field: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err((field.to_string(), format!("expected a finite number > 0, got {v}")))
+                Err(FieldError::new(field, format!("expected a finite number > 0, got {v}")))
             }
         };
         hil_runtime::plant_loop::config::check_run_limits(&self.run)?;
         self.run
             .steps_per_control()
-            .map_err(|m| ("run.controller_period_s".to_string(), m))?;
+            .map_err(|m| FieldError::new("run.controller_period_s", m))?;
         positive("metrics.y_band_m", self.metrics.y_band_m)?;
         positive("metrics.spring_band_m", self.metrics.spring_band_m)?;
         positive("metrics.horizon_s", self.metrics.horizon_s)?;
@@ -87,24 +86,22 @@ impl RunConfig {
         positive("metrics.divergence_limit", self.metrics.divergence_limit)?;
         match self.scenario {
             Scenario::ImpulseOnM2 { impulse_n_s } if !impulse_n_s.is_finite() => {
-                return Err(("scenario.impulse_n_s".into(), "expected a finite number".into()));
+                return Err(FieldError::new("scenario.impulse_n_s", "expected a finite number"));
             }
             Scenario::ReferenceStep { reference_m } if !reference_m.is_finite() => {
-                return Err(("scenario.reference_m".into(), "expected a finite number".into()));
+                return Err(FieldError::new("scenario.reference_m", "expected a finite number"));
             }
             _ => {}
         }
-        self.realtime
-            .validate(self.run.controller_period_s)
-            .map_err(|e| (e.field, e.message))?;
+        self.realtime.validate(self.run.controller_period_s)?;
         let total_steps = (self.run.duration_s / self.run.controller_period_s).round() as u64;
         for (i, f) in self.faults.iter().enumerate() {
-            f.validate(i, total_steps).map_err(|e| (e.field, e.message))?;
+            f.validate(i, total_steps)?;
         }
-        self.supervision.validate()?;
-        crate::closed_loop::ClosedLoop::new(self)
-            .map(|_| ())
-            .map_err(|e| (e.field, e.message))
+        self.supervision
+            .validate()
+            .map_err(|(field, message)| FieldError::new(field, message))?;
+        crate::closed_loop::ClosedLoop::new(self).map(|_| ())
     }
 
     /// A display name: `[run].name` or the scenario and controller kind.

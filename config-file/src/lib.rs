@@ -22,8 +22,40 @@ use serde::de::DeserializeOwned;
 use std::ops::Range;
 use std::path::Path;
 
+/// A config value that cannot be used: the dotted field (`plant.m1_kg`,
+/// `controller.spring_model.inputs[0].terms[2]`) and what was expected, on one line. The one
+/// error type of every check of a config value, in every crate (plant, controllers, fuzzy
+/// engine, `[realtime]`, faults); [`FieldError::in_file`] names the file it came from.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct FieldError {
+    /// Dotted config path.
+    pub field: String,
+    /// What was expected.
+    pub message: String,
+}
+
+impl FieldError {
+    /// An error at `field`; the message is folded onto one line.
+    pub fn new(field: impl Into<String>, message: impl AsRef<str>) -> Self {
+        Self {
+            field: field.into(),
+            message: one_line(message.as_ref()),
+        }
+    }
+
+    /// The same error, named in `file`.
+    pub fn in_file(self, file: impl Into<String>) -> ConfigFileError {
+        ConfigFileError {
+            file: file.into(),
+            field: self.field,
+            message: self.message,
+        }
+    }
+}
+
 /// A config file that cannot be used: one line naming the file, the field and what was
-/// expected.
+/// expected (a [`FieldError`] with its file).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{file}: {field}: {message}")]
 pub struct ConfigFileError {

@@ -24,24 +24,9 @@ pub use config::ControllerConfig;
 use lti::DiscreteSystem;
 use plant_rt::SensorReading;
 
-/// A config error of the controller section: the field and what was expected.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct ControllerError {
-    /// Dotted config path, e.g. `controller.transfer_function.denominator`.
-    pub field: String,
-    /// What was expected, or why the design failed.
-    pub message: String,
-}
-
-impl ControllerError {
-    pub(crate) fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self {
-            field: field.into(),
-            message: message.into(),
-        }
-    }
-}
+/// A config error of the controller section: the field (e.g.
+/// `controller.transfer_function.denominator`) and what was expected, or why the design failed.
+pub type ControllerError = config_file::FieldError;
 
 /// What the controller reads from a sensor sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -535,7 +535,8 @@ fn field_prefix_starts_every_semantic_error() {
             .starts_with("controller.spring_model.rules[0]: unknown term `nothing`"),
         "{err}"
     );
-    let controller_error: controller_rt::ControllerError = err.into();
+    // One field error type for the fuzzy engine and the controllers: no conversion between them.
+    let controller_error: controller_rt::ControllerError = err;
     assert_eq!(controller_error.field, "controller.spring_model.rules[0]");
 }
 

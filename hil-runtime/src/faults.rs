@@ -165,14 +165,7 @@ pub struct FaultSpec {
 
 /// A fault that cannot be used: the field (`faults[2].by_ms`, `--fault delay:...`) and what
 /// was expected, one line.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct FaultError {
-    /// Where: `faults[N].key` for a config entry, `--fault <text>` for the command line.
-    pub field: String,
-    /// What was expected.
-    pub message: String,
-}
+pub type FaultError = config_file::FieldError;
 
 /// The command value `huge` of the command line.
 pub const HUGE_COMMAND_N: f64 = 1e300;
@@ -274,8 +267,7 @@ impl FaultSpec {
                 }
             }
         }
-        spec.check()
-            .map_err(|(key, message)| fail(format!("{key}: {message}")))?;
+        spec.check().map_err(|e| fail(format!("{}: {}", e.field, e.message)))?;
         Ok(spec)
     }
 
@@ -294,8 +286,9 @@ impl FaultSpec {
     }
 
     /// Checks the keys against the kind, without the run's length: `(key, what was expected)`.
-    fn check(&self) -> Result<(), (String, String)> {
-        let e = |k: &str, m: String| Err((k.to_string(), m));
+    /// The spec's own consistency; the error's field is the key alone.
+    fn check(&self) -> Result<(), FaultError> {
+        let e = |k: &str, m: String| Err(FaultError::new(k, m));
         let set = |k: &str| match k {
             "by_ms" => self.by_ms.is_some(),
             "for_ms" => self.for_ms.is_some(),
@@ -374,7 +367,7 @@ impl FaultSpec {
             field: format!("faults[{index}].{k}"),
             message,
         };
-        self.check().map_err(|(k, m)| at(k, m))?;
+        self.check().map_err(|e| at(e.field, e.message))?;
         let first = self.first_step();
         if first >= total_steps {
             let key = if self.step.is_some() { "step" } else { "from" };

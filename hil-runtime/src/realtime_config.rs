@@ -170,20 +170,10 @@ impl Default for RealtimeConfig {
 }
 
 /// A `[realtime]` value out of range: the dotted field and what was expected.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct RealtimeConfigError {
-    /// Dotted config path.
-    pub field: String,
-    /// What was expected.
-    pub message: String,
-}
+pub type RealtimeConfigError = config_file::FieldError;
 
 fn err(field: &str, message: String) -> RealtimeConfigError {
-    RealtimeConfigError {
-        field: field.to_string(),
-        message,
-    }
+    RealtimeConfigError::new(field, message)
 }
 
 fn positive(field: &str, v: f64) -> Result<(), RealtimeConfigError> {

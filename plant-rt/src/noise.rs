@@ -17,18 +17,8 @@ pub struct MeasurementNoise {
     value: [f64; 4],
 }
 
-/// Errors building the noise source.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum NoiseError {
-    /// A field of `[noise]` is out of range.
-    #[error("{field}: {message}")]
-    Field {
-        /// Config field.
-        field: &'static str,
-        /// What was expected.
-        message: String,
-    },
-}
+/// A noise source that cannot be built: the `[noise]` field and what was expected.
+pub type NoiseError = config_file::FieldError;
 
 impl MeasurementNoise {
     /// Noise for a plant stepped every `step_s`; the noise period must be a whole number of
@@ -36,15 +26,12 @@ impl MeasurementNoise {
     pub fn new(config: &NoiseConfig, step_s: f64, seed: u64) -> Result<Self, NoiseError> {
         let normal = if config.enabled {
             if !(config.std.is_finite() && config.std >= 0.0) {
-                return Err(NoiseError::Field {
-                    field: "noise.std",
-                    message: format!("expected a finite number >= 0, got {}", config.std),
-                });
+                return Err(NoiseError::new(
+                    "noise.std",
+                    format!("expected a finite number >= 0, got {}", config.std),
+                ));
             }
-            Some(Normal::new(0.0, config.std).map_err(|e| NoiseError::Field {
-                field: "noise.std",
-                message: e.to_string(),
-            })?)
+            Some(Normal::new(0.0, config.std).map_err(|e| NoiseError::new("noise.std", e.to_string()))?)
         } else {
             None
         };
@@ -54,13 +41,13 @@ impl MeasurementNoise {
             || hold_steps < 1.0
             || (ratio - hold_steps).abs() > 1e-9 * ratio
         {
-            return Err(NoiseError::Field {
-                field: "noise.period_s",
-                message: format!(
+            return Err(NoiseError::new(
+                "noise.period_s",
+                format!(
                     "expected a positive whole multiple of the plant step {step_s} s, got {}",
                     config.period_s
                 ),
-            });
+            ));
         }
         let mut noise = Self {
             rng: ChaCha8Rng::seed_from_u64(seed),

@@ -8,18 +8,8 @@ use nalgebra::DMatrix;
 /// actuator lag the last entry stays zero and the command acts on m1 directly.
 pub const PLANT_STATES: usize = 5;
 
-/// Errors building a plant.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum PlantError {
-    /// A parameter is out of its physical range.
-    #[error("{field}: {message}")]
-    Parameter {
-        /// Field name as in the config.
-        field: &'static str,
-        /// What was expected.
-        message: String,
-    },
-}
+/// A plant that cannot be built: the parameter's config field and what was expected.
+pub type PlantError = config_file::FieldError;
 
 /// The benchmark plant stepped at a fixed period with the command held over each step
 /// (zero-order hold). The transition matrices come from the matrix exponential of the
@@ -39,10 +29,7 @@ fn positive(field: &'static str, v: f64) -> Result<(), PlantError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(PlantError::Parameter {
-            field,
-            message: format!("expected a finite number > 0, got {v}"),
-        })
+        Err(PlantError::new(field, format!("expected a finite number > 0, got {v}")))
     }
 }
 
@@ -290,10 +277,7 @@ mod tests {
         });
         assert!(matches!(
             err,
-            Err(PlantError::Parameter {
-                field: "plant.m1_kg",
-                ..
-            })
+            Err(PlantError { field, .. }) if field == "plant.m1_kg"
         ));
         assert_eq!(
             p.parameters(),

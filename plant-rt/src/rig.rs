@@ -11,41 +11,12 @@
 use crate::SensorReading;
 use crate::config::{MetricsConfig, NoiseConfig, PlantConfig, RunSection};
 use crate::metrics::{Metrics, MetricsAccumulator, StepSignals};
-use crate::noise::{MeasurementNoise, NoiseError};
-use crate::plant::{Plant, PlantError};
+use crate::noise::MeasurementNoise;
+use crate::plant::Plant;
 use crate::scenario::Scenario;
 
 /// A rig that cannot be built: the config field and what was expected.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct RigError {
-    /// Dotted config path.
-    pub field: String,
-    /// What was expected.
-    pub message: String,
-}
-
-impl From<PlantError> for RigError {
-    fn from(e: PlantError) -> Self {
-        match e {
-            PlantError::Parameter { field, message } => Self {
-                field: field.into(),
-                message,
-            },
-        }
-    }
-}
-
-impl From<NoiseError> for RigError {
-    fn from(e: NoiseError) -> Self {
-        match e {
-            NoiseError::Field { field, message } => Self {
-                field: field.into(),
-                message,
-            },
-        }
-    }
-}
+pub type RigError = config_file::FieldError;
 
 /// The true state at a controller sample, for recording (never shown to a controller).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -150,10 +121,9 @@ impl SimulatedRig {
         noise: &NoiseConfig,
         metrics: MetricsConfig,
     ) -> Result<Self, RigError> {
-        let steps_per_control = run.steps_per_control().map_err(|message| RigError {
-            field: "run.controller_period_s".into(),
-            message,
-        })?;
+        let steps_per_control = run
+            .steps_per_control()
+            .map_err(|message| RigError::new("run.controller_period_s", message))?;
         let mut p = Plant::new(plant.parameters(), plant.actuator, run.plant_step_s)?;
         let noise = MeasurementNoise::new(noise, run.plant_step_s, run.seed)?;
         p.apply_impulse_on_m2(scenario.initial_impulse_n_s());

@@ -149,11 +149,7 @@ pub struct Prepared {
 impl Prepared {
     /// Builds the controller of `config`.
     pub fn new(config: RunConfig) -> Result<Self, BuildError> {
-        let controller =
-            Controller::from_config(&config.controller, config.run.controller_period_s).map_err(|e| BuildError {
-                field: e.field,
-                message: e.message,
-            })?;
+        let controller = Controller::from_config(&config.controller, config.run.controller_period_s)?;
         let linear = controller.linear_model();
         Ok(Self {
             config,
@@ -179,10 +175,7 @@ impl Prepared {
     fn rig(&self, config: &RunConfig, run_duration_s: f64) -> Result<SimulatedRig, BuildError> {
         let mut run = config.run.clone();
         run.duration_s = run_duration_s;
-        SimulatedRig::new(&run, &config.plant, config.scenario, &config.noise, config.metrics).map_err(|e| BuildError {
-            field: e.field,
-            message: e.message,
-        })
+        SimulatedRig::new(&run, &config.plant, config.scenario, &config.noise, config.metrics)
     }
 
     /// The opening of [`Self::run`] and [`Self::judge`]: the point's config, its metrics

@@ -45,34 +45,9 @@ pub use config::{AndOperator, FuzzySystemConfig, InferenceKind, SugenoAggregatio
 pub use membership::MembershipFunction;
 pub use system::{Evaluation, EvaluationStatus, FuzzySystem, MAX_GRID_INTERVALS, MAX_INPUT_TERMS};
 
-/// A config error of a fuzzy system: the field (config path) and what was expected.
-/// Displays as `<field>: <what was expected>`.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct FuzzyError {
-    /// Dotted config path, e.g. `controller.spring_model.inputs[0].terms[2].triangle`.
-    pub field: String,
-    /// What was expected.
-    pub message: String,
-}
-
-impl FuzzyError {
-    pub(crate) fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self {
-            field: field.into(),
-            message: message.into(),
-        }
-    }
-}
-
-impl From<FuzzyError> for crate::ControllerError {
-    fn from(e: FuzzyError) -> Self {
-        Self {
-            field: e.field,
-            message: e.message,
-        }
-    }
-}
+/// A config error of a fuzzy system: the field (config path, e.g.
+/// `controller.spring_model.inputs[0].terms[2].triangle`) and what was expected.
+pub type FuzzyError = config_file::FieldError;
 
 /// An error loading a standalone fuzzy-system file; one line: `<file>: <field>: <message>`,
 /// the field a path inside the rule base (`rules[3]`, `inputs[0].terms[2].triangle`), or

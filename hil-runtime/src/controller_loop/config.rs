@@ -2,7 +2,7 @@
 //! and `[realtime]`. Every other section is ignored; the launcher validates the whole file.
 
 use crate::RealtimeConfig;
-use crate::plant_loop::config::{ConfigFileError, load_sections};
+use crate::plant_loop::config::{ConfigFileError, FieldError, load_sections};
 use controller_rt::{Controller, ControllerConfig};
 use plant_rt::RunSection;
 use serde::Deserialize;
@@ -33,21 +33,15 @@ impl ControllerProcessConfig {
                 message: e.message,
             })?;
         }
-        c.validate().map_err(|(field, message)| ConfigFileError {
-            file: path.display().to_string(),
-            field,
-            message,
-        })?;
+        c.validate().map_err(|e| e.in_file(path.display().to_string()))?;
         Ok(c)
     }
 
     /// Checks `[realtime]` against the period and that the controller builds.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         crate::plant_loop::config::check_run_limits(&self.run)?;
-        self.realtime
-            .validate(self.run.controller_period_s)
-            .map_err(|e| (e.field, e.message))?;
-        self.controller().map(|_| ()).map_err(|e| (e.field, e.message))
+        self.realtime.validate(self.run.controller_period_s)?;
+        self.controller().map(|_| ())
     }
 
     /// A fresh controller of this config.

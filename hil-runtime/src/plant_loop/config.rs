@@ -11,7 +11,7 @@ use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use std::path::Path;
 
-pub use config_file::ConfigFileError;
+pub use config_file::{ConfigFileError, FieldError};
 
 /// Parses the sections a type declares from TOML text; other sections are ignored, unknown
 /// fields inside declared sections are refused (the section types deny them). Errors name
@@ -33,20 +33,20 @@ pub const MAX_PLANT_STEPS_PER_PERIOD: f64 = 1e6;
 /// Limits of `[run]` that every process checks before it starts: the controller period
 /// within the duration, and counts of steps that fit in memory and time. `(field, what was
 /// expected)`.
-pub fn check_run_limits(run: &RunSection) -> Result<(), (String, String)> {
+pub fn check_run_limits(run: &RunSection) -> Result<(), FieldError> {
     let finite_pos = |field: &str, v: f64| {
         if v.is_finite() && v > 0.0 {
             Ok(())
         } else {
-            Err((field.to_string(), format!("expected a finite number > 0, got {v}")))
+            Err(FieldError::new(field, format!("expected a finite number > 0, got {v}")))
         }
     };
     finite_pos("run.duration_s", run.duration_s)?;
     finite_pos("run.plant_step_s", run.plant_step_s)?;
     finite_pos("run.controller_period_s", run.controller_period_s)?;
     if run.controller_period_s > run.duration_s {
-        return Err((
-            "run.controller_period_s".into(),
+        return Err(FieldError::new(
+            "run.controller_period_s",
             format!(
                 "expected at most run.duration_s = {} s, got {} s",
                 run.duration_s, run.controller_period_s
@@ -55,8 +55,8 @@ pub fn check_run_limits(run: &RunSection) -> Result<(), (String, String)> {
     }
     let steps = run.duration_s / run.controller_period_s;
     if steps > MAX_CONTROLLER_STEPS {
-        return Err((
-            "run.duration_s".into(),
+        return Err(FieldError::new(
+            "run.duration_s",
             format!(
                 "expected at most {MAX_CONTROLLER_STEPS:e} controller periods of {} s, got {steps:e}",
                 run.controller_period_s
@@ -65,8 +65,8 @@ pub fn check_run_limits(run: &RunSection) -> Result<(), (String, String)> {
     }
     let per = run.controller_period_s / run.plant_step_s;
     if per > MAX_PLANT_STEPS_PER_PERIOD {
-        return Err((
-            "run.plant_step_s".into(),
+        return Err(FieldError::new(
+            "run.plant_step_s",
             format!(
                 "expected at most {MAX_PLANT_STEPS_PER_PERIOD:e} plant steps per controller period of {} s, got {per:e}",
                 run.controller_period_s
@@ -101,17 +101,15 @@ impl PlantProcessConfig {
     pub fn load(path: &Path) -> Result<Self, ConfigFileError> {
         let c: Self = load_sections(path)?;
         let file = path.display().to_string();
-        c.validate()
-            .map_err(|(field, message)| ConfigFileError::new(file, field, message))?;
+        c.validate().map_err(|e| e.in_file(file))?;
         Ok(c)
     }
 
     /// Checks the values: the realtime section against the period, and that the rig builds.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let p = self.run.controller_period_s;
+    pub fn validate(&self) -> Result<(), FieldError> {
         check_run_limits(&self.run)?;
-        self.realtime.validate(p).map_err(|e| (e.field, e.message))?;
-        self.rig().map(|_| ()).map_err(|e| (e.field, e.message))
+        self.realtime.validate(self.run.controller_period_s)?;
+        self.rig().map(|_| ())
     }
 
     /// A fresh rig of this config.
@@ -149,6 +147,9 @@ mode = "lockstep"
         assert!(e.field.starts_with("plant"), "{e}");
         let bad = TEXT.replace("mode = \"lockstep\"", "deadline_s = 0.5");
         let c: PlantProcessConfig = parse_sections(&bad, "t.toml").expect("parses");
-        assert_eq!(c.validate().expect_err("deadline > period").0, "realtime.deadline_s");
+        assert_eq!(
+            c.validate().expect_err("deadline > period").field,
+            "realtime.deadline_s"
+        );
     }
 }
