@@ -8,11 +8,13 @@
 //! - [`stability`]: closed-loop eigenvalues and stable parameter ranges by bisection.
 //! - [`paper_check`]: the printed compensators checked against the paper's own claims.
 //! - [`reproduction`]: robustness sweeps, Monte Carlo and the paper's section V in one command.
+//! - [`run_summary`]: `summary.json`, one typed layout for every command that runs the loop.
 #![warn(missing_docs)]
 
 pub mod closed_loop;
 pub mod config;
 pub mod paper_check;
 pub mod reproduction;
+pub mod run_summary;
 pub mod stability;
 pub mod timeseries;

@@ -31,8 +31,9 @@ enum Command {
     /// Starts the processes with a fresh instance name, prints a line per second (step,
     /// misses, p99 round trip), stops everything on Ctrl-C or when the scenario ends, and
     /// leaves DIR (default runs/<instance>) with config.toml, summary.json (metrics, misses,
-    /// timing), plant.json, controller.json, timeseries.csv, the logs and, with the monitor,
-    /// recording.rrd. Exit status is non-zero if any process failed. See docs/realtime.md.
+    /// timing; docs/run-summary.md), plant.json, controller.json, timeseries.csv, the logs and,
+    /// with the monitor, recording.rrd. Exit status is non-zero if any process failed. See
+    /// docs/realtime.md.
     ///
     ///   testbench run configs/scenario1_comp1.toml --mode lockstep --out runs/lockstep
     Run {
@@ -89,9 +90,10 @@ enum Command {
     },
     /// Run the closed loop in-process, lockstep, as fast as the machine allows.
     ///
-    /// Prints the paper's metrics. With --out, writes DIR/summary.json (metrics, config,
-    /// counts) and DIR/timeseries.csv (one row per controller sample, SI units). The same
-    /// config and seed give the same files, bit for bit.
+    /// Prints the paper's metrics. With --out, writes DIR/summary.json (metrics, counts,
+    /// config; one layout with `testbench run`'s, docs/run-summary.md) and DIR/timeseries.csv
+    /// (one row per controller sample, SI units). The same config and seed give the same
+    /// files, bit for bit.
     Simulate {
         /// Run config (TOML).
         config: PathBuf,
@@ -358,12 +360,9 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
         if let Some(mut w) = writer {
             w.flush().context("writing timeseries.csv")?;
         }
-        let summary = serde_json::json!({
-            "config_file": path.display().to_string(),
-            "config": config,
-            "outcome": outcome,
-        });
-        std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary)? + "\n")
+        let recording = rrd.as_ref().map(|f| f.display().to_string());
+        testbench::run_summary::RunSummary::simulate(path.display().to_string(), config, &outcome, recording)
+            .write(&dir)
             .context("writing summary.json")?;
         println!("  wrote {}/summary.json and timeseries.csv", dir.display());
     }

@@ -30,7 +30,7 @@ fn simulate_is_reproducible_bit_for_bit() {
         outputs.push(std::fs::read(out.join("timeseries.csv")).expect("written"));
         let summary: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("written")).expect("json");
-        assert!(summary["outcome"]["metrics"]["t_y"]["status"].is_string());
+        assert!(summary["metrics"]["t_y"]["status"].is_string());
     }
     assert_eq!(outputs[0], outputs[1]);
     assert_eq!(outputs[0].iter().filter(|&&b| b == b'\n').count(), 60_001);

@@ -68,17 +68,17 @@ fn testbench_run(config: &Path, out: &Path, inst: &str, extra: &[&str]) -> Run {
 
 /// The fault entry `id` of summary.json.
 fn fault<'a>(s: &'a Value, id: &str) -> &'a Value {
-    s["faults"]
+    s["faults"]["injected"]
         .as_array()
         .expect("faults")
         .iter()
         .find(|f| f["id"] == id)
-        .unwrap_or_else(|| panic!("fault {id} not in summary.json: {}", s["faults"]))
+        .unwrap_or_else(|| panic!("fault {id} not in summary.json: {}", s["faults"]["injected"]))
 }
 
 /// Steps of the summary's events of a kind.
 fn event_steps(s: &Value, kind: u32) -> Vec<i64> {
-    let mut v: Vec<i64> = s["events"]
+    let mut v: Vec<i64> = s["events"]["received"]
         .as_array()
         .expect("events")
         .iter()
@@ -143,7 +143,7 @@ fn each_fault_is_announced_detected_handled_by_the_policy_and_recorded() {
         run.stdout
     );
     let s = json(&run.dir.join("summary.json"));
-    assert_eq!(s["faults_summary"]["injected"], 6);
+    assert_eq!(s["faults"]["totals"]["injected"], 6);
     // The plant's verdict on each: the step the controller announced is a miss of the
     // expected kind. A corrupted answer that a loaded machine delays past the next tick is
     // `MISSING` for its step (it never counts as on time, and is never applied: see the
@@ -220,7 +220,7 @@ fn each_fault_is_announced_detected_handled_by_the_policy_and_recorded() {
 
     // The recording agrees with the summary on every fault, miss and liveness event.
     let rec = Recording::read(&run.dir.join("recording.rrd"), false);
-    for f in s["faults"].as_array().expect("faults") {
+    for f in s["faults"]["injected"].as_array().expect("faults") {
         let id = f["id"].as_str().expect("id");
         let lines = recorded(&rec, &format!("#{id} "));
         let injected: Vec<&(i64, String)> = lines.iter().filter(|l| l.1.starts_with("fault injected")).collect();
@@ -267,15 +267,20 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
     eprintln!("20-kill run took {:.1} s", started.elapsed().as_secs_f64());
     let s = json(&run.dir.join("summary.json"));
     assert_eq!(s["ended"], "completed");
-    assert_eq!(s["restarts"].as_array().map(Vec::len), Some(20), "{}", s["restarts"]);
-    let kills: Vec<&Value> = s["faults"]
+    assert_eq!(
+        s["supervision"]["restarts"].as_array().map(Vec::len),
+        Some(20),
+        "{}",
+        s["supervision"]["restarts"]
+    );
+    let kills: Vec<&Value> = s["faults"]["injected"]
         .as_array()
         .expect("faults")
         .iter()
         .filter(|f| f["kind"] == "kill")
         .collect();
     assert_eq!(kills.len(), 20);
-    let t = &s["faults_summary"];
+    let t = &s["faults"]["totals"];
     assert_eq!(
         (t["injected"].as_u64(), t["detected"].as_u64(), t["recovered"].as_u64()),
         (Some(20), Some(20), Some(20)),

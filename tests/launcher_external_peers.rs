@@ -82,7 +82,7 @@ fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matc
 
     let s = json(&out.join("summary.json"));
     let p = json(&plant_out.join("plant.json"));
-    assert_eq!(s["plant_report"], "timing stream (no plant.json: external plant)");
+    assert_eq!(s["sources"]["plant"], "timing stream (no plant.json: external plant)");
     assert_eq!(s["ended"], "run_ended_event");
     assert_eq!(s["steps"], p["steps"]);
     assert_eq!(s["steps"], 2000);
@@ -105,13 +105,13 @@ fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matc
     );
     assert!(s["timing"]["wakeup_error"].is_null(), "lockstep has no ticks");
     // Every fault announced by the controller was seen: detected at its steps.
-    let detected: Vec<(i64, i64)> = s["faults"]
+    let detected: Vec<(i64, i64)> = s["faults"]["injected"]
         .as_array()
         .expect("faults")
         .iter()
         .filter_map(|f| Some((f["detected"]["step"].as_i64()?, f["misses"].as_i64()?)))
         .collect();
-    assert_eq!(detected, [(300, 1), (700, 3)], "{}", s["faults"]);
+    assert_eq!(detected, [(300, 1), (700, 3)], "{}", s["faults"]["injected"]);
 }
 
 #[test]

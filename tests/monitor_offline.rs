@@ -144,9 +144,7 @@ fn simulate_recording_equals_the_csv_time_series() {
     let rec = Recording::read(&rrd, true);
     let csv = Csv::read(&dir.join("timeseries.csv"));
     let summary = json(&dir.join("summary.json"));
-    let steps = summary["outcome"]["controller_steps"]
-        .as_u64()
-        .expect("controller_steps");
+    let steps = summary["steps"].as_u64().expect("controller_steps");
     assert_eq!(csv.rows() as u64, steps);
     assert!(steps > 1000);
 

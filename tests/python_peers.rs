@@ -198,7 +198,7 @@ fn python_controller_against_plant_rt_in_lockstep_matches_in_process() {
     assert_eq!(s["ok"], true);
     assert_eq!(s["steps"], 60_000);
     assert_eq!(s["misses"]["total"], 0);
-    assert_same_metrics(&s["metrics"], &sim["outcome"]["metrics"]);
+    assert_same_metrics(&s["metrics"], &sim["metrics"]);
     let procs = s["processes"].as_object().expect("processes");
     assert_eq!(
         procs.keys().collect::<Vec<_>>(),
@@ -290,7 +290,7 @@ fn controller_rt_against_the_python_plant_in_lockstep_matches_in_process() {
         ["controller-rt"],
         "only controller-rt was started"
     );
-    assert_eq!(sim["outcome"]["controller_steps"], 60_000);
+    assert_eq!(sim["steps"], 60_000);
     let rtt = &p["timing"]["round_trip"];
     eprintln!(
         "controller-rt behind the Python plant, lockstep: round trip p50 {:.1} us, p99 {:.1} us, max {:.1} us",

@@ -99,7 +99,7 @@ fn realtime_10_s_at_1_khz_completes_with_its_timing_report() {
     assert!(rtt["p50_ns"].as_u64() <= rtt["p99_ns"].as_u64());
     // Bit-identical to in-process up to the first miss (all of it when there was none).
     let misses = s["misses"]["total"].as_u64().expect("misses");
-    let first_miss = s["events"]
+    let first_miss = s["events"]["received"]
         .as_array()
         .expect("events")
         .iter()
