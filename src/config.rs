@@ -98,9 +98,7 @@ impl RunConfig {
         for (i, f) in self.faults.iter().enumerate() {
             f.validate(i, total_steps)?;
         }
-        self.supervision
-            .validate()
-            .map_err(|(field, message)| FieldError::new(field, message))?;
+        self.supervision.validate()?;
         crate::closed_loop::ClosedLoop::new(self).map(|_| ())
     }
 

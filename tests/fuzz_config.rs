@@ -324,8 +324,8 @@ fn judge_all(file: &str, text: &str, tally: &Tally) -> Result<(), TestCaseError>
     ) {
         Err(e) => clear(&e.to_string(), file)?,
         Ok(c) => {
-            if let Err((field, message)) = c.validate() {
-                prop_assert!(!field.is_empty() && !message.is_empty() && !message.contains('\n'));
+            if let Err(e) = c.validate() {
+                prop_assert!(!e.field.is_empty() && !e.message.is_empty() && !e.message.contains('\n'));
             }
         }
     }
@@ -334,8 +334,8 @@ fn judge_all(file: &str, text: &str, tally: &Tally) -> Result<(), TestCaseError>
     ) {
         Err(e) => clear(&e.to_string(), file)?,
         Ok(c) => {
-            if let Err((field, message)) = c.validate() {
-                prop_assert!(!field.is_empty() && !message.is_empty() && !message.contains('\n'));
+            if let Err(e) = c.validate() {
+                prop_assert!(!e.field.is_empty() && !e.message.is_empty() && !e.message.contains('\n'));
             }
         }
     }

@@ -513,11 +513,11 @@ impl Default for SupervisionConfig {
 
 impl SupervisionConfig {
     /// Checks the values: `(field, what was expected)`.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FaultError> {
         if self.restart.contains(&FaultTarget::Plant) {
-            return Err((
-                "supervision.restart".into(),
-                "expected controller and/or monitor: the plant is never restarted (a new plant is a new run)".into(),
+            return Err(FaultError::new(
+                "supervision.restart",
+                "expected controller and/or monitor: the plant is never restarted (a new plant is a new run)",
             ));
         }
         Ok(())

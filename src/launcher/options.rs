@@ -128,9 +128,7 @@ fn merge_supervision(config: &SupervisionConfig, restart: &[FaultTarget]) -> any
             supervision.restart.push(*r);
         }
     }
-    supervision
-        .validate()
-        .map_err(|(field, message)| anyhow!("--restart: {field}: {message}"))?;
+    supervision.validate().map_err(|e| anyhow!("--restart: {e}"))?;
     Ok(supervision)
 }
 
