@@ -41,10 +41,10 @@ enum Command {
         config: PathBuf,
         /// Override [realtime].mode: realtime (wall-clock ticks) or lockstep (deterministic).
         #[arg(long, value_enum)]
-        mode: Option<RunMode>,
+        mode: Option<hil_runtime::LoopMode>,
         /// Override [realtime].wait: busy-poll or event.
         #[arg(long, value_enum)]
-        wait: Option<RunWait>,
+        wait: Option<hil_runtime::WaitStrategy>,
         /// Run folder (default runs/<instance>).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -177,15 +177,6 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-/// `testbench run --mode`.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum RunMode {
-    /// Wall-clock ticks with deadlines.
-    Realtime,
-    /// The plant waits for each answer.
-    Lockstep,
-}
-
 /// `testbench run --restart`.
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum RestartRole {
@@ -197,15 +188,6 @@ enum RestartRole {
 
 fn parse_fault(text: &str) -> Result<hil_runtime::faults::FaultSpec, String> {
     hil_runtime::faults::FaultSpec::parse(text).map_err(|e| e.message)
-}
-
-/// `testbench run --wait`.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum RunWait {
-    /// Spin on the subscriber.
-    BusyPoll,
-    /// Block on the iceoryx2 event service.
-    Event,
 }
 
 fn run() -> anyhow::Result<()> {
@@ -229,14 +211,8 @@ fn run() -> anyhow::Result<()> {
         } => {
             let code = launcher::run(&launcher::RunOptions {
                 config,
-                mode: mode.map(|m| match m {
-                    RunMode::Realtime => hil_runtime::LoopMode::Realtime,
-                    RunMode::Lockstep => hil_runtime::LoopMode::Lockstep,
-                }),
-                wait: wait.map(|w| match w {
-                    RunWait::BusyPoll => hil_runtime::WaitStrategy::BusyPoll,
-                    RunWait::Event => hil_runtime::WaitStrategy::Event,
-                }),
+                mode,
+                wait,
                 out,
                 rt,
                 instance,
