@@ -3,10 +3,10 @@
 //! `cargo bench --bench closed_loop`; figures in docs/BENCHMARKS.md.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use hil_runtime::closed_loop::ClosedLoop;
+use hil_runtime::run_config::RunConfig;
 use std::hint::black_box;
 use std::path::Path;
-use testbench::closed_loop::ClosedLoop;
-use testbench::config::RunConfig;
 
 fn load(name: &str) -> RunConfig {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name);

@@ -22,8 +22,8 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 use wire_contract::ports::{self, NODE_PLANT};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SENSOR_FLAG_END_OF_RUN,
-    SensorSample, StepTiming, Stream, answer, event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, Event, EventKind, GroundTruth, MAX_RULES,
+    SENSOR_FLAG_END_OF_RUN, SensorSample, StepTiming, Stream, answer,
 };
 
 fn sleep_until_ns(t: u64) {
@@ -120,13 +120,7 @@ fn main() -> anyhow::Result<()> {
     );
     let t0 = monitor::clock::monotonic_ns() + 10 * period_ns;
     let started = Instant::now();
-    p_events.send_copy(Event::new(
-        event_kind::RUN_STARTED,
-        0,
-        t0,
-        0.0,
-        "feeder started the run",
-    ))?;
+    p_events.send_copy(Event::new(EventKind::RunStarted, 0, t0, 0.0, "feeder started the run"))?;
     let mut late_ticks = 0u64;
     let mut n = 0u64;
     loop {
@@ -162,7 +156,7 @@ fn main() -> anyhow::Result<()> {
         })?;
         if end {
             p_events.send_copy(Event::new(
-                event_kind::RUN_ENDED,
+                EventKind::RunEnded,
                 n,
                 published,
                 0.0,

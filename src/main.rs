@@ -2,12 +2,10 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use hil_runtime::closed_loop::ClosedLoop;
+use hil_runtime::run_config::RunConfig;
 use std::io::Write;
 use std::path::PathBuf;
-use testbench::closed_loop::ClosedLoop;
-use testbench::config::RunConfig;
-
-mod launcher;
 
 /// Hardware-in-the-loop testbench for the 1992 ACC robust control benchmark.
 ///
@@ -209,7 +207,7 @@ fn run() -> anyhow::Result<()> {
             restart,
             no_timeseries,
         } => {
-            let code = launcher::run(&launcher::RunOptions {
+            let code = hil_runtime::launcher::run(&hil_runtime::launcher::RunOptions {
                 config,
                 mode,
                 wait,
@@ -257,8 +255,9 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
         Some(file) => {
             let mut info = monitor::RunInfo::new(monitor::Source::InProcess);
             info.config_file = Some(path.display().to_string());
-            info.config_text =
-                Some(std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?);
+            // the resolved config (the text `testbench run` records and keeps in its run
+            // folder); the seed that ran is `seed` beside it (`--seed` may override the file's)
+            info.config_text = Some(config_file::resolved_text(&path)?);
             info.seed = Some(config.run.seed);
             info.git_revision = monitor::listener::git_revision();
             info.controller_period_s = Some(config.run.controller_period_s);
@@ -277,16 +276,16 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
             let f = std::fs::File::create(dir.join("timeseries.csv")).context("creating timeseries.csv")?;
             let mut w = std::io::BufWriter::new(f);
-            writeln!(w, "{}", testbench::timeseries::CSV_HEADER)?;
+            writeln!(w, "{}", hil_runtime::timeseries::CSV_HEADER)?;
             Some(w)
         }
         None => None,
     };
     let mut write_error = None;
-    let mut write_csv = |s: &testbench::closed_loop::Sample| {
+    let mut write_csv = |s: &hil_runtime::closed_loop::Sample| {
         if let Some(w) = writer.as_mut()
             && write_error.is_none()
-            && let Err(e) = testbench::timeseries::write_row(w, s)
+            && let Err(e) = hil_runtime::timeseries::write_row(w, s)
         {
             write_error = Some(e);
         }
@@ -337,7 +336,7 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
             w.flush().context("writing timeseries.csv")?;
         }
         let recording = rrd.as_ref().map(|f| f.display().to_string());
-        testbench::run_summary::RunSummary::simulate(path.display().to_string(), config, &outcome, recording)
+        hil_runtime::run_summary::RunSummary::simulate(path.display().to_string(), config, &outcome, recording)
             .write(&dir)
             .context("writing summary.json")?;
         println!("  wrote {}/summary.json and timeseries.csv", dir.display());
@@ -355,7 +354,7 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
 fn record_step(
     r: &mut monitor::Recorder,
     record_error: &mut Option<monitor::RecorderError>,
-    step: &testbench::closed_loop::StepView<'_>,
+    step: &hil_runtime::closed_loop::StepView<'_>,
 ) {
     use wire_contract::{StepTiming, answer};
     if record_error.is_some() {
@@ -385,7 +384,7 @@ fn record_step(
 /// the in-process loop does not know is left out by the recorder for `Source::InProcess`).
 fn record_in_process(
     r: &mut monitor::Recorder,
-    s: &testbench::closed_loop::Sample,
+    s: &hil_runtime::closed_loop::Sample,
     state_measured: &[f64; 4],
 ) -> Result<(), monitor::RecorderError> {
     use wire_contract::{ActuatorSample, CONTRACT_VERSION, GroundTruth, SensorSample};

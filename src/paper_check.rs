@@ -6,14 +6,14 @@
 //! Everything here is computed; `testbench paper-check` regenerates
 //! `docs/linear-references.md` from it.
 
-use crate::closed_loop::ClosedLoop;
-use crate::config::RunConfig;
 use crate::reproduction::compare::{
     intervals_text as intervals, published_settling, settling_agreement as agreement, value_agreement as close,
 };
 use crate::stability::{self, Parameter, StableInterval};
 use controller_rt::ControllerConfig;
 use controller_rt::config::{PidConfig, PlantState};
+use hil_runtime::closed_loop::ClosedLoop;
+use hil_runtime::run_config::RunConfig;
 use plant_rt::metrics::{Metrics, Settling};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

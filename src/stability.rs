@@ -5,8 +5,8 @@
 //! discrete controller. It is stable iff the spectral radius of the closed-loop matrix is
 //! below one. Poles are also reported as continuous-equivalent `s = ln(z) / T`.
 
-use crate::config::RunConfig;
 use controller_rt::{Controller, LinearModel, Measurement};
+use hil_runtime::run_config::RunConfig;
 use nalgebra::{Complex, DMatrix};
 use plant_rt::{Plant, TwoMassSpring};
 use serde::Serialize;

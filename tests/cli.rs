@@ -56,7 +56,7 @@ fn a_bad_config_fails_with_one_line() {
     let dir = std::env::temp_dir().join(format!("testbench-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("tmp");
     let bad = dir.join("bad.toml");
-    let text = std::fs::read_to_string(config("scenario1_ly.toml"))
+    let text = config_file::standalone_text(config("scenario1_ly.toml").as_ref())
         .expect("read")
         .replace("m2_kg = 1.0", "m2_kg = -2.0");
     std::fs::write(&bad, text).expect("write");
@@ -78,7 +78,7 @@ fn a_bad_config_fails_with_one_line() {
 fn the_process_executables_refuse_bad_starts_with_one_line() {
     let dir = tempfile::tempdir().expect("temp dir");
     let bad = dir.path().join("bad.toml");
-    let text = std::fs::read_to_string(config("scenario1_comp1.toml"))
+    let text = config_file::standalone_text(config("scenario1_comp1.toml").as_ref())
         .expect("read")
         .replace("duration_s = 60.0", "duration_s = \"long\"");
     std::fs::write(&bad, text).expect("write");

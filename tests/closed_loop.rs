@@ -1,10 +1,10 @@
 //! The in-process closed loop against an independent computation of the same loop, and its
 //! determinism.
 
+use hil_runtime::closed_loop::{ClosedLoop, Sample};
+use hil_runtime::run_config::RunConfig;
 use nalgebra::DVector;
 use std::path::Path;
-use testbench::closed_loop::{ClosedLoop, Sample};
-use testbench::config::RunConfig;
 use testbench::stability::closed_loop_matrix;
 
 fn load(name: &str) -> RunConfig {

@@ -14,9 +14,9 @@
 //! Never regenerate them from today's `configs/`: that would compare the resolution with
 //! itself.
 
+use hil_runtime::run_config::RunConfig;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use testbench::config::RunConfig;
 
 fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
@@ -230,61 +230,15 @@ fn every_base_file_is_used() {
     }
 }
 
-/// Experiments written out in full (tests copy their text to other folders) and the keys
-/// each sets itself; the bases they equal are named in their header comment,
-/// `#   extends = [...]`.
-const WRITTEN_OUT: &[(&str, &[&str])] = &[
-    ("scenario1_comp1.toml", &["run.name"]),
-    ("scenario1_ly.toml", &["run.name"]),
-    ("scenario1_lqg.toml", &["run.name"]),
-    ("scenario1_qrc_a_kalman.toml", &["run.name"]),
-    ("scenario1_qrc_b_pfi.toml", &["run.name"]),
-    ("scenario4_comp1.toml", &["run.name"]),
-    (
-        "realtime/scenario1_comp1_10s.toml",
-        &["run.name", "run.duration_s", "realtime"],
-    ),
-];
-
+/// Every experiment is a base plus overrides: none is written out in full (tests that edit a
+/// config as text read its resolved text, `config_file::standalone_text`).
 #[test]
-fn experiments_written_out_in_full_equal_their_bases() {
-    let configs = repo("configs");
-    for (name, own) in WRITTEN_OUT {
-        let path = configs.join(name);
+fn every_experiment_extends_its_bases() {
+    for name in experiments(&repo("configs")) {
+        let path = repo("configs").join(&name);
         let text = std::fs::read_to_string(&path).expect("config");
-        let full: toml::Table = toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert!(!full.contains_key("extends"), "{name} is written out in full");
-        let line = text
-            .lines()
-            .find_map(|l| l.strip_prefix("#   extends = "))
-            .unwrap_or_else(|| panic!("{name}: no `#   extends = [...]` comment"));
-        let mut want = config_file::resolve_str(&format!("extends = {line}\n"), &path.display().to_string())
-            .unwrap_or_else(|e| panic!("{e}"))
-            .table();
-        for key in *own {
-            let (section, field) = key.split_once('.').map_or((*key, None), |(s, f)| (s, Some(f)));
-            match field {
-                None => {
-                    want.insert(section.to_string(), full[section].clone());
-                }
-                Some(f) => {
-                    let t = want
-                        .entry(section.to_string())
-                        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-                    t.as_table_mut()
-                        .expect("a table")
-                        .insert(f.to_string(), full[section][f].clone());
-                }
-            }
-        }
-        let mut d = Vec::new();
-        differences(
-            &serde_json::to_value(&full).expect("json"),
-            &serde_json::to_value(&want).expect("json"),
-            "",
-            &mut d,
-        );
-        assert!(d.is_empty(), "{name} differs from {line} plus {own:?}: {d:?}");
+        let own: toml::Table = toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(own.contains_key("extends"), "{name} is written out in full");
     }
 }
 

@@ -1,9 +1,9 @@
 //! Every config in configs/ loads, validates and runs; bad configs are refused with one line
 //! naming the file, the field and what was expected.
 
+use hil_runtime::closed_loop::ClosedLoop;
+use hil_runtime::run_config::RunConfig;
 use std::path::{Path, PathBuf};
-use testbench::closed_loop::ClosedLoop;
-use testbench::config::RunConfig;
 
 fn run_configs() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
@@ -133,14 +133,12 @@ fn error_of_rule_base(dir: &Path, from: &str, to: &str) -> (String, String) {
         dir.join("qrc/spring_model.toml"),
     )
     .expect("copy");
-    let run = std::fs::read_to_string(repo.join("configs/scenario1_qrc_a_kalman.toml")).expect("run config");
-    assert!(run.contains("\"qrc/behaviors_a.toml\""));
+    // resolved, rule bases named absolutely; then the behaviors one pointed at the bad copy
+    let run = config_file::standalone_text(&repo.join("configs/scenario1_qrc_a_kalman.toml")).expect("run config");
+    let behaviors_a = format!("{:?}", repo.join("configs/qrc/behaviors_a.toml"));
+    assert!(run.contains(&behaviors_a), "{run}");
     let cfg = dir.join("run.toml");
-    std::fs::write(
-        &cfg,
-        run.replace("\"qrc/behaviors_a.toml\"", "\"qrc/behaviors_bad.toml\""),
-    )
-    .expect("write");
+    std::fs::write(&cfg, run.replace(&behaviors_a, "\"qrc/behaviors_bad.toml\"")).expect("write");
     let e = RunConfig::load(&cfg).expect_err(to).to_string();
     (e, rules.display().to_string())
 }

@@ -33,7 +33,7 @@ fn instance(test: &str) -> String {
 
 /// The 10 s real-time Comp1 config with another duration, lines replaced and text appended.
 fn config(dir: &Path, duration_s: f64, replace: &[(&str, &str)], append: &str) -> PathBuf {
-    let mut text = std::fs::read_to_string(repo("configs/realtime/scenario1_comp1_10s.toml")).expect("config");
+    let mut text = config_file::standalone_text(&repo("configs/realtime/scenario1_comp1_10s.toml")).expect("config");
     text = text.replace("duration_s = 10.0", &format!("duration_s = {duration_s:?}"));
     for (a, b) in replace {
         assert!(text.contains(a), "{a}");

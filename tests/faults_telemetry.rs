@@ -18,11 +18,9 @@ fn telemetry_of(config: &str, test: &str) -> (Vec<ControllerTelemetry>, serde_js
     let dir = std::env::temp_dir().join(format!("faults-telemetry-{test}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("dir");
-    let mut text = std::fs::read_to_string(repo(config)).expect("config");
+    // resolved, rule bases named absolutely: the copy loads from the temp folder
+    let mut text = config_file::standalone_text(&repo(config)).expect("config");
     text = text.replace("duration_s = 60.0", "duration_s = 2.0");
-    // Rule bases are named relative to the config: name them absolutely in the copy.
-    let qrc = repo("configs/qrc");
-    text = text.replace("\"qrc/", &format!("\"{}/", qrc.display()));
     let cfg = dir.join("config.toml");
     std::fs::write(&cfg, text).expect("config copy");
     let got = record_telemetry(&inst, &dir, &cfg);

@@ -7,11 +7,11 @@
 //! Case counts: `PROPTEST_CASES` overrides them (the default keeps the debug run short);
 //! each test prints how many inputs it judged.
 
+use hil_runtime::run_config::RunConfig;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use testbench::config::RunConfig;
 use toml::Value;
 
 fn repo(rel: &str) -> PathBuf {
@@ -378,7 +378,7 @@ fn mutated_configs_never_panic_and_every_refusal_is_one_clear_line() {
 fn the_repository_configs_load_and_each_named_bad_value_is_refused_by_its_field() {
     // The list, one by one, on a real config.
     let base = repo("configs/realtime/scenario1_comp1_10s.toml");
-    let text = std::fs::read_to_string(&base).expect("config");
+    let text = config_file::standalone_text(&base).expect("config");
     let file = base.display().to_string();
     RunConfig::parse(&text, &file).expect("the repository config loads");
     for (from, to, field) in [
@@ -433,7 +433,7 @@ fn the_repository_configs_load_and_each_named_bad_value_is_refused_by_its_field(
     // file and field.
     let dir = std::env::temp_dir().join(format!("fuzz-config-rules-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
-    let qrc = std::fs::read_to_string(repo("configs/scenario1_qrc_a_kalman.toml")).expect("qrc config");
+    let qrc = config_file::standalone_text(&repo("configs/scenario1_qrc_a_kalman.toml")).expect("qrc config");
     let behaviors = std::fs::read_to_string(repo("configs/qrc/behaviors_a.toml")).expect("rules");
     for (from, to, needle) in [
         (
@@ -450,12 +450,9 @@ fn the_repository_configs_load_and_each_named_bad_value_is_refused_by_its_field(
         assert!(behaviors.contains(from), "{from}");
         let rules = dir.join("behaviors.toml");
         std::fs::write(&rules, behaviors.replacen(from, to, 1)).expect("write");
-        let cfg = qrc
-            .replace(
-                "\"qrc/spring_model.toml\"",
-                &format!("{:?}", repo("configs/qrc/spring_model.toml")),
-            )
-            .replace("\"qrc/behaviors_a.toml\"", &format!("{rules:?}"));
+        let behaviors_a = format!("{:?}", repo("configs/qrc/behaviors_a.toml"));
+        assert!(qrc.contains(&behaviors_a), "{qrc}");
+        let cfg = qrc.replace(&behaviors_a, &format!("{rules:?}"));
         let cfg_file = dir.join("config.toml").display().to_string();
         let e = RunConfig::parse(&cfg, &cfg_file).expect_err(needle).to_string();
         // Named by the config file and its field that names the rule base, then by the rule

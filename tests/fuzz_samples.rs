@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use wire_contract::ports::{self, NODE_CONTROLLER, NODE_PLANT};
 use wire_contract::validate::{ActuatorVerdict, SENSOR_VALUE_LIMIT, SensorRefusal, check_actuator, check_sensor};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, GroundTruth, SENSOR_FLAG_END_OF_RUN, SensorSample, Stream, event_kind,
+    ActuatorSample, CONTRACT_VERSION, Event, GroundTruth, SENSOR_FLAG_END_OF_RUN, SensorSample, Stream, event_kind,
 };
 
 fn cases(default: u32) -> u32 {
@@ -193,7 +193,7 @@ fn repo(rel: &str) -> PathBuf {
 }
 
 fn short_config(dir: &Path, extra: &str) -> PathBuf {
-    let text = std::fs::read_to_string(repo("configs/realtime/scenario1_comp1_10s.toml"))
+    let text = config_file::standalone_text(&repo("configs/realtime/scenario1_comp1_10s.toml"))
         .expect("config")
         .replace("duration_s = 10.0", "duration_s = 2.0");
     let p = dir.join("config.toml");
@@ -362,6 +362,8 @@ fn a_controller_fed_garbage_samples_refuses_and_counts_them() {
     let truth_service = ports::open_stream::<GroundTruth>(&node, &inst, Stream::GroundTruth).expect("truth");
     let act_service = ports::open_stream::<ActuatorSample>(&node, &inst, Stream::Actuator).expect("actuator");
     let answers = ports::subscriber(&act_service, &inst, Stream::Actuator, 4096).expect("sub");
+    let event_service = ports::open_stream::<Event>(&node, &inst, Stream::Events).expect("events");
+    let events = ports::subscriber(&event_service, &inst, Stream::Events, 4096).expect("events sub");
     let mut controller = Command::new(env!("CARGO_BIN_EXE_controller-rt"))
         .args(["--instance", &inst, "--mode", "lockstep", "--out"])
         .arg(&dir)
@@ -379,6 +381,7 @@ fn a_controller_fed_garbage_samples_refuses_and_counts_them() {
     let garbage = any_sensor();
     let (mut valid, mut bad) = (Vec::new(), 0u64);
     let mut answered = Vec::new();
+    let mut refusals_seen = 0usize;
     for k in 0..3000u64 {
         let mut s = garbage.new_tree(&mut source).expect("value").current();
         s.flags &= !SENSOR_FLAG_END_OF_RUN;
@@ -401,10 +404,24 @@ fn a_controller_fed_garbage_samples_refuses_and_counts_them() {
             bad += 1;
         }
         sensor.send_copy(s).expect("send");
-        std::thread::sleep(Duration::from_micros(300));
-        // Taken while the controller runs: a gone publisher's samples are gone with it.
-        while let Some(a) = answers.receive().expect("receive") {
-            answered.push(a.payload().answers_sequence);
+        // Paced by the controller, whose sensor queue holds one sample: the next is sent when
+        // this one is answered or refused (a SAMPLE_REFUSED event), or after 200 ms for one it
+        // neither answers nor refuses, so a loaded machine slows the test instead of
+        // overwriting samples the controller has not taken yet.
+        let before = answered.len() + refusals_seen;
+        let until = Instant::now() + Duration::from_millis(200);
+        loop {
+            // Taken while the controller runs: a gone publisher's samples are gone with it.
+            while let Some(a) = answers.receive().expect("receive") {
+                answered.push(a.payload().answers_sequence);
+            }
+            while let Some(e) = events.receive().expect("receive") {
+                refusals_seen += usize::from(e.payload().kind == event_kind::SAMPLE_REFUSED);
+            }
+            if answered.len() + refusals_seen > before || Instant::now() >= until {
+                break;
+            }
+            std::thread::sleep(Duration::from_micros(50));
         }
     }
     std::thread::sleep(Duration::from_millis(100));
@@ -441,9 +458,12 @@ fn a_controller_fed_garbage_samples_refuses_and_counts_them() {
         "garbage samples: {bad} impossible of 3000 sent, {refused} refused, {} answered",
         answered.len()
     );
-    // Every impossible sample it received is refused and counted (a loaded machine makes
-    // it miss a few: the queue drops the oldest sample when it is full).
-    assert!(refused <= bad && refused * 10 >= bad * 9, "{refused} of {bad} refused");
+    // Every impossible sample is refused and counted (paced: none is overwritten unread; a
+    // stall beyond the 200 ms wait could still lose one, hence 99 %).
+    assert!(
+        refused <= bad && refused * 100 >= bad * 99,
+        "{refused} of {bad} refused"
+    );
     assert!(
         answered.iter().all(|a| valid.contains(a)),
         "only valid samples are answered"

@@ -200,7 +200,8 @@ fn simulate_recording_equals_the_csv_time_series() {
     assert!(info["git_revision"].as_str().is_some_and(|g| !g.is_empty()));
     assert_eq!(
         rec.statics["/run/config"]["TextDocument:text"].as_str(),
-        Some(std::fs::read_to_string(&config).expect("config").as_str())
+        Some(config_file::resolved_text(&config).expect("config").as_str()),
+        "the resolved config, as `testbench run` records it"
     );
     // Named, coloured series.
     assert_eq!(rec.statics["/plant/y"]["SeriesLines:names"], "y = x2 true [m]");

@@ -9,7 +9,7 @@ mod python;
 #[path = "support/recording.rs"]
 mod recording;
 
-use processes::{config_variant, fresh_dir, json, monotonic_ns, plant_rt, repo, serial, wait};
+use processes::{config_variant, fresh_dir, json, monotonic_ns, plant_rt, serial, wait};
 use recording::{Csv, Recording, same};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -445,17 +445,10 @@ fn a_monitor_killed_with_sigkill_leaves_a_readable_partial_file() {
 fn qrc_telemetry_equals_the_controller_replayed_on_the_recorded_readings() {
     let _s = serial();
     let dir = scratch("qrc");
-    let qrc = repo("configs/qrc").display().to_string();
-    let spring = format!("spring_model_file = \"{qrc}/");
-    let behaviors = format!("behaviors_file = \"{qrc}/");
     let cfg = config_variant(
         "configs/scenario1_qrc_b_pfi.toml",
         &dir,
-        &[
-            ("duration_s = 60.0", "duration_s = 4.0"),
-            ("spring_model_file = \"qrc/", spring.as_str()),
-            ("behaviors_file = \"qrc/", behaviors.as_str()),
-        ],
+        &[("duration_s = 60.0", "duration_s = 4.0")],
         "",
     );
     let run = dir.join("run");

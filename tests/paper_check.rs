@@ -1,7 +1,7 @@
 //! The paper self-check's findings, asserted (fast subsets of `testbench paper-check`).
 
+use hil_runtime::run_config::RunConfig;
 use std::path::Path;
-use testbench::config::RunConfig;
 use testbench::paper_check;
 
 fn load(name: &str) -> RunConfig {

@@ -10,9 +10,9 @@ use std::path::Path;
 
 use controller_rt::ControllerConfig;
 use controller_rt::config::EstimatorConfig;
+use hil_runtime::closed_loop::ClosedLoop;
+use hil_runtime::run_config::RunConfig;
 use plant_rt::metrics::Metrics;
-use testbench::closed_loop::ClosedLoop;
-use testbench::config::RunConfig;
 
 fn load(name: &str) -> RunConfig {
     RunConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)).expect("valid config")

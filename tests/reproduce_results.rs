@@ -2,9 +2,9 @@
 //! with `ClosedLoop`, compared exactly), ranges against the eigenvalue analysis, the report's
 //! contents, and the committed docs/reproduction against the current configs.
 
+use hil_runtime::closed_loop::ClosedLoop;
+use hil_runtime::run_config::RunConfig;
 use std::path::{Path, PathBuf};
-use testbench::closed_loop::ClosedLoop;
-use testbench::config::RunConfig;
 use testbench::reproduction::reproduce::{self, ReproduceOptions};
 use testbench::reproduction::runner::Point;
 use testbench::reproduction::sweep::EdgeScan;

@@ -2,8 +2,8 @@
 //! the eigenvalue verdict on linear loops, where the truth is known: stable and unstable
 //! loops over a k grid, and a slowly growing and a slowly decaying loop near a stability edge.
 
+use hil_runtime::run_config::RunConfig;
 use std::path::Path;
-use testbench::config::RunConfig;
 use testbench::reproduction::criterion::{BoundedCriterion, Boundedness};
 use testbench::reproduction::runner::{Point, Prepared, RunOptions};
 use testbench::stability::stable_intervals;

@@ -2,8 +2,8 @@
 //! verdicts must be exactly those of the full run (`Prepared::run`, the criterion's whole
 //! horizon and the config's duration), and the stops must actually happen.
 
+use hil_runtime::run_config::RunConfig;
 use std::path::Path;
-use testbench::config::RunConfig;
 use testbench::reproduction::criterion::{BoundedCriterion, l_settles_within};
 use testbench::reproduction::runner::{Point, Prepared, RunOptions};
 

@@ -2,9 +2,9 @@
 //! bit as `ClosedLoop` runs the overridden config, grids are cartesian and ordered, range
 //! edges match the eigenvalue analysis, and Monte Carlo outcomes recount exactly.
 
+use hil_runtime::closed_loop::ClosedLoop;
+use hil_runtime::run_config::RunConfig;
 use std::path::{Path, PathBuf};
-use testbench::closed_loop::ClosedLoop;
-use testbench::config::RunConfig;
 use testbench::reproduction::criterion::BoundedCriterion;
 use testbench::reproduction::grid::{Axis, ParameterDistribution};
 use testbench::reproduction::montecarlo::{self, MonteCarloSpec};

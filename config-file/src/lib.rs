@@ -138,6 +138,19 @@ pub fn resolved_text(path: &Path) -> Result<String, ConfigFileError> {
     resolve(path)?.text()
 }
 
+/// [`resolved_text`] with every relative `*_file` path made absolute (joined to the folder of
+/// `path`): a whole config that loads the same from any folder, for a copy to be edited
+/// elsewhere (the tests' temporary configs).
+pub fn standalone_text(path: &Path) -> Result<String, ConfigFileError> {
+    let resolved = resolve(path)?;
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let folder =
+        std::path::absolute(folder).map_err(|e| ConfigFileError::new(resolved.file(), "(top level)", e.to_string()))?;
+    let mut table = toml::Value::Table(resolved.table());
+    resolve::rebase_files(&mut table, &folder);
+    toml::to_string(&table).map_err(|e| ConfigFileError::new(resolved.file(), "(top level)", e.to_string()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -121,6 +121,15 @@ impl Resolved {
         to_table(&self.root)
     }
 
+    /// The values of every `*_file` key of the merged document (at any depth, arrays of
+    /// tables included), in key order: the files the config names besides itself (QRC rule
+    /// bases), relative paths relative to the loaded file's folder.
+    pub fn file_refs(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        collect_file_refs(&toml::Value::Table(self.table()), &mut out);
+        out
+    }
+
     /// The merged document as TOML text, keys sorted, comments dropped: the same values give
     /// the same text however they were split into files. This is the text a run folder keeps
     /// and a recording holds.
@@ -376,9 +385,24 @@ fn collect_sources(t: &BTreeMap<String, Node>, out: &mut BTreeSet<usize>) {
     }
 }
 
+fn collect_file_refs(v: &toml::Value, out: &mut Vec<String>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, x) in t {
+                match x {
+                    toml::Value::String(s) if k.ends_with("_file") => out.push(s.clone()),
+                    _ => collect_file_refs(x, out),
+                }
+            }
+        }
+        toml::Value::Array(a) => a.iter().for_each(|x| collect_file_refs(x, out)),
+        _ => {}
+    }
+}
+
 /// Rewrites every relative path under a `*_file` key (at any depth, arrays of tables
 /// included) to be relative to the loaded file's folder instead of the base's.
-fn rebase_files(v: &mut toml::Value, dir_from_top: &Path) {
+pub(crate) fn rebase_files(v: &mut toml::Value, dir_from_top: &Path) {
     match v {
         toml::Value::Table(t) => {
             for (k, x) in t.iter_mut() {

@@ -1,7 +1,7 @@
 //! `extends`: merge rules, `*_file` paths, cycles, missing and invalid bases, and which file
 //! an error names.
 
-use config_file::{ConfigFileError, load_toml, parse_toml, resolve, resolve_str, resolved_text};
+use config_file::{ConfigFileError, load_toml, parse_toml, resolve, resolve_str, resolved_text, standalone_text};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -152,7 +152,21 @@ fn file_paths_in_a_base_stay_relative_to_the_base() {
         "configs/exp.toml",
         "extends = [\"controllers/deep/more.toml\"]\n[own]\nmine_file = \"../stays.toml\"\n",
     );
-    let got = resolve(&top).expect("resolves").table();
+    let resolved = resolve(&top).expect("resolves");
+    let mut refs = resolved.file_refs();
+    refs.sort();
+    assert_eq!(
+        refs,
+        [
+            "../stays.toml",
+            "/abs/b.toml",
+            "controllers/deep/z.toml",
+            "controllers/r.toml",
+            "qrc/spring.toml"
+        ],
+        "every *_file value, rebased, and nothing else"
+    );
+    let got = resolved.table();
     assert_eq!(got["controller"]["spring_model_file"].as_str(), Some("qrc/spring.toml"));
     assert_eq!(
         got["controller"]["behaviors_file"].as_str(),
@@ -435,4 +449,31 @@ fn the_resolved_text_is_the_merged_document_whatever_the_split() {
     let q = back["plant"]["q"][0][1].as_float().expect("a float");
     assert_eq!(q.to_bits(), (-0.0f64).to_bits());
     assert_eq!(back["plant"]["q"][1][0].as_float(), Some(1e-300));
+}
+
+#[test]
+fn a_standalone_text_loads_the_same_from_another_folder() {
+    let d = scratch("standalone");
+    put(&d, "configs/qrc/rules.toml", "x = 1\n");
+    put(
+        &d,
+        "configs/controllers/qrc.toml",
+        "[controller]\nrules_file = \"../qrc/rules.toml\"\nabs_file = \"/abs/b.toml\"\n",
+    );
+    let top = put(
+        &d,
+        "configs/exp.toml",
+        "extends = [\"controllers/qrc.toml\"]\n[run]\nname = \"n\"\n",
+    );
+    let text = standalone_text(&top).expect("resolves");
+    let elsewhere = put(&d, "elsewhere/deep/copy.toml", &text);
+    let got = resolve(&elsewhere).expect("the copy resolves").table();
+    let rules = Path::new(got["controller"]["rules_file"].as_str().expect("a path"));
+    assert!(rules.is_absolute(), "{}", rules.display());
+    assert_eq!(
+        std::fs::read_to_string(rules).expect("the rule file is found"),
+        "x = 1\n"
+    );
+    assert_eq!(got["controller"]["abs_file"].as_str(), Some("/abs/b.toml"));
+    assert_eq!(got["run"]["name"].as_str(), Some("n"));
 }

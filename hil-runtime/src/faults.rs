@@ -540,7 +540,7 @@ pub fn event_text(index: usize, occurrence: u64, spec: &FaultSpec) -> String {
 /// text of [`event_text`] built from `description` (`<kind>: <what>`, made once at start) in
 /// the event's own buffer: no allocation.
 pub fn fault_event(
-    event_kind: u32,
+    event_kind: wire_contract::EventKind,
     sequence: u64,
     monotonic_ns: u64,
     kind: FaultKind,
@@ -648,7 +648,7 @@ mod tests {
         assert_eq!(parse_event_id(&t), Some((4, 17)));
         assert!(t.len() <= wire_contract::EVENT_TEXT_BYTES, "{t}");
         let e = fault_event(
-            wire_contract::event_kind::FAULT_INJECTED,
+            wire_contract::EventKind::FaultInjected,
             5,
             0,
             f.kind,
@@ -659,7 +659,7 @@ mod tests {
         assert_eq!(e.text(), t);
         assert_eq!(e.value, f64::from(code::DROP));
         let long = "é".repeat(80);
-        let e = fault_event(wire_contract::event_kind::FAULT_INJECTED, 5, 0, f.kind, 4, 17, &long);
+        let e = fault_event(wire_contract::EventKind::FaultInjected, 5, 0, f.kind, 4, 17, &long);
         assert!(e.text().starts_with("#4.17 é"), "{}", e.text());
     }
 }

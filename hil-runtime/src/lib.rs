@@ -8,19 +8,32 @@
 //! - [`realtime_config`]: the `[realtime]` config section;
 //! - [`faults`]: fault injection specs (`[[faults]]`, `--fault`) and `[supervision]`;
 //! - [`plant_loop`]: the plant side of the loop: ticks, answers, misses, policy, report;
-//! - [`controller_loop`]: the controller side: wait for a sensor sample, step, answer.
+//! - [`controller_loop`]: the controller side: wait for a sensor sample, step, answer;
+//! - [`run_config`]: the whole run config (`[run]`, `[plant]`, `[scenario]`, `[noise]`,
+//!   `[metrics]`, `[controller]`, `[realtime]`, `[[faults]]`, `[supervision]`), loaded with
+//!   one-line errors naming file and field;
+//! - [`closed_loop`]: the in-process loop: rig and controller stepped in lockstep, deterministic;
+//! - [`timeseries`]: the CSV time series of a run, bit for bit;
+//! - [`run_summary`]: `summary.json`, one typed layout for every command that runs the loop;
+//! - [`launcher`]: `testbench run`: plant-rt, controller-rt and the monitor as supervised
+//!   children, their reports gathered into the run folder.
 //!
 //! The domain crates (`plant-rt`, `controller-rt`) hold no IPC, clock or OS code; this
 //! crate is the only layer between them and iceoryx2 (docs/architecture.md).
 #![warn(missing_docs)]
 
 pub mod clock;
+pub mod closed_loop;
 pub mod controller_loop;
 pub mod faults;
+pub mod launcher;
 pub mod liveness;
 pub mod os;
 pub mod plant_loop;
 pub mod realtime_config;
+pub mod run_config;
+pub mod run_summary;
 pub mod stats;
+pub mod timeseries;
 
 pub use realtime_config::{LoopMode, MissPolicy, RealtimeConfig, WaitStrategy};

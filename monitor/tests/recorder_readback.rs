@@ -11,8 +11,8 @@ use monitor::{Recorder, RecorderOptions, RunInfo, Source};
 use recording::{Recording, same};
 use std::time::Duration;
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, MAX_RULES, SensorSample,
-    StepTiming, event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, EventKind, GroundTruth, MAX_RULES,
+    SensorSample, StepTiming,
 };
 
 /// A deterministic, irregular value for step `k` and channel `c` (an LCG: no structure that
@@ -162,7 +162,7 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
             .expect("telemetry");
         } else {
             misses += 1;
-            rec.event(&Event::new(event_kind::DEADLINE_MISS, k, 0, 2.0, "answer missing"))
+            rec.event(&Event::new(EventKind::DeadlineMiss, k, 0, 2.0, "answer missing"))
                 .expect("event");
         }
         rec.timing(&StepTiming {
@@ -177,14 +177,18 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
         })
         .expect("timing");
     }
-    rec.event(&Event::new(event_kind::PEER_DEAD, 321, 0, 0.5, "controller died"))
+    rec.event(&Event::new(EventKind::PeerDead, 321, 0, 0.5, "controller died"))
         .expect("event");
-    rec.event(&Event::new(event_kind::FAULT_CLEARED, 100, 0, 0.0, "#0 drop"))
+    rec.event(&Event::new(EventKind::FaultCleared, 100, 0, 0.0, "#0 drop"))
         .expect("event");
-    rec.event(&Event::new(event_kind::PROCESS_RESTARTED, 200, 0, 1.0, "controller-rt"))
+    rec.event(&Event::new(EventKind::ProcessRestarted, 200, 0, 1.0, "controller-rt"))
         .expect("event");
-    rec.event(&Event::new(99, 300, 0, 2.0, "from a newer contract"))
-        .expect("event");
+    // a kind of a newer contract revision: not an EventKind here, still recorded
+    let newer = Event {
+        kind: 99,
+        ..Event::new(EventKind::RunEnded, 300, 0, 2.0, "from a newer contract")
+    };
+    rec.event(&newer).expect("event");
     let stats = rec.finish().expect("finish");
     assert_eq!(stats.sensor, STEPS);
     assert_eq!(stats.deadline_misses, misses);

@@ -121,9 +121,9 @@ fn write_outputs(dir: &Path, r: &PlantReport) -> anyhow::Result<()> {
     let f = std::fs::File::create(dir.join("timeseries.csv"))
         .map_err(|e| anyhow::anyhow!("creating timeseries.csv: {e}"))?;
     let mut w = std::io::BufWriter::new(f);
-    writeln!(w, "{}", testbench::timeseries::CSV_HEADER)?;
+    writeln!(w, "{}", hil_runtime::timeseries::CSV_HEADER)?;
     for s in &r.recorded {
-        testbench::timeseries::write_row(&mut w, s)?;
+        hil_runtime::timeseries::write_row(&mut w, s)?;
     }
     w.flush()?;
     Ok(())

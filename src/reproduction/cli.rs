@@ -7,8 +7,8 @@ use super::montecarlo::{self, MonteCarloSpec};
 use super::reproduce::{self, ReproduceOptions};
 use super::runner::ScenarioChoice;
 use super::sweep::{self, EdgeScan, SweepSpec};
-use crate::config::RunConfig;
 use anyhow::Context;
+use hil_runtime::run_config::RunConfig;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 

@@ -288,7 +288,7 @@ fn run_one(
     spec: &MonteCarloSpec,
     progress: bool,
 ) -> anyhow::Result<ControllerEstimates> {
-    let config = crate::config::RunConfig::load(path)?;
+    let config = hil_runtime::run_config::RunConfig::load(path)?;
     let name = config.display_name();
     let prepared =
         Prepared::new(config).map_err(|e| anyhow::anyhow!("{}: {}: {}", path.display(), e.field, e.message))?;

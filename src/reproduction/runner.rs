@@ -1,7 +1,7 @@
 //! One simulated point of a sweep, a Monte Carlo sample or a reproduction experiment: a
 //! config with its plant parameters, scenario, noise and seed overridden, run in lockstep.
 //!
-//! The loop is the one of [`crate::closed_loop::ClosedLoop::run`] (same rig, same step
+//! The loop is the one of [`hil_runtime::closed_loop::ClosedLoop::run`] (same rig, same step
 //! protocol, same handling of non-finite commands); the controller is built once per config
 //! and cloned fresh for every point. A point may run longer than the config's duration (for
 //! the bounded-states criterion); its metrics are then taken at the config's duration, so
@@ -9,9 +9,9 @@
 //! `tests/sweep_runner.rs`).
 
 use super::criterion::{BoundedCriterion, BoundedVerdict, EnvelopeTracker, l_settles_within};
-use crate::closed_loop::BuildError;
-use crate::config::RunConfig;
 use controller_rt::{Controller, LinearModel};
+use hil_runtime::closed_loop::BuildError;
+use hil_runtime::run_config::RunConfig;
 use plant_rt::metrics::Metrics;
 use plant_rt::rig::TrueState;
 use plant_rt::{Scenario, SimulatedRig, TwoMassSpring};

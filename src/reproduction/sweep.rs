@@ -44,7 +44,7 @@ pub struct SweepSpec {
 
 impl SweepSpec {
     /// A sweep of the config's own point only (override the fields to widen it).
-    pub fn at_config(config: &crate::config::RunConfig) -> Self {
+    pub fn at_config(config: &hil_runtime::run_config::RunConfig) -> Self {
         Self {
             k: Axis::List {
                 values: vec![config.plant.k_n_per_m],
@@ -337,7 +337,7 @@ pub fn k_ranges_with_stats(
 
 /// Runs a sweep of `config_file`.
 pub fn run(config_file: &Path, spec: &SweepSpec, progress: bool) -> anyhow::Result<SweepResult> {
-    let config = crate::config::RunConfig::load(config_file)?;
+    let config = hil_runtime::run_config::RunConfig::load(config_file)?;
     spec.criterion
         .validate()
         .map_err(|e| anyhow::anyhow!("stability criterion: {e}"))?;

@@ -42,10 +42,11 @@ pub fn scratch(name: &str) -> PathBuf {
     fresh_dir(std::env::temp_dir().join(format!("{name}-{}", std::process::id())))
 }
 
-/// `dir/config.toml`: a copy of the repository config `base` with each `(from, to)` replaced
-/// (every `from` must occur) and `append` added at the end.
+/// `dir/config.toml`: the repository config `base`, resolved and with absolute rule-base paths
+/// ([`config_file::standalone_text`]), with each `(from, to)` replaced (every `from` must
+/// occur) and `append` added at the end.
 pub fn config_variant(base: &str, dir: &Path, replace: &[(&str, &str)], append: &str) -> PathBuf {
-    let mut text = std::fs::read_to_string(repo(base)).unwrap_or_else(|e| panic!("{base}: {e}"));
+    let mut text = config_file::standalone_text(&repo(base)).unwrap_or_else(|e| panic!("{base}: {e}"));
     for (a, b) in replace {
         assert!(text.contains(a), "{a} in {base}");
         text = text.replace(a, b);

@@ -383,10 +383,10 @@ pub struct Event {
 
 impl Event {
     /// An event with `text` truncated to fit (on a character boundary).
-    pub fn new(kind: u32, sequence: u64, monotonic_ns: u64, value: f64, text: &str) -> Self {
+    pub fn new(kind: EventKind, sequence: u64, monotonic_ns: u64, value: f64, text: &str) -> Self {
         Self {
             contract_version: crate::CONTRACT_VERSION,
-            kind,
+            kind: kind.code(),
             sequence,
             monotonic_ns,
             value,
@@ -482,7 +482,7 @@ mod tests {
     #[test]
     fn event_text_is_truncated_on_a_char_boundary() {
         let long = "é".repeat(100);
-        let e = Event::new(event_kind::PEER_DEAD, 3, 0, 0.0, &long);
+        let e = Event::new(EventKind::PeerDead, 3, 0, 0.0, &long);
         assert!(e.text().chars().all(|c| c == 'é'));
         assert_eq!(e.text().len(), 112);
     }

@@ -4,7 +4,7 @@
 //! numbers (no allocation), and it formats an event text only at an injection.
 
 use crate::faults::{FaultKind, FaultSpec, fault_event};
-use wire_contract::event_kind;
+use wire_contract::EventKind;
 use wire_contract::{Event, SensorSample};
 
 /// One fault of the run's list, with its index in that list (the `#index` of its events).
@@ -137,7 +137,7 @@ impl Injector {
                 self.injected += 1;
                 self.frozen += 1;
                 publish(&fault_event(
-                    event_kind::FAULT_INJECTED,
+                    EventKind::FaultInjected,
                     seq,
                     now_ns,
                     a.spec.kind,
@@ -160,7 +160,7 @@ impl Injector {
                 .filter(|k| a.spec.step_of(*k).is_some_and(|s| s <= seq))
             {
                 publish(&fault_event(
-                    event_kind::FAULT_CLEARED,
+                    EventKind::FaultCleared,
                     seq,
                     now_ns,
                     a.spec.kind,
@@ -194,7 +194,7 @@ impl Injector {
                         a.open = window;
                         self.injected += 1;
                         publish(&fault_event(
-                            event_kind::FAULT_INJECTED,
+                            EventKind::FaultInjected,
                             seq,
                             now_ns,
                             a.spec.kind,
@@ -207,7 +207,7 @@ impl Injector {
                 None if a.open && a.spec.to.is_some_and(|to| seq >= to) => {
                     a.open = false;
                     publish(&fault_event(
-                        event_kind::FAULT_CLEARED,
+                        EventKind::FaultCleared,
                         seq,
                         now_ns,
                         a.spec.kind,
@@ -237,7 +237,7 @@ impl Injector {
         for a in self.armed.iter_mut().filter(|a| a.open) {
             a.open = false;
             publish(&fault_event(
-                event_kind::FAULT_CLEARED,
+                EventKind::FaultCleared,
                 seq,
                 now_ns,
                 a.spec.kind,
@@ -322,13 +322,17 @@ mod tests {
         }
         assert_eq!(p(13), AnswerPlan::NORMAL);
         let texts: Vec<(u32, u64, String)> = events.iter().map(|e| (e.kind, e.sequence, e.text())).collect();
-        let injected: Vec<&(u32, u64, String)> = texts.iter().filter(|t| t.0 == event_kind::FAULT_INJECTED).collect();
+        let injected: Vec<&(u32, u64, String)> = texts
+            .iter()
+            .filter(|t| t.0 == EventKind::FaultInjected.code())
+            .collect();
         assert_eq!(injected.len(), 4, "{texts:?}");
         assert!(injected[0].2.starts_with("#0.0 drop:"));
         assert!(injected[1].2.starts_with("#2.0 corrupt:"));
         assert!(injected[2].2.starts_with("#3.0 delay:") && injected[2].1 == 10);
         assert!(injected[3].2.starts_with("#4.0 freeze:") && injected[3].1 == 20);
-        let cleared: Vec<&(u32, u64, String)> = texts.iter().filter(|t| t.0 == event_kind::FAULT_CLEARED).collect();
+        let cleared: Vec<&(u32, u64, String)> =
+            texts.iter().filter(|t| t.0 == EventKind::FaultCleared.code()).collect();
         assert_eq!(cleared.len(), 2, "{texts:?}");
         assert_eq!(cleared[0].1, 13);
         assert_eq!((inj.dropped, inj.corrupted, inj.delayed, inj.frozen), (1, 1, 3, 1));

@@ -43,8 +43,8 @@ use std::time::Duration;
 use wire_contract::ports::{self, Ipc, NODE_CONTROLLER, NODE_PLANT, PortError};
 use wire_contract::validate::{SensorRefusal, check_sensor};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, MAX_RULES, SENSOR_FLAG_END_OF_RUN,
-    SensorSample, Stream, event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, EventKind, MAX_RULES,
+    SENSOR_FLAG_END_OF_RUN, SensorSample, Stream,
 };
 
 /// Answers between two deliveries of the controller info to new subscribers.
@@ -207,7 +207,7 @@ impl Loop<'_> {
                     SensorRefusal::Impossible => "sensor sample with an impossible value, time or flag refused",
                 };
                 let e = Event::new(
-                    event_kind::SAMPLE_REFUSED,
+                    EventKind::SampleRefused,
                     s.sequence,
                     monotonic_ns(),
                     f64::from(why.code().code()),

@@ -36,7 +36,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use wire_contract::ports::{NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
 use wire_contract::validate::{ActuatorVerdict, check_actuator};
-use wire_contract::{Answer, CONTRACT_VERSION, Event, SENSOR_FLAG_END_OF_RUN, StepTiming, event_kind};
+use wire_contract::{Answer, CONTRACT_VERSION, Event, EventKind, SENSOR_FLAG_END_OF_RUN, StepTiming};
 
 /// Options of one plant run that do not come from the config file.
 #[derive(Debug, Clone)]
@@ -137,13 +137,13 @@ struct StepsEnd {
 }
 
 impl<C: Clock> Loop<'_, C> {
-    fn event(&mut self, kind: u32, step: u64, at_ns: u64, value: f64, text: &'static str) {
+    fn event(&mut self, kind: EventKind, step: u64, at_ns: u64, value: f64, text: &'static str) {
         if self.ports.publish_event(Event::new(kind, step, at_ns, value, text)) {
             self.publish_errors += 1;
         }
         if self.events.len() < MAX_EVENT_RECORDS {
             self.events.push(EventRecord {
-                kind,
+                kind: kind.code(),
                 step,
                 monotonic_ns: at_ns,
                 value,
@@ -183,7 +183,7 @@ impl<C: Clock> Loop<'_, C> {
     fn refuse(&mut self, n: u64, at_ns: u64, code: Answer) {
         self.refused += 1;
         self.event(
-            event_kind::SAMPLE_REFUSED,
+            EventKind::SampleRefused,
             n,
             at_ns,
             f64::from(code.code()),
@@ -295,7 +295,7 @@ impl<C: Clock> Loop<'_, C> {
         if settled.missed {
             let at_ns = self.clock.missed_at_ns(at.tick, now_tick);
             self.event(
-                event_kind::DEADLINE_MISS,
+                EventKind::DeadlineMiss,
                 step,
                 at_ns,
                 f64::from(a.code.code()),
@@ -366,7 +366,7 @@ impl<C: Clock> Loop<'_, C> {
                     let consecutive = self.settler.consecutive() as f64;
                     let now = self.clock.now_ns();
                     self.event(
-                        event_kind::SAFE_STOP,
+                        EventKind::SafeStop,
                         step,
                         now,
                         consecutive,
@@ -546,7 +546,7 @@ fn run_on<R: Rig, C: Clock>(
     // sensor publisher (and maps its segment) before the first sample is due.
     let period_ns = s_to_ns(period_s);
     let t0 = lp.clock.now_ns() + (2 * period_ns).max(STARTUP_SETTLE_NS);
-    lp.event(event_kind::RUN_STARTED, 0, t0, 0.0, "plant-rt started the run");
+    lp.event(EventKind::RunStarted, 0, t0, 0.0, "plant-rt started the run");
     lp.clock.start(t0);
     let end = lp.steps(&mut rig);
     let end_ns = lp.clock.now_ns();
@@ -557,7 +557,7 @@ fn run_on<R: Rig, C: Clock>(
     last_truth.step = end.next;
     lp.publish_truth(&last_truth);
     lp.publish_sensor(&last, SENSOR_FLAG_END_OF_RUN);
-    lp.event(event_kind::RUN_ENDED, end.next, end_ns, 0.0, "plant-rt ended the run");
+    lp.event(EventKind::RunEnded, end.next, end_ns, 0.0, "plant-rt ended the run");
     let realtime = rt.mode == LoopMode::Realtime;
     Ok(PlantReport {
         instance: instance.to_string(),

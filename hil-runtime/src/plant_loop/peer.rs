@@ -6,7 +6,7 @@
 use crate::clock::Clock;
 use crate::liveness::PeerWatch;
 use crate::stats::LatencyRecorder;
-use wire_contract::event_kind;
+use wire_contract::EventKind;
 use wire_contract::ports::{PeerStatus, PortError};
 
 /// How the plant learns whether its peer lives.
@@ -47,7 +47,7 @@ enum Peer {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeerNews {
     /// [`event_kind`] code: `PEER_JOINED`, `PEER_SILENT` or `PEER_DEAD`.
-    pub kind: u32,
+    pub kind: EventKind,
     /// When it was seen, ns.
     pub at_ns: u64,
     /// Seconds since the peer's last valid answer (0 for a join).
@@ -103,7 +103,7 @@ impl<P: PeerProbe> PeerTracker<P> {
             self.cost.record(clock.now_ns().saturating_sub(t0));
         }
         Some(PeerNews {
-            kind: event_kind::PEER_JOINED,
+            kind: EventKind::PeerJoined,
             at_ns: answered_ns,
             since_s: 0.0,
             text: if first {
@@ -143,7 +143,7 @@ impl<P: PeerProbe> PeerTracker<P> {
             }
             self.peer = Peer::Dead;
             return news(
-                event_kind::PEER_DEAD,
+                EventKind::PeerDead,
                 clock.now_ns(),
                 "controller process died (exiting or exited)",
             );
@@ -163,15 +163,15 @@ impl<P: PeerProbe> PeerTracker<P> {
         match status {
             Ok(PeerStatus::Dead) if self.peer != Peer::Dead => {
                 self.peer = Peer::Dead;
-                news(event_kind::PEER_DEAD, done, "controller process died (node dead)")
+                news(EventKind::PeerDead, done, "controller process died (node dead)")
             }
             Ok(PeerStatus::Absent) if self.peer != Peer::Dead && self.peer != Peer::Unknown => {
                 self.peer = Peer::Dead;
-                news(event_kind::PEER_DEAD, done, "controller gone (no controller node)")
+                news(EventKind::PeerDead, done, "controller gone (no controller node)")
             }
             Ok(PeerStatus::Alive) if self.peer == Peer::Connected && silent_ns >= self.interval_ns => {
                 self.peer = Peer::Silent;
-                news(event_kind::PEER_SILENT, done, "controller alive but not answering")
+                news(EventKind::PeerSilent, done, "controller alive but not answering")
             }
             Err(_) => {
                 self.liveness_errors += 1;
@@ -227,13 +227,13 @@ mod tests {
         let first = t.answered(5 * MS, &clock).expect("join");
         assert_eq!(
             (first.kind, first.text),
-            (event_kind::PEER_JOINED, "controller answering")
+            (EventKind::PeerJoined, "controller answering")
         );
         assert!(t.answered(6 * MS, &clock).is_none());
         // Silent for longer than the interval while alive: reported silent once.
         clock.set_ns(6 * MS + 600 * MS);
         let silent = t.missed(&clock).expect("silent");
-        assert_eq!(silent.kind, event_kind::PEER_SILENT);
+        assert_eq!(silent.kind, EventKind::PeerSilent);
         assert!((silent.since_s - 0.6).abs() < 1e-12);
         clock.advance_ns(MS);
         assert!(t.missed(&clock).is_none(), "the next full check is an interval away");
@@ -257,7 +257,7 @@ mod tests {
         let dead = t.missed(&clock).expect("dead");
         assert_eq!(
             (dead.kind, dead.text),
-            (event_kind::PEER_DEAD, "controller process died (exiting or exited)")
+            (EventKind::PeerDead, "controller process died (exiting or exited)")
         );
         assert_eq!(t.probe.refreshes.get(), before, "the kernel check alone told");
         assert!(t.missed(&clock).is_none(), "dead is told once");

@@ -2,8 +2,8 @@
 //! when the loop recovered; and totals with the detection latencies (docs/faults.md).
 
 use super::tally::NOT_SEEN;
-use hil_runtime::faults::{FaultKind, FaultSpec, FaultTarget};
-use testbench::run_summary::{
+use crate::faults::{FaultKind, FaultSpec, FaultTarget};
+use crate::run_summary::{
     FaultEntry, FaultSignal, FaultTotals, FaultsReport, KillNotDone, MsStats, PlantLost, ReceivedEvent, Recovery,
     Restart,
 };
@@ -205,7 +205,7 @@ fn controller_entries(input: &FaultInputs<'_>, totals: &mut Totals) -> Vec<Fault
     let mut announced: Vec<(usize, u64)> = Vec::new();
     let mut out = Vec::new();
     for e in input.events.iter().filter(|e| e.kind == event_kind::FAULT_INJECTED) {
-        let Some((i, k)) = hil_runtime::faults::parse_event_id(&e.text) else {
+        let Some((i, k)) = crate::faults::parse_event_id(&e.text) else {
             continue;
         };
         let Some(spec) = input.faults.get(i).filter(|f| f.kind.in_controller()) else {
@@ -239,7 +239,7 @@ fn controller_entry(
     let cleared = events.iter().find(|c| {
         c.kind == event_kind::FAULT_CLEARED
             && c.monotonic_ns >= e.monotonic_ns
-            && hil_runtime::faults::parse_event_id(&c.text) == Some((i, k))
+            && crate::faults::parse_event_id(&c.text) == Some((i, k))
     });
     if let Some(m) = miss {
         totals.detected += 1;
@@ -322,8 +322,15 @@ mod tests {
     }
 
     /// The event controller-rt publishes when it injects occurrence `k` of fault `i`.
-    fn announced(kind: u32, i: usize, k: u64, spec: &FaultSpec, step: u64, at_ns: u64) -> ReceivedEvent {
-        let e: Event = hil_runtime::faults::fault_event(kind, step, at_ns, spec.kind, i, k, &spec.description());
+    fn announced(
+        kind: wire_contract::EventKind,
+        i: usize,
+        k: u64,
+        spec: &FaultSpec,
+        step: u64,
+        at_ns: u64,
+    ) -> ReceivedEvent {
+        let e: Event = crate::faults::fault_event(kind, step, at_ns, spec.kind, i, k, &spec.description());
         let mut log = EventLog::default();
         log.keep(&e);
         log.events.remove(0)
@@ -441,7 +448,7 @@ mod tests {
     #[test]
     fn a_dropped_answer_is_detected_by_the_miss_at_its_step_and_announced_once() {
         let faults = [FaultSpec::parse("drop:step=20").expect("fault")];
-        let inj = announced(event_kind::FAULT_INJECTED, 0, 0, &faults[0], 20, 50 * MS);
+        let inj = announced(wire_contract::EventKind::FaultInjected, 0, 0, &faults[0], 20, 50 * MS);
         let events = [
             inj.clone(),
             inj,
@@ -478,9 +485,9 @@ mod tests {
             FaultSpec::parse("corrupt:step=15,value=0.5").expect("fault"),
         ];
         let events = [
-            announced(event_kind::FAULT_INJECTED, 0, 0, &faults[0], 5, 10 * MS),
-            announced(event_kind::FAULT_CLEARED, 0, 0, &faults[0], 8, 13 * MS),
-            announced(event_kind::FAULT_INJECTED, 1, 0, &faults[1], 15, 20 * MS),
+            announced(wire_contract::EventKind::FaultInjected, 0, 0, &faults[0], 5, 10 * MS),
+            announced(wire_contract::EventKind::FaultCleared, 0, 0, &faults[0], 8, 13 * MS),
+            announced(wire_contract::EventKind::FaultInjected, 1, 0, &faults[1], 15, 20 * MS),
         ];
         let r = report(&faults, &[], &events, &codes(20, &[6, 7]), &[]);
         let drop = &r.injected[0];
@@ -507,7 +514,14 @@ mod tests {
     fn a_freeze_is_silent_then_rejoins() {
         let faults = [FaultSpec::parse("freeze:step=100,for_ms=150").expect("fault")];
         let events = [
-            announced(event_kind::FAULT_INJECTED, 0, 0, &faults[0], 100, 1000 * MS),
+            announced(
+                wire_contract::EventKind::FaultInjected,
+                0,
+                0,
+                &faults[0],
+                100,
+                1000 * MS,
+            ),
             ev(
                 event_kind::DEADLINE_MISS,
                 100,
@@ -516,7 +530,7 @@ mod tests {
                 "no answer",
             ),
             ev(event_kind::PEER_SILENT, 200, 1101 * MS, 0.1, "silent"),
-            announced(event_kind::FAULT_CLEARED, 0, 0, &faults[0], 250, 1150 * MS),
+            announced(wire_contract::EventKind::FaultCleared, 0, 0, &faults[0], 250, 1150 * MS),
             ev(event_kind::PEER_JOINED, 251, 1151 * MS, 0.0, "joined"),
         ];
         let misses: Vec<usize> = (100..251).collect();

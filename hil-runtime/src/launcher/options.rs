@@ -2,11 +2,11 @@
 //! mode and wait), checked against what the run starts, and its instance name and folder.
 
 use super::children::sibling;
+use crate::faults::{FaultKind, FaultSpec, FaultTarget, SupervisionConfig};
+use crate::run_config::RunConfig;
+use crate::{LoopMode, RealtimeConfig, WaitStrategy};
 use anyhow::{Context, anyhow};
-use hil_runtime::faults::{FaultKind, FaultSpec, FaultTarget, SupervisionConfig};
-use hil_runtime::{LoopMode, RealtimeConfig, WaitStrategy};
 use std::path::{Path, PathBuf};
-use testbench::config::RunConfig;
 
 /// What `testbench run` was asked to do.
 #[derive(Debug, Clone)]
@@ -82,9 +82,7 @@ impl Plan {
             .clone()
             .unwrap_or_else(|| PathBuf::from("runs").join(&instance));
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let config_copy = dir.join("config.toml");
-        std::fs::copy(&opts.config, &config_copy)
-            .with_context(|| format!("copying {} to {}", opts.config.display(), config_copy.display()))?;
+        write_run_config(&opts.config, &dir)?;
         Ok(Plan {
             config,
             total_steps,
@@ -102,6 +100,37 @@ impl Plan {
     pub fn realtime_mode(&self) -> bool {
         self.realtime.mode == LoopMode::Realtime
     }
+}
+
+/// Writes the run folder's `config.toml`: the resolved config ([`config_file::resolved_text`],
+/// the text the monitor records), with the files it names (`*_file`, the QRC rule bases)
+/// copied beside it at the same relative paths, so that the folder alone runs again
+/// (`testbench simulate runs/<instance>/config.toml`, replay). A named file outside the
+/// config's folder (`..`, absolute) is not copied; the copy then still names it, and a line
+/// says so.
+fn write_run_config(config: &Path, dir: &Path) -> anyhow::Result<()> {
+    let resolved = config_file::resolve(config)?;
+    let copy = dir.join("config.toml");
+    std::fs::write(&copy, resolved.text()?).with_context(|| format!("writing {}", copy.display()))?;
+    let from = config.parent().unwrap_or(Path::new("."));
+    for named in resolved.file_refs() {
+        let rel = Path::new(&named);
+        if rel.is_absolute() || rel.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
+            eprintln!(
+                "testbench: {} names {named}, outside its folder: not copied into {}",
+                config.display(),
+                dir.display()
+            );
+            continue;
+        }
+        let to = dir.join(rel);
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        }
+        std::fs::copy(from.join(rel), &to)
+            .with_context(|| format!("copying {} to {}", from.join(rel).display(), to.display()))?;
+    }
+    Ok(())
 }
 
 /// Controller steps of the config's scenario.
@@ -211,6 +240,24 @@ pub(super) mod tests {
             restart: Vec::new(),
             no_timeseries: false,
         }
+    }
+
+    #[test]
+    fn the_run_folder_holds_the_resolved_config_and_the_rule_bases_it_names() {
+        let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+        let experiment = configs.join("scenario4_qrc_b_pfi.toml");
+        let dir = tempfile::tempdir().expect("temp dir");
+        write_run_config(&experiment, dir.path()).expect("written");
+        let copy = dir.path().join("config.toml");
+        let text = std::fs::read_to_string(&copy).expect("config.toml");
+        assert_eq!(text, config_file::resolved_text(&experiment).expect("resolves"));
+        assert!(!text.contains("extends"), "resolved: {text}");
+        // the folder alone loads to the same run config, rule bases included
+        assert_eq!(
+            RunConfig::load(&copy).expect("the copy loads"),
+            RunConfig::load(&experiment).expect("the original loads")
+        );
+        assert!(dir.path().join("qrc/behaviors_b.toml").is_file());
     }
 
     fn fault(text: &str) -> FaultSpec {

@@ -3,9 +3,9 @@
 //! plant.json), and the events (deadline misses up to a cap).
 
 use super::summary::PlantSide;
-use hil_runtime::plant_loop::MissCounts;
-use hil_runtime::stats::LatencyRecorder;
-use testbench::run_summary::{Ended, Events, PlantSource, ReceivedEvent};
+use crate::plant_loop::MissCounts;
+use crate::run_summary::{Ended, Events, PlantSource, ReceivedEvent};
+use crate::stats::LatencyRecorder;
 use wire_contract::{Answer, Event, EventKind, StepTiming, answer, event_kind};
 
 /// Steps whose answer codes the launcher keeps for the fault report (50 MB).
@@ -245,7 +245,7 @@ pub(super) mod tests {
         assert_eq!(t.codes[0], 99);
     }
 
-    fn event(kind: u32, step: u64, at_ns: u64) -> Event {
+    fn event(kind: wire_contract::EventKind, step: u64, at_ns: u64) -> Event {
         Event::new(kind, step, at_ns, 0.0, "text")
     }
 
@@ -253,9 +253,9 @@ pub(super) mod tests {
     fn deadline_misses_are_kept_up_to_the_cap_and_counted_beyond() {
         let mut log = EventLog::default();
         for k in 0..MAX_MISS_EVENTS as u64 + 3 {
-            log.keep(&event(event_kind::DEADLINE_MISS, k, k));
+            log.keep(&event(wire_contract::EventKind::DeadlineMiss, k, k));
         }
-        log.keep(&event(event_kind::RUN_ENDED, 9, 0));
+        log.keep(&event(wire_contract::EventKind::RunEnded, 9, 0));
         assert!(log.run_ended());
         log.sort();
         assert_eq!(log.events.len(), MAX_MISS_EVENTS + 1, "other events are always kept");

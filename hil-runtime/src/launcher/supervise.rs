@@ -6,13 +6,13 @@ use super::children::{Children, Launch, Proc, stop_all};
 use super::fault_report::KillDone;
 use super::options::{Plan, RunOptions};
 use super::progress::{Observed, Streams};
-use hil_runtime::faults::{FaultKind, FaultSpec, FaultTarget, SupervisionConfig};
+use crate::faults::{FaultKind, FaultSpec, FaultTarget, SupervisionConfig};
+use crate::run_summary::{EndedBeforeRestart, KillNotDone, Restart};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-use testbench::run_summary::{EndedBeforeRestart, KillNotDone, Restart};
 use wire_contract::clock::monotonic_ns;
-use wire_contract::{Event, event_kind};
+use wire_contract::{Event, EventKind};
 
 /// How long the controller gets to end on its own after the plant ended.
 const PLANT_END_GRACE: Duration = Duration::from_secs(2);
@@ -221,7 +221,7 @@ impl<'a> Supervisor<'a> {
             new.name,
             new.child.id()
         );
-        let e = Event::new(event_kind::PROCESS_RESTARTED, now_step, at_ns, f64::from(n), &text);
+        let e = Event::new(EventKind::ProcessRestarted, now_step, at_ns, f64::from(n), &text);
         if !streams.publish(&e) {
             eprintln!("testbench: could not publish the PROCESS_RESTARTED event");
         }
@@ -243,8 +243,8 @@ fn kill(p: &mut Proc, plan: &KillPlan, target: FaultTarget, now_step: u64, strea
     let killed_ns = monotonic_ns();
     p.kill_by_fault();
     let desc = plan.spec.description();
-    let e = hil_runtime::faults::fault_event(
-        event_kind::FAULT_INJECTED,
+    let e = crate::faults::fault_event(
+        EventKind::FaultInjected,
         now_step,
         killed_ns,
         FaultKind::Kill,

@@ -3,9 +3,9 @@
 
 use super::children::Children;
 use super::options::{Plan, RunOptions};
-use hil_runtime::stats::LatencySummary;
+use crate::run_summary::{FaultsReport, Misses, RunSummary, Timing};
+use crate::stats::LatencySummary;
 use std::path::Path;
-use testbench::run_summary::{FaultsReport, Misses, RunSummary, Timing};
 
 /// The line that starts a run.
 pub(super) fn print_start(plan: &Plan, opts: &RunOptions) {
@@ -126,7 +126,7 @@ pub(super) fn exit_status(interrupted: bool, plant_killed_by_fault: bool, ends: 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hil_runtime::stats::LatencyRecorder;
+    use crate::stats::LatencyRecorder;
 
     #[test]
     fn a_latency_line_shows_the_summary_in_us_and_nothing_when_empty() {

@@ -21,7 +21,7 @@
 //! - [`teardown`]: the monitor's last file, the last events, the cleanup;
 //! - [`fault_report`]: per fault, its injection, detection and recovery;
 //! - [`summary`]: the children's reports read back and summary.json built
-//!   ([`testbench::run_summary`], docs/run-summary.md);
+//!   ([`crate::run_summary`], docs/run-summary.md);
 //! - [`console`]: the start line, the final report and the exit status.
 
 mod children;
@@ -35,6 +35,7 @@ mod supervise;
 mod tally;
 mod teardown;
 
+use crate::run_summary::{RunSummary, Supervision};
 use anyhow::Context;
 use children::{Children, Launch, Proc};
 use fault_report::{FaultInputs, ProcEnds};
@@ -43,7 +44,6 @@ pub use options::RunOptions;
 use progress::{Observed, Streams};
 use summary::{ControllerFile, PlantFile, PlantSide, RunParts};
 use supervise::Supervisor;
-use testbench::run_summary::{RunSummary, Supervision};
 
 /// Runs one instance; returns the exit status for the CLI (0: every process ended well).
 pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
@@ -51,7 +51,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         !(opts.no_plant && opts.no_controller),
         "--no-plant and --no-controller together leave nothing to run"
     );
-    let stop = hil_runtime::os::stop_flag()?;
+    let stop = crate::os::stop_flag()?;
     let plan = Plan::resolve(opts)?;
     shm::prepare(&plan.instance, opts)?;
     let launch = Launch::new(&plan, opts)?;

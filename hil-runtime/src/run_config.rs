@@ -26,13 +26,13 @@ pub struct RunConfig {
     pub controller: ControllerConfig,
     /// `[realtime]`: how plant-rt and controller-rt run the loop (unused in-process).
     #[serde(default)]
-    pub realtime: hil_runtime::RealtimeConfig,
+    pub realtime: crate::RealtimeConfig,
     /// `[[faults]]`: faults `testbench run` injects (docs/faults.md; unused in-process).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub faults: Vec<hil_runtime::faults::FaultSpec>,
+    pub faults: Vec<crate::faults::FaultSpec>,
     /// `[supervision]`: processes `testbench run` restarts when they die (unused in-process).
     #[serde(default)]
-    pub supervision: hil_runtime::faults::SupervisionConfig,
+    pub supervision: crate::faults::SupervisionConfig,
 }
 
 /// A config that cannot be used: one line naming the file, the field and what was expected
@@ -75,7 +75,7 @@ impl RunConfig {
                 Err(FieldError::new(field, format!("expected a finite number > 0, got {v}")))
             }
         };
-        hil_runtime::plant_loop::config::check_run_limits(&self.run)?;
+        crate::plant_loop::config::check_run_limits(&self.run)?;
         self.run
             .steps_per_control()
             .map_err(|m| FieldError::new("run.controller_period_s", m))?;

@@ -1,21 +1,21 @@
 //! The summary of a `testbench run`: the children's reports read back (typed, the fields the
 //! summary uses) and merged with what the launcher saw into a [`RunSummary`].
 
-use hil_runtime::LoopMode;
-use hil_runtime::WaitStrategy;
-use hil_runtime::stats::LatencySummary;
+use crate::LoopMode;
+use crate::WaitStrategy;
+use crate::run_config::RunConfig;
+use crate::run_summary::{
+    CommandDetails, ControllerSource, Ended, Events, FaultsReport, LauncherDetails, Misses, PlantSource, ProcessEnd,
+    RunSummary, SCHEMA_VERSION, Scheduling, Sources, Supervision, Timing,
+};
+use crate::stats::LatencySummary;
 use plant_rt::metrics::Metrics;
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use std::collections::BTreeMap;
 use std::path::Path;
-use testbench::config::RunConfig;
-use testbench::run_summary::{
-    CommandDetails, ControllerSource, Ended, Events, FaultsReport, LauncherDetails, Misses, PlantSource, ProcessEnd,
-    RunSummary, SCHEMA_VERSION, Scheduling, Sources, Supervision, Timing,
-};
 
-/// plant-rt's `plant.json` (`hil_runtime::plant_loop::PlantReport`), the fields the summary
+/// plant-rt's `plant.json` (`crate::plant_loop::PlantReport`), the fields the summary
 /// takes from it.
 #[derive(Debug, Clone, Deserialize)]
 pub(super) struct PlantFile {
@@ -39,7 +39,7 @@ struct PlantFileTiming {
     controller_execution: LatencySummary,
 }
 
-/// controller-rt's `controller.json` (`hil_runtime::controller_loop::ControllerReport`), the
+/// controller-rt's `controller.json` (`crate::controller_loop::ControllerReport`), the
 /// fields the summary takes from it.
 #[derive(Debug, Clone, Deserialize)]
 pub(super) struct ControllerFile {
@@ -179,14 +179,14 @@ pub(super) fn build(p: RunParts) -> RunSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::controller_loop::{ControllerEnd, ControllerReport, InjectedCounts};
     use crate::launcher::tally::TimingTally;
     use crate::launcher::tally::tests::timing as step_timing;
-    use hil_runtime::controller_loop::{ControllerEnd, ControllerReport, InjectedCounts};
-    use hil_runtime::os::SchedulingReport;
-    use hil_runtime::plant_loop::{EndReason, MissCounts, PlantReport, PlantTiming};
-    use hil_runtime::stats::LatencyRecorder;
+    use crate::os::SchedulingReport;
+    use crate::plant_loop::{EndReason, MissCounts, PlantReport, PlantTiming};
+    use crate::run_summary::SummaryCommand;
+    use crate::stats::LatencyRecorder;
     use plant_rt::metrics::Settling;
-    use testbench::run_summary::SummaryCommand;
     use wire_contract::answer;
 
     fn latency(values: &[u64]) -> LatencySummary {

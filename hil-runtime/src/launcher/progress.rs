@@ -2,7 +2,7 @@
 //! both directions) and the progress line it prints once a second.
 
 use super::tally::{EventLog, TimingTally};
-use hil_runtime::stats::LatencyRecorder;
+use crate::stats::LatencyRecorder;
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;

@@ -12,10 +12,10 @@
 //! is renamed, moved or removed or changes its meaning (adding a field does not change it).
 
 use crate::closed_loop::RunOutcome;
-use crate::config::RunConfig;
-use hil_runtime::faults::{FaultKind, FaultTarget, SupervisionConfig};
-use hil_runtime::stats::LatencySummary;
-use hil_runtime::{LoopMode, WaitStrategy};
+use crate::faults::{FaultKind, FaultTarget, SupervisionConfig};
+use crate::run_config::RunConfig;
+use crate::stats::LatencySummary;
+use crate::{LoopMode, WaitStrategy};
 use plant_rt::metrics::Metrics;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -219,8 +219,8 @@ pub struct Misses {
     pub max_consecutive: u64,
 }
 
-impl From<hil_runtime::plant_loop::MissCounts> for Misses {
-    fn from(m: hil_runtime::plant_loop::MissCounts) -> Self {
+impl From<crate::plant_loop::MissCounts> for Misses {
+    fn from(m: crate::plant_loop::MissCounts) -> Self {
         Misses {
             total: m.total,
             late: m.late,
@@ -234,7 +234,7 @@ impl From<hil_runtime::plant_loop::MissCounts> for Misses {
     }
 }
 
-/// How a process ended up being scheduled (`hil_runtime::os::SchedulingReport` as the
+/// How a process ended up being scheduled (`crate::os::SchedulingReport` as the
 /// processes write it).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Scheduling {
@@ -737,7 +737,7 @@ mod tests {
 
     #[test]
     fn the_plants_end_reasons_read_as_summary_ends() {
-        use hil_runtime::plant_loop::EndReason;
+        use crate::plant_loop::EndReason;
         // An exhaustive match: a new end reason of the plant must be added here and to `Ended`.
         for r in [
             EndReason::Completed,

@@ -4,7 +4,7 @@
 //! processes follow, so an in-process run and a lockstep IPC run of the same config and
 //! seed produce the same samples bit for bit.
 
-use crate::config::RunConfig;
+use crate::run_config::RunConfig;
 use controller_rt::Controller;
 use plant_rt::SimulatedRig;
 use plant_rt::metrics::Metrics;

@@ -2,13 +2,13 @@
 //! polling, signalling and stopping.
 
 use super::options::{Plan, RunOptions};
+use crate::RealtimeConfig;
+use crate::faults::{FaultSpec, FaultTarget};
+use crate::run_summary::ProcessEnd;
 use anyhow::{Context, anyhow};
-use hil_runtime::RealtimeConfig;
-use hil_runtime::faults::{FaultSpec, FaultTarget};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
-use testbench::run_summary::ProcessEnd;
 use wire_contract::clock::monotonic_ns;
 
 /// A child process of the run.
@@ -363,7 +363,7 @@ impl Children {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hil_runtime::{LoopMode, WaitStrategy};
+    use crate::{LoopMode, WaitStrategy};
 
     fn rt_cfg() -> RealtimeConfig {
         RealtimeConfig {
