@@ -4,9 +4,11 @@
 //!
 //! - [`stability`]: closed-loop eigenvalues and stable parameter ranges by bisection.
 //! - [`paper_check`]: the printed compensators checked against the paper's own claims.
+//! - [`replay`]: `testbench replay`: a recorded run replayed through its own or another controller.
 //! - [`reproduction`]: robustness sweeps, Monte Carlo and the paper's section V in one command.
 #![warn(missing_docs)]
 
 pub mod paper_check;
+pub mod replay;
 pub mod reproduction;
 pub mod stability;

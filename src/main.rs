@@ -163,6 +163,23 @@ enum Command {
     /// the Figure 5-10 analogues as SVG and PNG. The committed docs/reproduction is this
     /// command's output.
     Reproduce(testbench::reproduction::cli::ReproduceArgs),
+    /// Replay a recorded run in process through its own or another controller (what-if).
+    ///
+    /// Re-runs the recorded experiment (its config, seed and plant) with the recorded deadline
+    /// misses, the controller's recorded sampling and the injected faults re-applied at the
+    /// same steps under the same miss policy. Through the recorded controller it reproduces the
+    /// recording bit for bit (the summary says whether it did); through --controller it shows
+    /// what that controller would have done on the same run. --open-loop feeds the recorded
+    /// sensor samples to the controller instead and compares its commands with the recorded
+    /// ones. Writes DIR/summary.json (both runs' metrics, the divergence; docs/run-summary.md),
+    /// DIR/replay.csv and DIR/replay.rrd (original and replay overlaid). Exit status 3 when a
+    /// --tolerance fails, so a recorded run can be kept as a regression test (docs/replay.md).
+    ///
+    ///   testbench replay runs/run_123 --controller configs/scenario1_comp3.toml
+    ///   testbench replay recording.rrd --open-loop
+    ///   testbench replay tests/fixtures/replay/run --tolerance t_y=0.05 --tolerance delta_y=1e-3
+    #[command(verbatim_doc_comment)]
+    Replay(testbench::replay::ReplayArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -242,6 +259,13 @@ fn run() -> anyhow::Result<()> {
         Command::Sweep(args) => testbench::reproduction::cli::sweep(args),
         Command::Montecarlo(args) => testbench::reproduction::cli::montecarlo(args),
         Command::Reproduce(args) => testbench::reproduction::cli::reproduce(args),
+        Command::Replay(args) => {
+            let code = testbench::replay::replay(&args)?;
+            if code != 0 {
+                std::process::exit(i32::from(code));
+            }
+            Ok(())
+        }
     }
 }
 

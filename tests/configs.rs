@@ -200,8 +200,11 @@ fn a_rule_base_that_does_not_fit_the_controller_is_named_by_its_file_and_field()
         dir.path().join("qrc/spring_model.toml"),
     )
     .expect("copy");
+    // the run config resolved, its rule bases named relative to it (the copies above)
     let cfg = dir.path().join("run.toml");
-    std::fs::copy(repo.join("configs/scenario1_qrc_a_kalman.toml"), &cfg).expect("copy run config");
+    let run = config_file::resolved_text(&repo.join("configs/scenario1_qrc_a_kalman.toml")).expect("run config");
+    assert!(run.contains("\"qrc/behaviors_a.toml\""), "{run}");
+    std::fs::write(&cfg, run).expect("write run config");
     let e = RunConfig::load(&cfg)
         .expect_err("an input QRC does not provide")
         .to_string();

@@ -547,7 +547,12 @@ fn bad_faults_and_bad_configs_are_refused_before_anything_starts() {
         ),
         (
             vec![],
-            config(&sub(&dir, 3), 2.0, &[], "deadline_s = 0.002\n"),
+            config(
+                &sub(&dir, 3),
+                2.0,
+                &[("[realtime]\n", "[realtime]\ndeadline_s = 0.002\n")],
+                "",
+            ),
             "realtime.deadline_s",
         ),
         (

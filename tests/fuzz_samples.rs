@@ -192,12 +192,18 @@ fn repo(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
 }
 
-fn short_config(dir: &Path, extra: &str) -> PathBuf {
+/// The 10 s real-time Comp1 config, 2 s long, with `realtime_keys` added to its `[realtime]`.
+fn short_config(dir: &Path, realtime_keys: &str) -> PathBuf {
     let text = config_file::standalone_text(&repo("configs/realtime/scenario1_comp1_10s.toml"))
         .expect("config")
         .replace("duration_s = 10.0", "duration_s = 2.0");
+    assert!(text.contains("[realtime]\n"), "{text}");
     let p = dir.join("config.toml");
-    std::fs::write(&p, format!("{text}{extra}")).expect("config");
+    std::fs::write(
+        &p,
+        text.replace("[realtime]\n", &format!("[realtime]\n{realtime_keys}")),
+    )
+    .expect("config");
     p
 }
 
@@ -355,7 +361,7 @@ fn a_controller_fed_garbage_samples_refuses_and_counts_them() {
     let dir = std::env::temp_dir().join(format!("fuzz-ctrl-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("dir");
-    let cfg = short_config(&dir, "\n");
+    let cfg = short_config(&dir, "");
     let node = ports::create_node(&inst, NODE_PLANT).expect("node");
     let sensor_service = ports::open_stream::<SensorSample>(&node, &inst, Stream::Sensor).expect("sensor");
     let sensor = ports::publisher(&sensor_service, &inst, Stream::Sensor).expect("pub");

@@ -212,8 +212,11 @@ fn answers_with_a_bad_contract_version_are_refused_counted_and_stop_the_plant_sa
     let cfg = config_variant(
         "configs/realtime/scenario1_comp1_10s.toml",
         &dir,
-        &[("duration_s = 10.0", "duration_s = 2.0")],
-        "stop_after_consecutive_misses = 100\n",
+        &[
+            ("duration_s = 10.0", "duration_s = 2.0"),
+            ("[realtime]\n", "[realtime]\nstop_after_consecutive_misses = 100\n"),
+        ],
+        "",
     );
     let mut plant = processes::plant_rt(&inst, &cfg)
         .arg("--out")

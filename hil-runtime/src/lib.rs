@@ -15,6 +15,7 @@
 //! - [`closed_loop`]: the in-process loop: rig and controller stepped in lockstep, deterministic;
 //! - [`timeseries`]: the CSV time series of a run, bit for bit;
 //! - [`run_summary`]: `summary.json`, one typed layout for every command that runs the loop;
+//! - [`replay`]: a recorded run re-run in process through its own or another controller;
 //! - [`launcher`]: `testbench run`: plant-rt, controller-rt and the monitor as supervised
 //!   children, their reports gathered into the run folder.
 //!
@@ -31,6 +32,7 @@ pub mod liveness;
 pub mod os;
 pub mod plant_loop;
 pub mod realtime_config;
+pub mod replay;
 pub mod run_config;
 pub mod run_summary;
 pub mod stats;

@@ -68,6 +68,8 @@ pub enum SummaryCommand {
     Simulate,
     /// `testbench run`: plant, controller and monitor as processes.
     Run,
+    /// `testbench replay`: a recorded run replayed in process.
+    Replay,
 }
 
 /// How the loop was paced.
@@ -131,6 +133,8 @@ pub enum CommandDetails {
     Simulate(SimulateDetails),
     /// `testbench run`.
     Run(Box<LauncherDetails>),
+    /// `testbench replay`.
+    Replay(Box<ReplayDetails>),
 }
 
 impl CommandDetails {
@@ -139,6 +143,7 @@ impl CommandDetails {
         match self {
             CommandDetails::Simulate(_) => SummaryCommand::Simulate,
             CommandDetails::Run(_) => SummaryCommand::Run,
+            CommandDetails::Replay(_) => SummaryCommand::Replay,
         }
     }
 }
@@ -157,6 +162,95 @@ pub struct SimulationCounts {
     pub plant_steps: u64,
     /// Commands that were not finite and were replaced by the last finite one.
     pub non_finite_commands: u64,
+}
+
+/// What `testbench replay` adds. The common `metrics` are the replay's; `original` holds the
+/// recorded controller's replay, which is the recorded run itself when
+/// `reproduces_recording` has no `first_differing_step`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplayDetails {
+    /// SOURCE as given: a run folder or a recording.
+    pub source: String,
+    /// The recording read.
+    pub recording: String,
+    /// `recorded`, or the run config whose controller was replayed.
+    pub controller: String,
+    /// Open-loop replay (the recorded sensor samples into the controller).
+    pub open_loop: bool,
+    /// The recorded controller, replayed closed loop with the recorded misses and faults.
+    pub original: ReplayedRun,
+    /// That replay against the recorded true state, step by step.
+    pub reproduces_recording: crate::replay::Divergence,
+    /// The replay against `original` (closed loop only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub divergence: Option<crate::replay::Divergence>,
+    /// Open loop: the replayed commands against the recorded ones.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub open_loop_commands: Option<OpenLoopCommands>,
+    /// What the recording lacked, one line each (absent: nothing).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub gaps: Vec<String>,
+    /// The `--tolerance` checks (absent: none given).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub tolerances: Vec<Tolerance>,
+    /// Reading the recording, s.
+    pub read_recording_s: f64,
+    /// The replays themselves, s.
+    pub replay_s: f64,
+}
+
+/// One replayed run's outcome.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct ReplayedRun {
+    /// The paper's metrics.
+    pub metrics: Metrics,
+    /// Steps replayed.
+    pub steps: u64,
+    /// Steps settled by the miss policy.
+    pub misses: u64,
+    /// Of those, answers of the replayed controller the plant would have refused.
+    pub refused_answers: u64,
+}
+
+impl ReplayedRun {
+    /// The outcome of a replay.
+    pub fn of(o: &crate::replay::ReplayOutcome) -> Self {
+        ReplayedRun {
+            metrics: o.metrics,
+            steps: o.steps,
+            misses: o.misses,
+            refused_answers: o.refused_answers,
+        }
+    }
+}
+
+/// Open-loop replay: the replayed commands against the recorded ones.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct OpenLoopCommands {
+    /// Recorded commands compared.
+    pub compared: u64,
+    /// Of those, bit for bit equal.
+    pub identical: u64,
+    /// The first step whose command differs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_differing_step: Option<u64>,
+    /// Largest |delta u|, N.
+    pub max_abs_delta_u_n: f64,
+}
+
+/// One `--tolerance` check.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Tolerance {
+    /// The metric (`t_y`, `t_l`, `y_max`, `u_max`, `effort`, `delta_y`, `delta_u`).
+    pub name: String,
+    /// Its value in the original (absent: a settling time that is not reached).
+    pub original: Option<f64>,
+    /// Its value in the replay.
+    pub replay: Option<f64>,
+    /// The largest allowed |replay - original|.
+    pub tolerance: f64,
+    /// Within it.
+    pub ok: bool,
 }
 
 /// What `testbench run` adds.
@@ -626,11 +720,49 @@ impl RunSummary {
         }
     }
 
+    /// The summary of a `testbench replay` of `source`: the replay's outcome as the common
+    /// part, both runs and their divergence in the details.
+    pub fn replay(
+        source: String,
+        config: RunConfig,
+        replay: ReplayedRun,
+        details: ReplayDetails,
+        recordings: Vec<String>,
+    ) -> Self {
+        let metrics = replay.metrics;
+        let details = CommandDetails::Replay(Box::new(details));
+        RunSummary {
+            schema_version: SCHEMA_VERSION,
+            command: details.command(),
+            config_file: source,
+            mode: SummaryMode::InProcess,
+            ok: true,
+            ended: if metrics.diverged_at_s.is_some() {
+                Ended::Diverged
+            } else {
+                Ended::Completed
+            },
+            steps: replay.steps,
+            metrics: Some(metrics),
+            details,
+            recordings,
+            config,
+        }
+    }
+
     /// The launcher's details, if `testbench run` wrote this summary.
     pub fn launcher(&self) -> Option<&LauncherDetails> {
         match &self.details {
             CommandDetails::Run(d) => Some(d),
-            CommandDetails::Simulate(_) => None,
+            _ => None,
+        }
+    }
+
+    /// The replay's details, if `testbench replay` wrote this summary.
+    pub fn replay_details(&self) -> Option<&ReplayDetails> {
+        match &self.details {
+            CommandDetails::Replay(d) => Some(d),
+            _ => None,
         }
     }
 
@@ -653,7 +785,7 @@ mod tests {
     use plant_rt::metrics::Settling;
 
     fn config() -> RunConfig {
-        let file = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/scenario1_comp1.toml");
+        let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/scenario1_comp1.toml");
         RunConfig::load(Path::new(file)).expect("config")
     }
 

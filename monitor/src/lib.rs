@@ -5,6 +5,8 @@
 //!   monitor process and by `testbench simulate --rrd`, so both write the same entity paths.
 //! - [`paths`]: the entity paths, timelines, series names and colours.
 //! - [`blueprint`]: the default layout.
+//! - [`overlay`]: a recording of two runs laid over each other (replay).
+//! - [`readback`]: a recording read back into plain per-step data (replay).
 //! - [`listener`]: the monitor process: a pure iceoryx2 listener on every stream of an
 //!   instance.
 //!
@@ -15,7 +17,9 @@
 pub mod blueprint;
 pub mod clock;
 pub mod listener;
+pub mod overlay;
 pub mod paths;
+pub mod readback;
 pub mod recorder;
 pub mod sink;
 

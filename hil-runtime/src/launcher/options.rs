@@ -105,9 +105,9 @@ impl Plan {
 /// Writes the run folder's `config.toml`: the resolved config ([`config_file::resolved_text`],
 /// the text the monitor records), with the files it names (`*_file`, the QRC rule bases)
 /// copied beside it at the same relative paths, so that the folder alone runs again
-/// (`testbench simulate runs/<instance>/config.toml`, replay). A named file outside the
-/// config's folder (`..`, absolute) is not copied; the copy then still names it, and a line
-/// says so.
+/// (`testbench simulate runs/<instance>/config.toml`, replay). An absolute path is left as
+/// it is (it loads from anywhere); a relative one outside the config's folder (`..`) is not
+/// copied, and a line says so.
 fn write_run_config(config: &Path, dir: &Path) -> anyhow::Result<()> {
     let resolved = config_file::resolve(config)?;
     let copy = dir.join("config.toml");
@@ -115,7 +115,11 @@ fn write_run_config(config: &Path, dir: &Path) -> anyhow::Result<()> {
     let from = config.parent().unwrap_or(Path::new("."));
     for named in resolved.file_refs() {
         let rel = Path::new(&named);
-        if rel.is_absolute() || rel.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
+        if rel.is_absolute() {
+            // the copy names it by the same absolute path: it loads from anywhere
+            continue;
+        }
+        if rel.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
             eprintln!(
                 "testbench: {} names {named}, outside its folder: not copied into {}",
                 config.display(),

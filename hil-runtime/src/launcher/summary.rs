@@ -292,7 +292,7 @@ mod tests {
     }
 
     fn parts(plant: PlantSide, controller: Option<ControllerFile>) -> RunParts {
-        let config_file = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/scenario1_comp1.toml");
+        let config_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/scenario1_comp1.toml");
         let mut processes = BTreeMap::new();
         processes.insert(
             "plant-rt".to_string(),
