@@ -56,7 +56,7 @@ fn main() {
         let source = Source::of(&rrd).expect("source");
         let read = time(repeat, || monitor::readback::read(&rrd).expect("reads"));
         let rb = monitor::readback::read(&rrd).expect("reads");
-        let run_config = recording::config_of(&rb, &source).expect("config");
+        let run_config = recording::config_of(&rb, &source, &dir.join("recorded-config")).expect("config");
         let convert = time(repeat, || recording::recorded(&rb, run_config.clone()));
         let recorded = recording::recorded(&rb, run_config.clone());
         let steps = recorded.steps.len();

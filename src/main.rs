@@ -281,7 +281,9 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
             info.config_file = Some(path.display().to_string());
             // the resolved config (the text `testbench run` records and keeps in its run
             // folder); the seed that ran is `seed` beside it (`--seed` may override the file's)
-            info.config_text = Some(config_file::resolved_text(&path)?);
+            let doc = config_file::resolve(&path)?;
+            info.config_text = Some(doc.text()?);
+            info.config_files = monitor::listener::named_files(&path, &doc);
             info.seed = Some(config.run.seed);
             info.git_revision = monitor::listener::git_revision();
             info.controller_period_s = Some(config.run.controller_period_s);

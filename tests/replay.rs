@@ -232,6 +232,41 @@ fn a_bare_or_truncated_recording_replays_and_bad_input_is_refused_in_one_line() 
     assert!(c["steps"].as_u64().expect("steps") < 3000, "{}", c["steps"]);
     assert!(c["reproduces_recording"]["first_differing_step"].is_null());
 
+    // a QRC recording whose rule bases exist nowhere but in the recording (run/files)
+    let exp = dir.join("qrc_exp");
+    std::fs::create_dir_all(exp.join("qrc")).expect("folder");
+    for f in ["behaviors_b.toml", "spring_model.toml"] {
+        std::fs::copy(processes::repo("configs/qrc").join(f), exp.join("qrc").join(f)).expect("copy");
+    }
+    let resolved = config_file::resolved_text(&processes::repo("configs/scenario1_qrc_b_pfi.toml")).expect("config");
+    assert!(resolved.contains("\"qrc/behaviors_b.toml\""), "{resolved}");
+    std::fs::write(
+        exp.join("config.toml"),
+        resolved.replace("duration_s = 60.0", "duration_s = 2.0"),
+    )
+    .expect("write");
+    let qrc_rrd = dir.join("qrc.rrd");
+    let st = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("simulate")
+        .arg(exp.join("config.toml"))
+        .arg("--rrd")
+        .arg(&qrc_rrd)
+        .stdout(Stdio::null())
+        .status()
+        .expect("simulate");
+    assert!(st.success());
+    std::fs::remove_dir_all(&exp).expect("remove the experiment");
+    let o = replay(&[], &qrc_rrd, &dir.join("qrc_out"));
+    assert!(o.status.success(), "{}", text(&o));
+    let q = json(&dir.join("qrc_out/summary.json"));
+    assert!(
+        q["reproduces_recording"]["first_differing_step"].is_null(),
+        "{}",
+        q["reproduces_recording"]
+    );
+    assert_eq!(q["reproduces_recording"]["steps_compared"], 2000);
+    assert!(text(&o).contains("no timing/misses_total series"), "{}", text(&o));
+
     // not a recording; a controller for another period; a tolerance that is not one
     let junk = dir.join("junk.rrd");
     std::fs::write(&junk, "not a recording").expect("write");

@@ -186,7 +186,22 @@ pub fn run_info_from_config(path: &Path, source: Source) -> Result<RunInfo, Stri
     }
     info.config_file = Some(doc.file().to_string());
     info.config_text = Some(doc.text().map_err(|e| e.to_string())?);
+    info.config_files = named_files(path, &doc);
     Ok(info)
+}
+
+/// The files a resolved config names (`*_file`), `(path as named, text)`, read relative to
+/// the config's folder; one that cannot be read is left out (the process that needs it says
+/// why).
+pub fn named_files(path: &Path, doc: &config_file::Resolved) -> Vec<(String, String)> {
+    let folder = path.parent().unwrap_or(Path::new("."));
+    doc.file_refs()
+        .into_iter()
+        .filter_map(|named| {
+            let text = std::fs::read_to_string(folder.join(&named)).ok()?;
+            Some((named, text))
+        })
+        .collect()
 }
 
 /// The git revision of the source tree this binary was built from (`git rev-parse HEAD`,

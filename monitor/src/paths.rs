@@ -14,6 +14,8 @@ pub const TIMELINE_WALL_TIME: &str = "wall_time";
 pub const RUN_CONFIG: &str = "run/config";
 /// Static: seed, git revision, contract version, source (text document plus named values).
 pub const RUN_INFO: &str = "run/info";
+/// Static: the files the run config names (`run/files/<n>`: the text, and `path` as named).
+pub const RUN_FILES: &str = "run/files";
 /// Text log: deadline misses, faults, peer deaths and every other [`wire_contract::Event`].
 pub const EVENTS: &str = "events";
 /// Text log: what the monitor itself has to say (start, falling behind, drops, end).

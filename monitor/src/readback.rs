@@ -19,6 +19,8 @@ use std::path::Path;
 pub struct Readback {
     /// `run/config`: the resolved run config text.
     pub config_text: Option<String>,
+    /// `run/files/<n>`: the files the config names, `(path as named, text)`.
+    pub files: Vec<(String, String)>,
     /// `run/info`: `source`, `config_file`, `seed`, `git_revision`, `contract_version`.
     pub info: BTreeMap<String, String>,
     /// Every scalar series by entity path: `(step, values of the row)`, in file order.
@@ -27,7 +29,8 @@ pub struct Readback {
     pub events: Vec<(u64, String)>,
     /// `monitor/log` lines: `(step, text)`.
     pub monitor_log: Vec<(u64, String)>,
-    /// Why reading stopped before the end of a whole file (absent: it read to the end).
+    /// The decoder's error, if it met one before the end of the file (a file cut in the
+    /// middle of a message usually just ends: its last whole message is the last one read).
     pub truncated: Option<String>,
 }
 
@@ -169,6 +172,17 @@ fn take_static(chunk: &Chunk, entity: &str, out: &mut Readback) {
                 if let Some(v) = chunk.iter_slices::<String>(d.component).flatten().next() {
                     out.info.insert(d.component.to_string(), v.to_string());
                 }
+            }
+        }
+        e if e.starts_with(paths::RUN_FILES) => {
+            let document = TextDocument::descriptor_text().component;
+            let text = chunk.iter_slices::<String>(document).flatten().next();
+            let named = chunk
+                .component_descriptors()
+                .find(|d| d.component.as_str() == "path")
+                .and_then(|d| chunk.iter_slices::<String>(d.component).flatten().next());
+            if let (Some(named), Some(text)) = (named, text) {
+                out.files.push((named.to_string(), text.to_string()));
             }
         }
         _ => {}

@@ -53,6 +53,9 @@ pub struct RunInfo {
     pub config_file: Option<String>,
     /// The run config text (TOML).
     pub config_text: Option<String>,
+    /// The files the config names (`*_file`: the QRC rule bases), `(path as named, text)`,
+    /// recorded so that the recording alone replays (docs/replay.md).
+    pub config_files: Vec<(String, String)>,
     /// Noise seed of the run.
     pub seed: Option<u64>,
     /// Git revision of the testbench that ran.
@@ -72,6 +75,7 @@ impl RunInfo {
             source,
             config_file: None,
             config_text: None,
+            config_files: Vec::new(),
             seed: None,
             git_revision: None,
             controller_period_s: None,
@@ -422,6 +426,16 @@ impl Recorder {
             self.rec.log_static(
                 paths::RUN_CONFIG,
                 &TextDocument::new(text.as_str()).with_media_type(MediaType::plain_text()),
+            )?;
+        }
+        for (i, (named, text)) in info.config_files.iter().enumerate() {
+            self.rec.log_static(
+                format!("{}/{i}", paths::RUN_FILES),
+                &[
+                    &TextDocument::new(text.as_str()).with_media_type(MediaType::plain_text())
+                        as &dyn rerun::AsComponents,
+                    &AnyValues::default().with_component::<Text>("path", [named.as_str()]),
+                ],
             )?;
         }
         let mut series = sensor_series();

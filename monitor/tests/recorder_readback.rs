@@ -101,6 +101,7 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
     info.seed = Some(42);
     info.controller_period_s = Some(0.001);
     info.config_text = Some("[run]\nseed = 42\n".into());
+    info.config_files = vec![("qrc/rules.toml".into(), "rules = 1\n".into())];
     let mut rec = Recorder::create(&path, &info, opts).expect("create");
     // The names come as the controller sends them over IPC, before its first telemetry.
     let names = [
@@ -320,5 +321,63 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
     }
     assert_eq!(r.statics["/run/info"]["seed"], "42");
     assert_eq!(r.statics["/run/config"]["TextDocument:text"], "[run]\nseed = 42\n");
+    read_back_in_rust(&path, misses);
     (stats, path)
+}
+
+/// The same file through the project's own reader (`monitor::readback`, the Rerun SDK's
+/// decoder), which replay uses: the same values, bit for bit.
+fn read_back_in_rust(path: &std::path::Path, misses: u64) {
+    let rb = monitor::readback::read(path).expect("reads");
+    assert!(rb.truncated.is_none(), "{:?}", rb.truncated);
+    assert_eq!(rb.config_text.as_deref(), Some("[run]\nseed = 42\n"));
+    assert_eq!(rb.files, [("qrc/rules.toml".to_string(), "rules = 1\n".to_string())]);
+    assert_eq!(rb.info.get("seed").map(String::as_str), Some("42"));
+    let exact = |p: &str, c: u64| {
+        let got = rb.scalar_by_step(p);
+        assert_eq!(got.len() as u64, STEPS, "{p}");
+        for (k, v) in got {
+            assert!(same(v, value(k, c)), "{p} at step {k}: {v:?}");
+        }
+    };
+    exact("plant/y_measured", 0);
+    exact("plant/y", 6);
+    exact("plant/x1", 5);
+    exact("actuator/u_applied", 11);
+    for (k, row) in rb.rows_by_step("plant/measured_state") {
+        let want: Vec<f64> = (1..=4).map(|c| value(k, c)).collect();
+        assert!(
+            row.iter().zip(&want).all(|(a, b)| same(*a, *b)),
+            "measured_state at step {k}"
+        );
+    }
+    let u = rb.scalar_by_step("actuator/u_cmd");
+    assert_eq!(u.len() as u64, STEPS - misses);
+    assert!(u.iter().all(|(k, v)| k % 11 != 4 && same(*v, value(*k, 12))));
+    let q = rb.scalar_by_step("controller/q_l");
+    assert!(q.keys().all(|k| k % 11 != 4) && q.len() as u64 == STEPS - misses);
+    let counter = rb.scalar_by_step("timing/misses_total");
+    assert_eq!(counter.get(&(STEPS - 1)).copied(), Some(misses as f64));
+    assert!(
+        rb.events
+            .iter()
+            .any(|(k, t)| *k == 200 && t == "process restarted: controller-rt (value 1)")
+    );
+    assert_eq!(
+        rb.events.iter().filter(|(_, t)| t.starts_with("deadline miss")).count() as u64,
+        misses
+    );
+    // cut short, the file still reads: up to its last whole message, and says so
+    let bytes = std::fs::read(path).expect("read");
+    let cut = path.with_extension("cut.rrd");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).expect("write");
+    // (the decoder stops at the last whole message; `truncated` names an error if it met one)
+    let half = monitor::readback::read(&cut).expect("a cut file still reads");
+    let y = half.scalar_by_step("plant/y_measured");
+    assert!(!y.is_empty() && (y.len() as u64) < STEPS, "{}", y.len());
+    assert!(y.iter().all(|(k, v)| same(*v, value(*k, 0))));
+    let _ = std::fs::remove_file(&cut);
+    std::fs::write(&cut, b"not a recording at all").expect("write");
+    assert!(monitor::readback::read(&cut).is_err(), "not an .rrd: an error");
+    let _ = std::fs::remove_file(&cut);
 }

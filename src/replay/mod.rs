@@ -87,7 +87,15 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
             wire_contract::CONTRACT_VERSION
         );
     }
-    let config = recording::config_of(&rb, &source)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        let name = args
+            .source
+            .file_stem()
+            .map_or("replay".into(), |s| s.to_string_lossy().to_string());
+        PathBuf::from("replays").join(name)
+    });
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let config = recording::config_of(&rb, &source, &out.join("recorded-config"))?;
     let recorded = recording::recorded(&rb, config);
     for gap in &recorded.gaps {
         eprintln!("note: {gap}");
@@ -101,14 +109,6 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
         Some(path) => Some(controller_of(path, &recorded.config)?),
         None => None,
     };
-    let out = args.out.clone().unwrap_or_else(|| {
-        let name = args
-            .source
-            .file_stem()
-            .map_or("replay".into(), |s| s.to_string_lossy().to_string());
-        PathBuf::from("replays").join(name)
-    });
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let started = Instant::now();
     let original = replay::closed_loop(&recorded, None)?;
     let reproduces = Divergence::of(against_recording(&recorded, &original));

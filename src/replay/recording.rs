@@ -2,6 +2,7 @@
 //! ([`hil_runtime::replay::Recorded`]): the config that ran, and per step the sensor sample,
 //! the command sent, whether the plant missed the step, the faults and restarts.
 
+use anyhow::Context;
 use hil_runtime::replay::{Recorded, RecordedStep, StepFault};
 use hil_runtime::run_config::RunConfig;
 use monitor::paths;
@@ -43,9 +44,10 @@ impl Source {
 }
 
 /// The run config of a recording: its resolved text (`run/config`), loaded where its rule
-/// bases are (the run folder; else the folder of the config file it names, then the
-/// recording's folder), with the recorded seed.
-pub fn config_of(rb: &Readback, source: &Source) -> anyhow::Result<RunConfig> {
+/// bases are (the run folder; else the copies the recording holds, `run/files`, written
+/// under `scratch`; else the folder of the config file it names, then the recording's
+/// folder), with the recorded seed.
+pub fn config_of(rb: &Readback, source: &Source, scratch: &Path) -> anyhow::Result<RunConfig> {
     let file = source.recording.display().to_string();
     let text = rb
         .config_text
@@ -54,9 +56,10 @@ pub fn config_of(rb: &Readback, source: &Source) -> anyhow::Result<RunConfig> {
     let candidates: Vec<PathBuf> = match &source.run_folder {
         Some(dir) => vec![dir.join("config.toml")],
         None => {
+            let held = write_held_files(rb, text, scratch)?;
             let recorded = rb.info.get("config_file").map(PathBuf::from);
             let beside = source.recording.with_file_name("config.toml");
-            recorded.into_iter().chain([beside]).collect()
+            held.into_iter().chain(recorded).chain([beside]).collect()
         }
     };
     // the first place where it loads (its rule bases found); the last error otherwise
@@ -81,6 +84,30 @@ pub fn config_of(rb: &Readback, source: &Source) -> anyhow::Result<RunConfig> {
         )),
         None => Err(anyhow::anyhow!("{file}: run/config: nowhere to load it from")),
     }
+}
+
+/// The config text and the files the recording holds, written to `scratch` at the paths the
+/// config names them by (relative ones inside it only); `scratch/config.toml`, or `None` when
+/// the recording holds no files.
+fn write_held_files(rb: &Readback, text: &str, scratch: &Path) -> anyhow::Result<Option<PathBuf>> {
+    if rb.files.is_empty() {
+        return Ok(None);
+    }
+    std::fs::create_dir_all(scratch).with_context(|| format!("creating {}", scratch.display()))?;
+    for (named, body) in &rb.files {
+        let rel = Path::new(named);
+        if rel.is_absolute() || rel.components().any(|c| matches!(c, std::path::Component::ParentDir)) {
+            continue;
+        }
+        let to = scratch.join(rel);
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        }
+        std::fs::write(&to, body).with_context(|| format!("writing {}", to.display()))?;
+    }
+    let config = scratch.join("config.toml");
+    std::fs::write(&config, text).with_context(|| format!("writing {}", config.display()))?;
+    Ok(Some(config))
 }
 
 /// The per-step record of a recording, up to its last complete step.
@@ -116,16 +143,24 @@ pub fn recorded(rb: &Readback, config: RunConfig) -> Recorded {
     let period_s = config.run.controller_period_s;
     let total = (config.run.duration_s / period_s).round() as u64;
     let steps_in = |m: &BTreeMap<u64, f64>| m.keys().next_back().map_or(0, |&s| s + 1);
-    // every stream is sent in windows of its own: a file cut short ends each at another
-    // step, and a step is complete when each stream the recording has reached it (a whole
-    // file ends every stream at the end of the run, the last answers may simply not exist)
-    let cut = rb.truncated.is_some();
-    let complete = [&y, &truth[1], &misses, &telemetry, &u_cmd]
+    // The plant's streams (sensor, truth, timing) have a row for every step. Every stream is
+    // sent in windows of its own, so a file cut short (a killed monitor's) ends each at another
+    // step; then a step is complete when the controller's sparse streams (answers, telemetry)
+    // reached it too. A run whose plant streams reach the end is whole.
+    let plant_end = [&y, &truth[1], &misses]
         .into_iter()
-        .enumerate()
-        .filter(|(i, m)| !m.is_empty() && (*i < 2 || cut))
-        .map(|(_, m)| steps_in(m))
+        .filter(|m| !m.is_empty())
+        .map(steps_in)
         .fold(total, u64::min);
+    let complete = if plant_end >= total {
+        total
+    } else {
+        [&telemetry, &u_cmd]
+            .into_iter()
+            .filter(|m| !m.is_empty())
+            .map(steps_in)
+            .fold(plant_end, u64::min)
+    };
     let mut steps = Vec::with_capacity(complete as usize);
     let mut previous_misses = 0.0;
     for n in 0..complete {
