@@ -267,11 +267,11 @@ pub struct QrcConfig {
     /// Which design this is (e.g. "QRC A"), shown in reports.
     #[serde(default)]
     pub name: Option<String>,
-    /// The Mamdani spring process model (Table 1), a fuzzy system file relative to the run
-    /// config's folder.
+    /// The Mamdani spring process model (Table 1), a rule-base file relative to the run
+    /// config's folder: the engine's TOML, a MATLAB `.fis` or a fuzzylite `.fll` (by extension).
     pub spring_model_file: std::path::PathBuf,
-    /// The Sugeno behavior rule base (Table 4 with eq. (11)-(13)), a fuzzy system file
-    /// relative to the run config's folder.
+    /// The Sugeno behavior rule base (Table 4 with eq. (11)-(13)), a rule-base file (`.toml`,
+    /// `.fis` or `.fll`) relative to the run config's folder.
     pub behaviors_file: std::path::PathBuf,
     /// Where the state comes from: measured (full-state feedback), Kalman or PFI Kalman.
     pub estimator: EstimatorConfig,
@@ -300,7 +300,11 @@ impl QrcConfig {
         let load = |field: &str, file: &std::path::Path| -> Result<FuzzySystemConfig, crate::ControllerError> {
             let path = base.join(file);
             let in_file = |e: FuzzyLoadError| crate::ControllerError::new(field, e.to_string());
-            let config = FuzzySystemConfig::load(&path).map_err(in_file)?;
+            // .toml, .fis or .fll by the extension (a .fis/.fll file exported from the TOML
+            // imports back to the same config: docs/fuzzy-engine.md, "Interchange")
+            let config = crate::fuzzy::exchange::load(&path, &Default::default())
+                .map_err(in_file)?
+                .config;
             // Compiled here so that an unknown term or unordered points are named in the rule
             // base's file; the controller compiles it again when it is built.
             FuzzySystem::from_config(&config, "")

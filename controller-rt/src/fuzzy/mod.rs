@@ -4,6 +4,8 @@
 //! - [`config`]: the serde schema ([`FuzzySystemConfig`]).
 //! - [`membership`]: triangle, trapezoid, open shoulders, Gaussian, generalized bell.
 //! - [`centroid`]: exact centroid of piecewise-linear aggregates, grid centroid and its bound.
+//! - [`exchange`], [`fis`], [`fll`]: rule bases as MATLAB `.fis` and fuzzylite `.fll` files
+//!   (export, import, and loading a rule base of any of the three formats by its extension).
 //! - [`FuzzySystem`]: the compiled system; [`FuzzySystem::evaluate`] writes every rule's firing
 //!   strength into a caller-provided slice and returns the crisp output.
 //!
@@ -35,6 +37,9 @@
 
 pub mod centroid;
 pub mod config;
+pub mod exchange;
+pub mod fis;
+pub mod fll;
 pub mod membership;
 mod rule;
 mod system;
@@ -42,6 +47,7 @@ mod system;
 use std::path::Path;
 
 pub use config::{AndOperator, FuzzySystemConfig, InferenceKind, SugenoAggregation, TermConfig};
+pub use exchange::{Format, ImportOptions, Imported};
 pub use membership::MembershipFunction;
 pub use system::{Evaluation, EvaluationStatus, FuzzySystem, MAX_GRID_INTERVALS, MAX_INPUT_TERMS};
 
