@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use testbench::closed_loop::ClosedLoop;
 use testbench::config::RunConfig;
 
+mod fuzzy_cli;
 mod launcher;
 
 /// Hardware-in-the-loop testbench for the 1992 ACC robust control benchmark.
@@ -165,6 +166,13 @@ enum Command {
     /// the Figure 5-10 analogues as SVG and PNG. The committed docs/reproduction is this
     /// command's output.
     Reproduce(testbench::reproduction::cli::ReproduceArgs),
+    /// Rule bases as MATLAB .fis and fuzzylite .fll files: export, import, eval.
+    ///
+    ///   testbench fuzzy export configs/qrc/spring_model.toml --format fll
+    ///
+    ///   testbench fuzzy eval configs/qrc/spring_model.fis --grid 11 --json
+    #[command(subcommand)]
+    Fuzzy(fuzzy_cli::FuzzyCommand),
 }
 
 fn main() -> std::process::ExitCode {
@@ -244,6 +252,7 @@ fn run() -> anyhow::Result<()> {
         Command::Sweep(args) => testbench::reproduction::cli::sweep(args),
         Command::Montecarlo(args) => testbench::reproduction::cli::montecarlo(args),
         Command::Reproduce(args) => testbench::reproduction::cli::reproduce(args),
+        Command::Fuzzy(command) => fuzzy_cli::run(command),
     }
 }
 
