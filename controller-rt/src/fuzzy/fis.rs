@@ -525,16 +525,6 @@ pub(crate) fn read(text: &str, file: &str, options: &ImportOptions) -> Result<Im
             format!("NumInputs={num_inputs} but this is input section {}", num_inputs + 1),
         ));
     }
-    let Some(output) = output_sections.first() else {
-        return Err(end("no [Output1] section".into()));
-    };
-    if let Some(second) = output_sections.get(1) {
-        return Err(at(
-            file,
-            second.line,
-            format!("{}: this engine has exactly one output per rule base", second.header),
-        ));
-    }
 
     let mut inputs = Vec::new();
     for (i, section) in input_sections.iter().enumerate() {
@@ -569,6 +559,17 @@ pub(crate) fn read(text: &str, file: &str, options: &ImportOptions) -> Result<Im
             universe,
             terms,
         });
+    }
+
+    let Some(output) = output_sections.first() else {
+        return Err(end("no [Output1] section".into()));
+    };
+    if let Some(second) = output_sections.get(1) {
+        return Err(at(
+            file,
+            second.line,
+            format!("{}: this engine has exactly one output per rule base", second.header),
+        ));
     }
 
     let (out_name, out_mfs, out_range) = variable(output, file)?;
