@@ -4,7 +4,9 @@
 //! Include it with `#[path = "support/python.rs"] mod python;` and call [`python`]. Parallel
 //! tests (and parallel test binaries) serialize on an exclusive lock of `target/pyenv.lock`;
 //! the venv is (re)installed when the requirements differ from the ones it was built with,
-//! so adding a package to requirements.txt is all another test needs. Needs `python3` (or
+//! so adding a package to requirements.txt is all another test needs. A package whose pins
+//! conflict with those gets a venv of its own ([`python_with`]; pyfuzzylite:
+//! `requirements-fuzzy.txt`, `target/pyenv-fuzzy`). Needs `python3` (or
 //! `$PYTHON3`) with the venv module, and network access to PyPI the first time.
 #![allow(dead_code)]
 
@@ -33,9 +35,20 @@ pub fn target_dir() -> PathBuf {
 
 /// Path of the venv's python, creating or updating the venv first if needed.
 pub fn python() -> PathBuf {
+    python_with("pyenv", REQUIREMENTS)
+}
+
+/// The pinned pyfuzzylite of the fuzzy interchange tests, in a venv of its own
+/// (`target/pyenv-fuzzy`): pyfuzzylite 8.0.6 requires numpy < 2, the main venv pins numpy 2
+/// for rerun-sdk.
+pub const FUZZY_REQUIREMENTS: &str = include_str!("requirements-fuzzy.txt");
+
+/// Python of the venv `target/<name>` with the pinned `requirements`, created or updated
+/// first if needed (the same locking and stamp as [`python`]).
+pub fn python_with(name: &str, requirements: &str) -> PathBuf {
     let target = target_dir();
     std::fs::create_dir_all(&target).expect("creating the target dir");
-    let venv = target.join("pyenv");
+    let venv = target.join(name);
     let py = venv.join("bin").join("python");
     let stamp = venv.join(".requirements-installed");
 
@@ -43,12 +56,12 @@ pub fn python() -> PathBuf {
         .create(true)
         .truncate(false)
         .write(true)
-        .open(target.join("pyenv.lock"))
-        .expect("opening target/pyenv.lock");
+        .open(target.join(format!("{name}.lock")))
+        .unwrap_or_else(|e| panic!("opening target/{name}.lock: {e}"));
     // Exclusive advisory lock (flock), released when `lock` is dropped, also if we panic.
-    lock.lock().expect("locking target/pyenv.lock");
+    lock.lock().expect("locking the venv lock");
 
-    if py.is_file() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(REQUIREMENTS) {
+    if py.is_file() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(requirements) {
         return py;
     }
     if !py.is_file() {
@@ -59,14 +72,14 @@ pub fn python() -> PathBuf {
         );
     }
     let req = venv.join("requirements.txt");
-    std::fs::write(&req, REQUIREMENTS).expect("writing requirements.txt");
+    std::fs::write(&req, requirements).expect("writing requirements.txt");
     run(
         Command::new(&py)
             .args(["-m", "pip", "install", "--disable-pip-version-check", "-q", "-r"])
             .arg(&req),
-        "installing tests/support/requirements.txt",
+        "installing the pinned requirements of tests/support",
     );
-    std::fs::write(&stamp, REQUIREMENTS).expect("writing the venv stamp");
+    std::fs::write(&stamp, requirements).expect("writing the venv stamp");
     py
 }
 
