@@ -226,11 +226,19 @@ fn pyfuzzylite_imports_every_exported_fll_and_agrees_with_eval_on_a_grid() {
     }
 }
 
+/// The `fuzzylite` binary on PATH; `None` (the test then skips, saying so) unless
+/// `FUZZYLITE_REQUIRED` is set, as in CI, where a missing binary fails the test.
 fn fuzzylite_cli() -> Option<PathBuf> {
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .map(|d| d.join("fuzzylite"))
-        .find(|p| p.is_file())
+    let found = std::env::var_os("PATH").and_then(|path| {
+        std::env::split_paths(&path)
+            .map(|d| d.join("fuzzylite"))
+            .find(|p| p.is_file())
+    });
+    assert!(
+        found.is_some() || std::env::var_os("FUZZYLITE_REQUIRED").is_none(),
+        "FUZZYLITE_REQUIRED is set but no `fuzzylite` is on PATH (apt-get install fuzzylite)"
+    );
+    found
 }
 
 /// `fuzzylite -i FILE -of fld -d grid.fld`: its outputs at `doc`'s points.
