@@ -425,3 +425,91 @@ fn qrc_runs_on_fis_and_fll_rule_bases_equal_the_toml_runs_bit_for_bit() {
         );
     }
 }
+
+// ---------------------------------------------------------------- the CLI
+
+#[test]
+fn the_cli_exports_imports_and_evaluates_and_refuses_in_one_line() {
+    let dir = scratch("cli");
+    // export then import through the CLI gives the canonical config back
+    let spring = repo().join("configs/qrc/spring_model.toml");
+    let fis = dir.join("spring.fis");
+    run(testbench()
+        .args(["fuzzy", "export"])
+        .arg(&spring)
+        .args(["--format", "fis", "--out"])
+        .arg(&fis));
+    let toml_back = dir.join("spring.toml");
+    run(testbench()
+        .args(["fuzzy", "import"])
+        .arg(&fis)
+        .arg("--out")
+        .arg(&toml_back));
+    let original = FuzzySystemConfig::load(&spring).expect("loads");
+    let back = FuzzySystemConfig::load(&toml_back).expect("the imported TOML loads");
+    assert_eq!(back, exchange::canonical(&original));
+
+    // one point, with every rule's firing strength
+    let doc: Value = serde_json::from_str(&run(testbench().args(["fuzzy", "eval"]).arg(&fis).args([
+        "--input",
+        "spring_length_estimate=0.1",
+        "--input",
+        "delta_spring_length_estimate=-0.3",
+        "--json",
+    ])))
+    .expect("json");
+    let point = &doc["points"][0];
+    let system = FuzzySystem::from_config(&original, "").expect("compiles");
+    let mut firing = vec![0.0; system.rule_count()];
+    let y = system.evaluate(&[0.1, -0.3], &mut firing);
+    assert_eq!(point["output"].as_f64(), Some(y));
+    assert_eq!(point["status"], "fired");
+    assert_eq!(point["firing"].as_array().expect("firing").len(), 17);
+    assert_eq!(doc["rules"][7]["name"], "r08_zero_and_sm_neg");
+
+    // errors: one line, non-zero exit
+    for (args, expected) in [
+        (
+            vec!["fuzzy", "import", "tests/fixtures/fuzzy/tipper.fis"],
+            "line 38: rule 1: connection 2 (OR) is not supported",
+        ),
+        (
+            vec![
+                "fuzzy",
+                "eval",
+                "configs/qrc/spring_model.fis",
+                "--input",
+                "spring_length_estimate=0.1",
+            ],
+            "missing: delta_spring_length_estimate",
+        ),
+        (
+            vec!["fuzzy", "eval", "configs/qrc/behaviors_stability.fll", "--grid", "3"],
+            "input `position_error` has no universe",
+        ),
+        (
+            vec![
+                "fuzzy",
+                "eval",
+                "configs/qrc/spring_model.fll",
+                "--input",
+                "nope=1",
+                "--grid",
+                "2",
+            ],
+            "unknown input `nope`",
+        ),
+    ] {
+        let out = testbench().current_dir(repo()).args(&args).output().expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} should fail");
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{args:?}: one line: {stderr}");
+    }
+    // the long help teaches with examples
+    let help = run(testbench().args(["fuzzy", "eval", "--help"]));
+    assert!(
+        help.contains("Examples:") && help.contains("--grid 11 --json"),
+        "{help}"
+    );
+}
