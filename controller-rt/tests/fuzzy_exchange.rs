@@ -747,3 +747,22 @@ fn a_hand_written_matlab_fis_imports() {
         .to_string();
     assert!(e.contains("line 38: rule 1: connection 2 (OR) is not supported"), "{e}");
 }
+
+#[test]
+fn a_sugeno_fis_aggregating_by_max_imports_with_a_note() {
+    // fuzzylite writes AggMethod='max' for sugeno systems; the engine's weighted average is
+    // MATLAB's 'sum', and the import says so instead of changing anything silently
+    let config = FuzzySystemConfig::load(&repo().join("configs/qrc/behaviors_b.toml")).expect("loads");
+    let text = exchange::export(&config, Format::Fis).expect("exports");
+    let text = replace(&text, "AggMethod='sum'", "AggMethod='max'");
+    let imported = exchange::import_str(&text, "b.fis", Format::Fis, &ImportOptions::default()).expect("imports");
+    assert_eq!(imported.config, exchange::canonical(&config));
+    assert!(
+        imported
+            .notes
+            .iter()
+            .any(|n| n.contains("AggMethod 'max' of a sugeno system")),
+        "{:?}",
+        imported.notes
+    );
+}

@@ -464,6 +464,15 @@ pub(crate) fn read(text: &str, file: &str, options: &ImportOptions) -> Result<Im
             ));
         }
     }
+    let mut sugeno_notes = Vec::new();
+    if !mamdani
+        && let Some((m, line)) = method("AggMethod")
+        && m != "sum"
+    {
+        sugeno_notes.push(format!(
+            "line {line}: AggMethod '{m}' of a sugeno system: this engine averages over the rules (MATLAB's              'sum'); fuzzylite with '{m}' first combines rules that conclude the same output function"
+        ));
+    }
     let mut sugeno_aggregation = SugenoAggregation::WeightedAverage;
     match (method("DefuzzMethod"), mamdani) {
         (None, _) => return Err(at(file, system.line, "[System]: missing DefuzzMethod=")),
@@ -500,7 +509,7 @@ pub(crate) fn read(text: &str, file: &str, options: &ImportOptions) -> Result<Im
     }
 
     let mut lines = LineMap::new(last_line);
-    let mut notes = Vec::new();
+    let mut notes = sugeno_notes;
     let input_sections: Vec<&Section> = sections.iter().filter(|s| s.header.starts_with("[Input")).collect();
     let output_sections: Vec<&Section> = sections.iter().filter(|s| s.header.starts_with("[Output")).collect();
     for s in &sections {
