@@ -132,6 +132,14 @@ fn compare(
     let mut worst: f64 = 0.0;
     for (k, (x, ours, our_firing)) in pts.iter().enumerate() {
         let theirs = outputs[k];
+        if theirs.is_nan() {
+            // the tool's `default: nan` where no rule fires (the import was given a default)
+            assert!(
+                our_firing.iter().all(|w| *w == 0.0),
+                "{what} at {x:?}: NaN from the tool, but rules fired here"
+            );
+            continue;
+        }
         let d = (theirs - ours).abs();
         worst = worst.max(d);
         if config.kind == InferenceKind::Sugeno {
@@ -512,4 +520,68 @@ fn the_cli_exports_imports_and_evaluates_and_refuses_in_one_line() {
         help.contains("Examples:") && help.contains("--grid 11 --json"),
         "{help}"
     );
+}
+
+#[test]
+fn pyfuzzylite_examples_the_engine_can_compute_import_and_evaluate_like_pyfuzzylite() {
+    // foreign .fll files: the examples shipped with pyfuzzylite 8.0.6 (many from MATLAB's and
+    // Octave's toolboxes); those with elements the engine lacks are refused by name
+    let py = python::python_with("pyenv-fuzzy", python::FUZZY_REQUIREMENTS);
+    let dir = run(Command::new(py).args([
+        "-c",
+        "import fuzzylite, os; print(os.path.join(os.path.dirname(fuzzylite.__file__), 'examples'))",
+    ]));
+    let mut files = Vec::new();
+    let mut stack = vec![PathBuf::from(dir.trim())];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("examples").flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "fll") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    let scratch = scratch("examples");
+    let options = ImportOptions {
+        default_output: Some(0.0),
+    };
+    let (mut imported, mut refused) = (0, 0);
+    for file in &files {
+        let name = file.file_name().expect("name").to_string_lossy().to_string();
+        let config = match exchange::load(file, &options) {
+            Ok(i) => i.config,
+            Err(e) => {
+                let e = e.to_string();
+                assert!(!e.contains('\n') && e.contains(": line "), "{e}");
+                refused += 1;
+                continue;
+            }
+        };
+        if config.inputs.len() > 4 {
+            continue;
+        }
+        imported += 1;
+        let doc = eval_grid(file, &["--default-output", "0"]);
+        let grid_json = scratch.join(format!("{name}.grid.json"));
+        std::fs::write(&grid_json, doc.to_string()).expect("grid");
+        let (outputs, firing) = pyfuzzylite_eval(file, &grid_json, &scratch.join(format!("{name}.py.json")));
+        let cells = config.centroid_grid_intervals.unwrap_or(1000);
+        let worst = compare(
+            &format!("pyfuzzylite example {name}"),
+            &config,
+            &doc,
+            &outputs,
+            Some(&firing),
+            cells,
+        );
+        println!(
+            "{name}: {} points, max |pyfuzzylite - testbench| = {worst:.3e}",
+            outputs.len()
+        );
+    }
+    println!("{imported} pyfuzzylite examples imported and agree, {refused} refused by name");
+    assert!(imported >= 15, "{imported} imported");
 }

@@ -42,7 +42,9 @@ def evaluate(engine_path, grid_path):
         np.broadcast_to(np.asarray(rule.activation_degree, dtype=float), (n,)).tolist()
         for rule in engine.rule_blocks[0].rules
     ]
-    return {"outputs": output.tolist(), "firing": firing}
+    # NaN (fuzzylite's `default: nan` where no rule fires) as null: JSON has no NaN
+    nan_free = lambda xs: [None if x != x else x for x in xs]
+    return {"outputs": nan_free(output.tolist()), "firing": [nan_free(f) for f in firing]}
 
 
 def bench(engine_path, grid_path, repeats):

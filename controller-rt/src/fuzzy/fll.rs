@@ -263,6 +263,12 @@ pub(crate) fn read(text: &str, file: &str, options: &ImportOptions) -> Result<Im
                             v.name
                         ));
                     }
+                    (Block::Rules, "description", _) => {
+                        notes.push(format!(
+                            "line {line_no}: the description of the rule block is dropped (the engine keeps only the \
+                             engine's)"
+                        ));
+                    }
                     (Block::Input | Block::Output | Block::Rules, "enabled", _) => {
                         if !boolean(value)? {
                             return Err(err(
