@@ -158,7 +158,16 @@ pub fn run(command: FuzzyCommand) -> anyhow::Result<()> {
             let config = load(&rulebase, &ImportOptions { default_output })?;
             let system = FuzzySystem::from_config(&config, "")
                 .map_err(|e| anyhow::anyhow!("{}: {}: {}", rulebase.display(), e.field, e.message))?;
-            eval(&system, &rulebase, &inputs, grid, &ranges, json)
+            match eval(&system, &rulebase, &inputs, grid, &ranges, json) {
+                // `testbench fuzzy eval ... | head`: the reader stopped, not an error
+                Err(e)
+                    if e.downcast_ref::<std::io::Error>()
+                        .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe) =>
+                {
+                    Ok(())
+                }
+                other => other,
+            }
         }
     }
 }
