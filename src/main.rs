@@ -7,6 +7,8 @@ use hil_runtime::run_config::RunConfig;
 use std::io::Write;
 use std::path::PathBuf;
 
+mod fuzzy_cli;
+
 /// Hardware-in-the-loop testbench for the 1992 ACC robust control benchmark.
 ///
 /// Every command takes a run config (TOML, see configs/). Start with:
@@ -180,6 +182,13 @@ enum Command {
     ///   testbench replay tests/fixtures/replay/run --tolerance t_y=0.05 --tolerance delta_y=1e-3
     #[command(verbatim_doc_comment)]
     Replay(testbench::replay::ReplayArgs),
+    /// Rule bases as MATLAB .fis and fuzzylite .fll files: export, import, eval.
+    ///
+    ///   testbench fuzzy export configs/qrc/spring_model.toml --format fll
+    ///
+    ///   testbench fuzzy eval configs/qrc/spring_model.fis --grid 11 --json
+    #[command(subcommand)]
+    Fuzzy(fuzzy_cli::FuzzyCommand),
 }
 
 fn main() -> std::process::ExitCode {
@@ -266,6 +275,7 @@ fn run() -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Fuzzy(command) => fuzzy_cli::run(command),
     }
 }
 
