@@ -136,4 +136,32 @@ mod tests {
         let l_printed_v = with_v(0.01);
         assert!((l_printed_v[0] - printed[0]).abs() > 10.0);
     }
+
+    /// The printed "LQR gain" K_LQR = [0.8997 3.6077 0.5634 6.5076] is not a state-feedback
+    /// gain (it destabilizes the nominal plant): it is the steady-state Kalman gain of the
+    /// same plant with the process noise on the disturbance channel (w on m2, intensity 1)
+    /// instead of the control channel, and V = 0.02 (the noise std, where eq. (14)'s filter
+    /// used its square). That gain matches all printed digits; the control channel, or
+    /// V = 0.02^2, gives other gains. Only q_w / V matters, so (1, 0.02) stands for the ratio 50.
+    #[test]
+    fn printed_lqr_gain_is_a_kalman_gain_with_noise_on_the_disturbance_channel() {
+        let printed = [0.8997, 3.6077, 0.5634, 6.5076];
+        let l = kalman_gain_from_noise(&TwoMassSpring::NOMINAL, [[0.0, 0.0], [0.0, 1.0]], 0.02).expect("solvable");
+        for (a, b) in l.iter().zip(printed) {
+            assert!((a - b).abs() < 6e-5, "{l:?}");
+        }
+        let control_channel =
+            kalman_gain_from_noise(&TwoMassSpring::NOMINAL, [[1.0, 0.0], [0.0, 0.0]], 0.02).expect("solvable");
+        assert!((control_channel[3] - printed[3]).abs() > 0.5, "{control_channel:?}");
+        let variance =
+            kalman_gain_from_noise(&TwoMassSpring::NOMINAL, [[0.0, 0.0], [0.0, 1.0]], 0.0004).expect("solvable");
+        assert!((variance[3] - printed[3]).abs() > 10.0, "{variance:?}");
+        // As a state-feedback gain (u = -K x) it destabilizes the plant: m1's feedback pushes
+        // the wrong way on the spring mode.
+        let m = TwoMassSpring::NOMINAL;
+        let k = DMatrix::from_row_slice(1, 4, &printed);
+        let acl = m.state_matrix() - m.control_matrix() * k;
+        let unstable = lti::spectrum::spectral_abscissa(&acl).expect("eigenvalues");
+        assert!(unstable > 0.5, "{unstable}");
+    }
 }
