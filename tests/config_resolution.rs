@@ -13,6 +13,18 @@
 //!
 //! Never regenerate them from today's `configs/`: that would compare the resolution with
 //! itself.
+//!
+//! Values changed on purpose since b9c6f57 are edited into the fixtures by hand, field by
+//! field, and listed here with their reason (everything else stays as generated):
+//!
+//! - issue 14, item 4: `controller.gain.lqr.r` 1.0 -> 0.19 in `scenario{1,4}_lqr`,
+//!   `scenario{1,4}_lqg` and `scenario{1,4}_lqg_pfi` (the comparison LQR chosen by the
+//!   paper's design rule, tests/lqr_design_rule.rs; LQR and LQG share the gain);
+//! - issue 14, item 5: `controller.estimator.integral_gain_k_i` -20.0 -> 20.0 and
+//!   `fading_gain_k_f` -0.1 -> -1.0 in `scenario{1,4}_lqg_pfi` (one PFI filter for LQG and
+//!   QRC); the old filter is the new experiment `scenario{1,4}_lqg_pfi_printed_filter`, whose
+//!   fixture is the old `scenario{1,4}_lqg_pfi` fixture with the new `r` and its own
+//!   `run.name`.
 
 use hil_runtime::run_config::RunConfig;
 use std::collections::BTreeSet;
@@ -116,7 +128,7 @@ fn every_experiment_resolves_to_exactly_its_values_before_the_split() {
         names, fixtures,
         "experiments of configs/ against tests/fixtures/config_values/"
     );
-    assert_eq!(names.len(), 37);
+    assert_eq!(names.len(), 39);
     let mut wrong = Vec::new();
     for name in &names {
         let got = serde_json::to_value(resolved(&configs.join(name)).table()).expect("json");
