@@ -106,7 +106,7 @@ pub const LINEAR_REFERENCES: [(&str, &str, &str); 8] = [
         "Comp1, eq. (6), as printed",
     ),
     ("comp3", "scenario1_comp3.toml", "Comp3, eq. (7)"),
-    ("lqr", "scenario1_lqr.toml", "LQR, gain computed (Q = C'C, R = 1)"),
+    ("lqr", "scenario1_lqr.toml", "LQR, gain computed (Q = C'C, R = 0.19)"),
     ("lqr_printed", "scenario1_lqr_printed.toml", "LQR, printed K_LQR"),
     (
         "lqg",
@@ -456,6 +456,8 @@ pub struct PaperCheck {
     pub lqr_candidates: Vec<Candidate>,
     /// PID searches without and with the actuator lag.
     pub pid: Vec<PidSearch>,
+    /// Marginal edges: Comp3's upper m1 edge, continuous and sampled.
+    pub marginal: Vec<(String, stability::EdgeSensitivity)>,
 }
 
 /// Runs the whole check from the configs in `config_dir`.
@@ -472,11 +474,23 @@ pub fn run(config_dir: &Path, pid_samples: usize) -> anyhow::Result<PaperCheck> 
         pid_search(&pid_base, pid_samples, 1, false),
         pid_search(&pid_base, pid_samples, 2, true),
     ];
+    let comp3 = RunConfig::load(&path("scenario1_comp3.toml"))?;
+    let marginal = stability::edge_sensitivity(
+        &comp3,
+        Parameter::M1,
+        5.0,
+        40.0,
+        &[0.00025, 0.0005, 0.001, 0.002],
+        &[5.0, 8.0, 12.0, 15.0],
+    )
+    .map(|e| vec![("Comp3, eq. (7): upper m1 edge".to_string(), e)])
+    .unwrap_or_default();
     Ok(PaperCheck {
         references,
         comp1_candidates,
         lqr_candidates,
         pid,
+        marginal,
     })
 }
 
@@ -537,6 +551,41 @@ pub fn render(check: &PaperCheck, published: &Published, command: &str) -> Strin
             intervals(&r.l_settles_15s),
             pl
         );
+    }
+    if !check.marginal.is_empty() {
+        let _ = writeln!(s, "\n## Marginal edges: how much the sampling moves them\n");
+        let _ = writeln!(
+            s,
+            "Where the slowest closed-loop mode stays close to zero over a wide band, an edge's position is set \
+             by small effects such as the 1 ms sampling, and three significant figures of the sampled edge are \
+             spurious. The edge of the continuous-time loop (plant with actuator lag and T(s), no sampling) beside \
+             the loop sampled at other periods (the controller rediscretized by ZOH at each), and the slowest \
+             mode's rate (1/s, 1 ms loop) over the band below the edge:\n"
+        );
+        let _ = writeln!(
+            s,
+            "| edge | continuous | sampled: period -> edge | slowest mode over the band (1 ms) |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|");
+        for (title, e) in &check.marginal {
+            let sampled: Vec<String> = e
+                .sampled
+                .iter()
+                .map(|(t, v)| format!("{} ms -> {v:.2}", t * 1000.0))
+                .collect();
+            let band: Vec<String> = e
+                .band
+                .iter()
+                .map(|(v, rate)| format!("{} = {v}: {rate:.1e}", e.parameter.name()))
+                .collect();
+            let _ = writeln!(
+                s,
+                "| {title} | {:.2} | {} | {} |",
+                e.continuous,
+                sampled.join(", "),
+                band.join(", ")
+            );
+        }
     }
     let _ = writeln!(
         s,

@@ -158,17 +158,61 @@ pub fn bisect_edge(stable: impl Fn(f64) -> bool, mut inside: f64, mut outside: f
     inside
 }
 
-/// The runs of stable flags on the grid, as `(start, end)` index pairs.
-fn runs(flags: &[bool]) -> Vec<(usize, usize)> {
+/// The verdict of one probe of a range search: whether the value passes, and whether its
+/// metric is close to the threshold (so that a hole or an island could hide between it and
+/// its grid neighbours).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Probe {
+    /// The value passes (stable, or settles in time).
+    pub pass: bool,
+    /// Its metric is within the search's margin of the threshold.
+    pub near: bool,
+}
+
+/// How finely a range search looks: a log grid of `points` over the scan, refined to a log
+/// spacing of `fine_step` (relative) inside every grid cell whose two ends differ or either
+/// of whose ends is [`Probe::near`] its threshold; edges are then bisected between every two
+/// neighbours of the refined grid that differ. An interval (or a hole) narrower than
+/// `fine_step`, or one inside a cell whose ends agree and are both far from the threshold,
+/// is not seen: that is the stated resolution.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SearchResolution {
+    /// Points of the coarse log grid.
+    pub points: usize,
+    /// Relative spacing of the refined grid, e.g. 0.02.
+    pub fine_step: f64,
+}
+
+/// The refined points inside the coarse grid's cells `(i, i + 1)` whose ends differ or
+/// either of whose ends is near its threshold.
+fn refined_points(grid: &[f64], probes: &[Probe], fine_step: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    if !(fine_step.is_finite() && fine_step > 0.0) {
+        return out;
+    }
+    for i in 0..grid.len().saturating_sub(1) {
+        let (a, b) = (probes[i], probes[i + 1]);
+        if a.pass == b.pass && !a.near && !b.near {
+            continue;
+        }
+        let ratio = grid[i + 1] / grid[i];
+        let n = (ratio.ln() / fine_step.ln_1p()).ceil().max(1.0) as usize;
+        out.extend((1..n).map(|j| grid[i] * ratio.powf(j as f64 / n as f64)));
+    }
+    out
+}
+
+/// The runs of passing values of a sorted `(value, pass)` list, as `(start, end)` indices.
+fn runs(flags: &[(f64, bool)]) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
     let mut i = 0;
     while i < flags.len() {
-        if !flags[i] {
+        if !flags[i].1 {
             i += 1;
             continue;
         }
         let start = i;
-        while i + 1 < flags.len() && flags[i + 1] {
+        while i + 1 < flags.len() && flags[i + 1].1 {
             i += 1;
         }
         out.push((start, i));
@@ -177,68 +221,187 @@ fn runs(flags: &[bool]) -> Vec<(usize, usize)> {
     out
 }
 
-/// The inner edges of the stable runs of `flags` on `grid`, in order, as the grid values
-/// `(inside, outside)` on both sides of each.
-fn edge_requests(grid: &[f64], runs: &[(usize, usize)]) -> Vec<(f64, f64)> {
+/// The inner edges of the runs, in order, as the values `(inside, outside)` on both sides of
+/// each.
+fn edge_requests(flags: &[(f64, bool)], runs: &[(usize, usize)]) -> Vec<(f64, f64)> {
     let mut requests = Vec::new();
     for &(start, end) in runs {
         if start > 0 {
-            requests.push((grid[start], grid[start - 1]));
+            requests.push((flags[start].0, flags[start - 1].0));
         }
-        if end < grid.len() - 1 {
-            requests.push((grid[end], grid[end + 1]));
+        if end < flags.len() - 1 {
+            requests.push((flags[end].0, flags[end + 1].0));
         }
     }
     requests
 }
 
-/// The intervals of the stable runs, with the bisected inner edges in the order of
+/// The intervals of the runs, with the bisected inner edges in the order of
 /// [`edge_requests`].
-fn assemble(grid: &[f64], runs: &[(usize, usize)], edges: Vec<f64>) -> Vec<StableInterval> {
-    let points = grid.len();
+fn assemble(flags: &[(f64, bool)], runs: &[(usize, usize)], edges: Vec<f64>) -> Vec<StableInterval> {
+    let last = flags.len() - 1;
     let mut edges = edges.into_iter();
     let mut next = || edges.next().unwrap_or(f64::NAN);
     runs.iter()
         .map(|&(start, end)| StableInterval {
-            low: if start == 0 { grid[0] } else { next() },
-            high: if end == points - 1 { grid[end] } else { next() },
+            low: if start == 0 { flags[0].0 } else { next() },
+            high: if end == last { flags[end].0 } else { next() },
             low_is_scan_bound: start == 0,
-            high_is_scan_bound: end == points - 1,
+            high_is_scan_bound: end == last,
         })
         .collect()
 }
 
-/// Stable intervals of `stable(value)` over `[lo, hi]` (log grid of `points`, edges bisected
-/// in log space to a relative width of 1e-4, i.e. at least 3 significant digits).
-pub fn stable_intervals(stable: impl Fn(f64) -> bool, lo: f64, hi: f64, points: usize) -> Vec<StableInterval> {
-    let grid = scan_grid(lo, hi, points);
-    let flags: Vec<bool> = grid.iter().map(|&v| stable(v)).collect();
-    let runs = runs(&flags);
-    let edges = edge_requests(&grid, &runs)
-        .into_iter()
-        .map(|(i, o)| bisect_edge(&stable, i, o))
-        .collect();
-    assemble(&grid, &runs, edges)
-}
-
-/// [`stable_intervals`] with the grid evaluated and the edges bisected on every core (each
-/// edge's bisection stays sequential): the same intervals, for a `stable` that is a pure
-/// function of its argument.
-pub fn stable_intervals_parallel(
-    stable: impl Fn(f64) -> bool + Sync,
+/// Every interval of `[lo, hi]` where the value passes, at the stated resolution
+/// ([`SearchResolution`]): `probe` judges the coarse grid (with its margin), `pass` the
+/// refined points and the bisection steps (it may be a cheaper test of the same verdict).
+/// Grid, refined points and edges each run on every core; each edge's bisection is
+/// sequential, so the intervals are those of a sequential search.
+pub fn find_intervals(
+    probe: impl Fn(f64) -> Probe + Sync,
+    pass: impl Fn(f64) -> bool + Sync,
     lo: f64,
     hi: f64,
-    points: usize,
+    resolution: SearchResolution,
 ) -> Vec<StableInterval> {
     use rayon::prelude::*;
-    let grid = scan_grid(lo, hi, points);
-    let flags: Vec<bool> = grid.par_iter().map(|&v| stable(v)).collect();
-    let runs = runs(&flags);
-    let edges = edge_requests(&grid, &runs)
-        .par_iter()
-        .map(|&(i, o)| bisect_edge(&stable, i, o))
+    let grid = scan_grid(lo, hi, resolution.points.max(2));
+    let probes: Vec<Probe> = grid.par_iter().map(|&v| probe(v)).collect();
+    let fine = refined_points(&grid, &probes, resolution.fine_step);
+    let fine_flags: Vec<bool> = fine.par_iter().map(|&v| pass(v)).collect();
+    let mut flags: Vec<(f64, bool)> = grid
+        .iter()
+        .zip(&probes)
+        .map(|(&v, p)| (v, p.pass))
+        .chain(fine.into_iter().zip(fine_flags))
         .collect();
-    assemble(&grid, &runs, edges)
+    flags.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let runs = runs(&flags);
+    let edges = edge_requests(&flags, &runs)
+        .par_iter()
+        .map(|&(i, o)| bisect_edge(&pass, i, o))
+        .collect();
+    assemble(&flags, &runs, edges)
+}
+
+/// Stable intervals of `stable(value)` over `[lo, hi]`: a log grid of `points`, refined to a
+/// relative spacing of 2 % in every cell whose ends differ, edges bisected in log space to a
+/// relative width of 1e-4 (at least 3 significant digits). Without a margin, a hole between
+/// two passing grid points is not looked for: give one with [`find_intervals`].
+pub fn stable_intervals(stable: impl Fn(f64) -> bool + Sync, lo: f64, hi: f64, points: usize) -> Vec<StableInterval> {
+    find_intervals(
+        |v| Probe {
+            pass: stable(v),
+            near: false,
+        },
+        &stable,
+        lo,
+        hi,
+        SearchResolution {
+            points,
+            fine_step: 0.02,
+        },
+    )
+}
+
+/// The continuous-time loop of a transfer-function compensator (no sampling): the plant with
+/// its actuator lag in feedback with `T(s)` as configured; `None` for other controllers.
+pub fn continuous_closed_loop_matrix(config: &RunConfig, params: TwoMassSpring) -> Option<DMatrix<f64>> {
+    let controller_rt::ControllerConfig::TransferFunction(tc) = &config.controller else {
+        return None;
+    };
+    let tf = controller_rt::linear::transfer_function(&tc.transfer_function, "controller.transfer_function").ok()?;
+    let mut k = tf.realize();
+    let sign = tc.sign.factor();
+    k.c *= sign;
+    k.d *= sign;
+    let plant = Plant::new(params, config.plant.actuator, config.run.controller_period_s).ok()?;
+    let (a, b) = plant.continuous();
+    let n = a.nrows();
+    let mut c = DMatrix::zeros(1, n);
+    c[(0, 1)] = 1.0;
+    let nc = k.a.nrows();
+    let mut acl = DMatrix::zeros(n + nc, n + nc);
+    acl.view_mut((0, 0), (n, n)).copy_from(&(&a + &b * &k.d * &c));
+    if nc > 0 {
+        acl.view_mut((0, n), (n, nc)).copy_from(&(&b * &k.c));
+        acl.view_mut((n, 0), (nc, n)).copy_from(&(&k.b * &c));
+        acl.view_mut((n, n), (nc, nc)).copy_from(&k.a);
+    }
+    Some(acl)
+}
+
+/// The growth rate of the slowest mode, 1/s: the spectral abscissa of the continuous loop, or
+/// `ln(radius) / T` of the loop sampled at `period_s` (the controller rediscretized at it).
+pub fn slowest_mode_rate(config: &RunConfig, params: TwoMassSpring, period_s: Option<f64>) -> Option<f64> {
+    match period_s {
+        None => lti::spectrum::spectral_abscissa(&continuous_closed_loop_matrix(config, params)?).ok(),
+        Some(t) => {
+            let mut c = config.clone();
+            c.run.controller_period_s = t;
+            c.run.plant_step_s = t;
+            let model = Controller::from_config(&c.controller, t).ok()?.linear_model()?;
+            spectral_radius(&c, &model, params).map(|r| r.ln() / t)
+        }
+    }
+}
+
+/// How sensitive a marginal stability edge is to the sampling.
+#[derive(Debug, Clone, Serialize)]
+pub struct EdgeSensitivity {
+    /// The parameter.
+    pub parameter: Parameter,
+    /// The edge of the continuous-time loop (bisected to 1e-6 relative).
+    pub continuous: f64,
+    /// `(period_s, edge)` of the loop sampled at each period.
+    pub sampled: Vec<(f64, f64)>,
+    /// `(value, slowest mode's rate in 1/s)` of the sampled loop (the config's period) over
+    /// the band below the edge: how close to zero it stays.
+    pub band: Vec<(f64, f64)>,
+}
+
+/// The edge between a stable `inside` and an unstable `outside` value of `parameter` for the
+/// continuous loop and for the loop sampled at each of `periods_s`, with the slowest mode's
+/// rate over `band` (values of the parameter).
+pub fn edge_sensitivity(
+    config: &RunConfig,
+    parameter: Parameter,
+    inside: f64,
+    outside: f64,
+    periods_s: &[f64],
+    band: &[f64],
+) -> Option<EdgeSensitivity> {
+    let base = config.plant.parameters();
+    let edge = |period: Option<f64>| -> Option<f64> {
+        let rate = |v: f64| slowest_mode_rate(config, parameter.apply(base, v), period);
+        let (mut i, mut o) = (inside, outside);
+        if !(rate(i)? < 0.0 && rate(o)? >= 0.0) {
+            return None;
+        }
+        while (i / o - 1.0).abs() > 1e-6 {
+            let m = (i * o).sqrt();
+            if rate(m)? < 0.0 {
+                i = m;
+            } else {
+                o = m;
+            }
+        }
+        Some(i)
+    };
+    Some(EdgeSensitivity {
+        parameter,
+        continuous: edge(None)?,
+        sampled: periods_s.iter().filter_map(|&t| Some((t, edge(Some(t))?))).collect(),
+        band: band
+            .iter()
+            .filter_map(|&v| {
+                Some((
+                    v,
+                    slowest_mode_rate(config, parameter.apply(base, v), Some(config.run.controller_period_s))?,
+                ))
+            })
+            .collect(),
+    })
 }
 
 /// The stability of one config's linear loop.
@@ -263,6 +426,21 @@ pub struct ParameterRanges {
     pub scan: [f64; 2],
     /// Stable intervals found.
     pub intervals: Vec<StableInterval>,
+}
+
+/// Growth rate of the slowest mode below which (in magnitude) an eigenvalue verdict counts as
+/// near its threshold, 1/s: a loop this close to marginal is refined around.
+pub const EIGEN_NEAR_RATE_PER_S: f64 = 0.02;
+
+/// The eigenvalue probe of a range search from a spectral radius at period `period_s`.
+pub fn eigen_probe(radius: Option<f64>, period_s: f64) -> Probe {
+    match radius {
+        Some(r) => Probe {
+            pass: r < 1.0,
+            near: (r.ln() / period_s).abs() < EIGEN_NEAR_RATE_PER_S,
+        },
+        None => Probe::default(),
+    }
 }
 
 /// Scan bounds of each parameter: k over [0.01, 1000] as the issue asks, masses over
@@ -299,11 +477,16 @@ pub fn analyse(config: &RunConfig) -> Result<StabilityReport, String> {
         .iter()
         .map(|&p| {
             let scan = scan_bounds(p);
-            let intervals = stable_intervals(
-                |v| spectral_radius(config, &model, p.apply(base, v)).is_some_and(|r| r < 1.0),
+            let radius = |v: f64| spectral_radius(config, &model, p.apply(base, v));
+            let intervals = find_intervals(
+                |v| eigen_probe(radius(v), t),
+                |v| radius(v).is_some_and(|r| r < 1.0),
                 scan[0],
                 scan[1],
-                241,
+                SearchResolution {
+                    points: 241,
+                    fine_step: 0.005,
+                },
             );
             ParameterRanges {
                 parameter: p,
@@ -335,14 +518,54 @@ mod tests {
     }
 
     #[test]
-    fn the_parallel_search_finds_the_same_intervals() {
+    fn several_intervals_are_found() {
         let f =
             |v: f64| (0.013..=0.02).contains(&v) || (0.5..=4.0).contains(&v) || (7.0..=9.5).contains(&v) || v > 300.0;
-        for points in [2, 7, 41, 101] {
-            let serial = stable_intervals(f, 0.01, 1000.0, points);
-            assert_eq!(serial, stable_intervals_parallel(f, 0.01, 1000.0, points), "{points}");
-        }
-        assert!(stable_intervals(f, 0.01, 1000.0, 101).len() >= 4);
+        assert_eq!(stable_intervals(f, 0.01, 1000.0, 101).len(), 4);
+    }
+
+    /// A synthetic "t_L <= 15 s" range with a hole, like QRC B PFI's: it settles in time on
+    /// [0.5, 4] except on (0.78, 0.9), where it settles in 18 s. On the 41-point grid (x1.33
+    /// apart) the hole lies between the grid points 0.75 and 1.0, which both pass: a search
+    /// that bisects only between differing grid points reports [0.5, 4]. With the metric's
+    /// margin (settling within 5 s of the threshold counts as near) the cell is refined and
+    /// the interval around k = 1 is [0.9, 4].
+    #[test]
+    fn a_range_with_a_hole_between_two_passing_grid_points_is_found() {
+        let t_l = |k: f64| {
+            if (0.78..0.9).contains(&k) {
+                18.0
+            } else if (0.5..=4.0).contains(&k) {
+                13.0
+            } else {
+                f64::INFINITY
+            }
+        };
+        let pass = |k: f64| t_l(k) <= 15.0;
+        let grid = scan_grid(0.01, 1000.0, 41);
+        assert!(grid.iter().any(|&g| (g - 0.75).abs() < 0.01) && grid.iter().any(|&g| (g - 1.0).abs() < 1e-9));
+        // Without the margin: the hole is missed.
+        let blind = stable_intervals(pass, 0.01, 1000.0, 41);
+        assert_eq!(blind.len(), 1, "{blind:?}");
+        // With it: two intervals, the one around k = 1 starting at 0.9.
+        let found = find_intervals(
+            |k| Probe {
+                pass: pass(k),
+                near: (t_l(k) - 15.0).abs() <= 5.0,
+            },
+            pass,
+            0.01,
+            1000.0,
+            SearchResolution {
+                points: 41,
+                fine_step: 0.02,
+            },
+        );
+        assert_eq!(found.len(), 2, "{found:?}");
+        assert!((found[0].low / 0.5 - 1.0).abs() < 2e-4 && (found[0].high / 0.78 - 1.0).abs() < 2e-4);
+        assert!((found[1].low / 0.9 - 1.0).abs() < 2e-4 && (found[1].high / 4.0 - 1.0).abs() < 2e-4);
+        let around_one = crate::reproduction::compare::headline_interval(&found, 1.0).expect("one");
+        assert!((around_one.low / 0.9 - 1.0).abs() < 2e-4);
     }
 
     #[test]

@@ -92,3 +92,28 @@ fn published_figures_copy_is_the_shared_one() {
         .expect("parses");
     assert!(parsed.impulse.len() >= 12 && parsed.k_range.len() >= 12);
 }
+
+/// Comp3's upper m1 edge is marginal: the slowest mode's rate stays within 1e-3 1/s of zero
+/// over a wide band below it, so the edge moves with the sampling. The continuous-time edge
+/// and the sampled ones are reported (docs/linear-references.md, "Marginal edges") instead of
+/// three significant figures of one of them.
+#[test]
+fn comp3_upper_m1_edge_is_marginal_and_moves_with_the_sampling() {
+    use testbench::stability::{Parameter, edge_sensitivity};
+    let config = load("scenario1_comp3.toml");
+    let e = edge_sensitivity(
+        &config,
+        Parameter::M1,
+        5.0,
+        40.0,
+        &[0.00025, 0.0005, 0.001, 0.002],
+        &[5.0, 8.0, 12.0, 15.0],
+    )
+    .expect("an edge in [5, 40] for every loop");
+    eprintln!("{e:?}");
+    assert!(e.band.iter().all(|&(_, rate)| rate < 0.0 && rate > -1e-3), "{e:?}");
+    let at_1ms = e.sampled.iter().find(|(t, _)| *t == 0.001).expect("1 ms").1;
+    // The edge of the sampled loop differs from the continuous one by more than the third
+    // significant figure: quoting 17.0 would be spurious.
+    assert!((at_1ms / e.continuous - 1.0).abs() > 0.005, "{e:?}");
+}

@@ -95,6 +95,7 @@ fn ranges_are_bisected_and_linear_ones_match_the_eigenvalue_analysis() {
         k_low: 0.1,
         k_high: 100.0,
         points: 13,
+        ..EdgeScan::default()
     };
     let r = reproduce::run(&o, "test").expect("runs");
     let ranges = r.ranges_of("comp1").expect("ranges");

@@ -1,6 +1,6 @@
-//! The bounded-states criterion (how QRC stability is decided by simulation) checked against
-//! the eigenvalue verdict on linear loops, where the truth is known: stable and unstable
-//! loops over a k grid, and a slowly growing and a slowly decaying loop near a stability edge.
+//! The converging criterion (how QRC stability is decided by simulation) checked against the
+//! eigenvalue verdict on linear loops, where the truth is known: stable and unstable loops
+//! over a k grid, and a slowly growing and a slowly decaying loop near a stability edge.
 
 use hil_runtime::run_config::RunConfig;
 use std::path::Path;
@@ -33,7 +33,8 @@ fn judge(p: &Prepared, point: &Point) -> testbench::reproduction::criterion::Bou
 
 #[test]
 fn the_criterion_agrees_with_the_eigenvalues_on_linear_loops() {
-    let resolved = BoundedCriterion::default().resolved_growth_rate_per_s();
+    let c = BoundedCriterion::default();
+    let resolved = c.resolved_growth_rate_per_s().max(c.resolved_decay_rate_per_s());
     let (mut stable_seen, mut unstable_seen) = (0, 0);
     for name in [
         "scenario1_comp1.toml",
@@ -46,18 +47,18 @@ fn the_criterion_agrees_with_the_eigenvalues_on_linear_loops() {
             let k = 0.05 * 10f64.powf(3.0 * i as f64 / 10.0);
             let point = Point::of(&p.config).with_k(k);
             let s = growth_rate(&p, &point);
-            if s > 0.0 && s < 2.0 * resolved {
+            if s.abs() < 2.0 * resolved {
                 // Too slow to see within the horizon: the stated blind band.
                 continue;
             }
             let v = judge(&p, &point);
             if s < 0.0 {
                 stable_seen += 1;
-                assert!(v.bounded, "{name} k={k}: eigen-stable (growth {s:.4}/s) judged {v:?}");
+                assert!(v.converged, "{name} k={k}: eigen-stable (growth {s:.4}/s) judged {v:?}");
             } else {
                 unstable_seen += 1;
                 assert!(
-                    !v.bounded,
+                    !v.converged && !v.bounded,
                     "{name} k={k}: eigen-unstable (growth {s:.4}/s) judged {v:?}"
                 );
             }
@@ -107,7 +108,7 @@ fn slowly_growing_and_slowly_decaying_loops_are_told_apart() {
         assert_eq!(v.reason, Boundedness::Growing, "k={growing} noise={noise}: {v:?}");
         let decaying = k_with_growth(&p, low, low * 1.5, -resolved);
         let v = judge(&p, &point(decaying));
-        assert!(v.bounded, "k={decaying} noise={noise}: {v:?}");
+        assert!(v.converged, "k={decaying} noise={noise}: {v:?}");
         // It is seen to decay, not only to end below the floor.
         assert!(v.growth_ratio < 1.0, "k={decaying} noise={noise}: {v:?}");
     }

@@ -31,9 +31,11 @@ fn compare(name: &str, ks: &[f64]) -> (usize, usize) {
             )
             .expect("runs");
         let full_bounded = full.bounded.as_ref().map(|b| b.bounded);
+        let full_converged = full.bounded.as_ref().map(|b| b.converged);
         let full_l = l_settles_within(&full.metrics, 15.0);
         let both = p.judge(&point, Some(&criterion), 15.0).expect("runs");
         assert_eq!(both.bounded, full_bounded, "{name} k = {k}: bounded");
+        assert_eq!(both.converged, full_converged, "{name} k = {k}: converged");
         assert_eq!(both.l_settles, full_l, "{name} k = {k}: L with the criterion");
         let diverged = full.bounded.as_ref().is_some_and(|b| b.diverged_at_s.is_some());
         if !diverged && both.simulated_s < criterion.horizon_s - 1.0 {
@@ -41,6 +43,7 @@ fn compare(name: &str, ks: &[f64]) -> (usize, usize) {
         }
         let l_only = p.judge(&point, None, 15.0).expect("runs");
         assert_eq!(l_only.bounded, None);
+        assert_eq!(l_only.converged, None);
         assert_eq!(l_only.l_settles, full_l, "{name} k = {k}: L alone");
         if full.metrics.diverged_at_s.is_none() && l_only.simulated_s < p.config.run.duration_s - 1.0 {
             early.1 += 1;

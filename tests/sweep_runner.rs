@@ -124,6 +124,7 @@ fn sweep_edges_match_the_eigenvalue_analysis() {
         k_low: 0.1,
         k_high: 100.0,
         points: 13,
+        ..EdgeScan::default()
     });
     let result = sweep::run(&path("scenario1_comp3.toml"), &spec, false).expect("runs");
     let edges = &result.edges[0];
@@ -198,7 +199,7 @@ fn montecarlo_judges_qrc_by_simulation() {
     spec.criterion.window_s = 10.0;
     let result = montecarlo::run(&[path("scenario1_qrc_b_fsfb.toml")], &spec, false).expect("runs");
     let c = &result.controllers[0];
-    assert!(c.stability_by.contains("bounded"));
+    assert!(c.stability_by.contains("converging"));
     assert!(
         c.outcomes
             .iter()

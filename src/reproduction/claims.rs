@@ -113,7 +113,7 @@ pub fn evaluate(r: &Reproduction) -> Vec<Claim> {
             let (ra, rb) = (ratio(ap, ak), ratio(bp, bk));
             Some((
                 format!(
-                    "stable width PFI / Kalman: QRC A {} / {} = {ra:.2}, QRC B {} / {} = {rb:.2} (holds if both >= 1.8)",
+                    "stable width (converging) PFI / Kalman: QRC A {} / {} = {ra:.2}, QRC B {} / {} = {rb:.2} (holds if both >= 1.8)",
                     fmt_width(ap),
                     fmt_width(ak),
                     fmt_width(bp),
@@ -164,7 +164,7 @@ pub fn evaluate(r: &Reproduction) -> Vec<Claim> {
             let (sa, sb) = (c.stable_width("qrc_a_pfi")?, c.stable_width("qrc_b_pfi")?);
             Some((
                 format!(
-                    "L-settling width A {} vs B {}; stable width A {} vs B {}",
+                    "L-settling width A {} vs B {}; stable width (converging) A {} vs B {}",
                     fmt_width(la),
                     fmt_width(lb),
                     fmt_width(sa),
@@ -186,7 +186,7 @@ pub fn evaluate(r: &Reproduction) -> Vec<Claim> {
             );
             Some((
                 format!(
-                    "stable width QRC A {} , QRC B {} vs LQR {}",
+                    "stable width (converging) QRC A {}, QRC B {} vs LQR (eigenvalues) {}",
                     fmt_width(a),
                     fmt_width(b),
                     fmt_width(l)
@@ -254,7 +254,7 @@ pub fn evaluate(r: &Reproduction) -> Vec<Claim> {
             );
             Some((
                 format!(
-                    "stable width QRC A {}, QRC B {}; LQG (PFI) {}; Comp1 {}, Comp3 {}",
+                    "stable width (converging) QRC A {}, QRC B {}; (eigenvalues) LQG (PFI) {}, Comp1 {}, Comp3 {}",
                     fmt_width(a),
                     fmt_width(b),
                     fmt_width(g),

@@ -30,6 +30,10 @@ pub struct CriterionArgs {
     /// Envelope below which a loop counts as settled, m.
     #[arg(long, default_value_t = BoundedCriterion::default().floor)]
     pub floor: f64,
+    /// Largest fall of the envelope from the first window to the last that still counts as
+    /// decaying (converging, i.e. stable), in (0, 1).
+    #[arg(long, default_value_t = BoundedCriterion::default().decay_limit)]
+    pub decay_limit: f64,
 }
 
 impl CriterionArgs {
@@ -39,6 +43,7 @@ impl CriterionArgs {
             windows: self.windows,
             window_s: self.window_s,
             growth_limit: self.growth_limit,
+            decay_limit: self.decay_limit,
             floor: self.floor,
         };
         c.validate().map_err(|e| anyhow::anyhow!("--{}", e.replace('_', "-")))?;
@@ -147,6 +152,7 @@ fn parse_scan(text: &str) -> anyhow::Result<EdgeScan> {
         k_low: lo,
         k_high: hi,
         points: n,
+        ..EdgeScan::default()
     })
 }
 
@@ -362,7 +368,8 @@ pub struct ReproduceArgs {
     /// Two values per family instead of the paper's (a fast smoke run).
     #[arg(long)]
     pub quick: bool,
-    /// Scan of the range searches: K_LOW:K_HIGH:POINTS (log-spaced).
+    /// Scan of the range searches: K_LOW:K_HIGH:POINTS (log-spaced; refined to 3 % where
+    /// neighbouring verdicts differ or a metric is near its threshold).
     #[arg(long, default_value = "0.01:1000:41")]
     pub edge_scan: String,
     /// No progress bar.
@@ -378,6 +385,10 @@ pub struct ReproduceArgs {
     /// Seed of the Monte Carlo draws.
     #[arg(long, default_value_t = reproduce::MONTECARLO_SEED)]
     pub mc_seed: u64,
+    /// Noise seeds (1..=N) of every table entry with a published value, judged by their
+    /// spread; 0 judges the config's seed alone.
+    #[arg(long, default_value_t = reproduce::TABLE_SEEDS)]
+    pub seeds: u64,
     /// The stability criterion for QRC.
     #[command(flatten)]
     pub criterion: CriterionArgs,
@@ -392,6 +403,7 @@ pub fn reproduce(args: ReproduceArgs) -> anyhow::Result<()> {
     options.scan = parse_scan(&args.edge_scan)?;
     options.criterion = args.criterion.criterion()?;
     options.progress = show_progress(args.quiet);
+    options.seeds = args.seeds;
     options.montecarlo = (args.mc_samples > 0).then(|| {
         let mut spec = MonteCarloSpec::reproduction(args.mc_samples, args.mc_seed);
         spec.criterion = options.criterion;
@@ -415,6 +427,9 @@ pub fn reproduce(args: ReproduceArgs) -> anyhow::Result<()> {
     }
     if args.mc_samples != reproduce::MONTECARLO_SAMPLES {
         command += &format!(" --mc-samples {}", args.mc_samples);
+    }
+    if args.seeds != reproduce::TABLE_SEEDS {
+        command += &format!(" --seeds {}", args.seeds);
     }
     if args.mc_seed != reproduce::MONTECARLO_SEED {
         command += &format!(" --mc-seed {}", args.mc_seed);

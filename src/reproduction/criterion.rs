@@ -5,8 +5,9 @@
 //! **Vibration suppressed** (the paper's Figure 10 "L-settling" range): `|L| <= 0.05` from
 //! 15 s to the end of the run, i.e. `t_L <= 15 s` with the run's noise and duration.
 //!
-//! **Bounded states** (the paper's "stable"), over a horizon `T` (default 120 s) with the
-//! run's noise:
+//! **Converging** (what "stable" means in the reproduction: the response converges, as a
+//! control engineer reads "stable"), and the weaker **bounded states**, both over a horizon
+//! `T` (default 120 s) with the run's noise:
 //! 1. no divergence: every state stays finite and within `metrics.divergence_limit`;
 //! 2. no growth of the response envelope. The envelope signal is a norm of the state in the
 //!    plant's modal coordinates, so that an oscillation of constant amplitude gives a nearly
@@ -15,15 +16,23 @@
 //!    position and velocity of the centre of mass, `L = x2 - x1`, and `w_s = sqrt(k (1/m1 +
 //!    1/m2))` the spring's natural frequency of the simulated plant. Its peaks `p_1 .. p_W`
 //!    are taken over the last `W` windows of length `D` (default 4 windows of 15 s, covering
-//!    the second half of the horizon). The loop is **bounded** if `p_W <= floor` (settled:
-//!    default 0.1 m, the y band, twice the noise-driven level of every stable reference
-//!    loop) or `p_W <= growth_limit * p_1` (default 1.5); otherwise it is **growing**.
+//!    the second half of the horizon). The loop is **settled** if `p_W <= floor` (default
+//!    0.1 m, the y band, twice the noise-driven level of every stable reference loop),
+//!    **decaying** if `p_W <= decay_limit * p_1` (default 0.9), **sustained** (a limit cycle,
+//!    an undamped oscillation or a decay too slow to see) if `p_W <= growth_limit * p_1`
+//!    (default 1.5), and **growing** otherwise.
+//!
+//! The loop **converges** (is stable) iff it is settled or decaying; it is **bounded** iff it
+//! is settled, decaying or sustained. Only "converging" is called stable in the reports; the
+//! bounded verdict is kept and always named as such (it counts limit cycles as stable).
 //!
 //! What it resolves: an exponential mode `e^(s t)` whose amplitude is above the floor is
 //! called growing iff `s > ln(growth_limit) / ((W - 1) D)` = 0.009 1/s with the defaults,
 //! and a constant-velocity drift of the masses is called growing (its ratio is
 //! `T / (T - (W - 1) D)` = 1.6). Slower growth, or growth that stays under the floor for the
-//! whole horizon, is not seen: that is the price of deciding by simulation.
+//! whole horizon, is not seen: that is the price of deciding by simulation. A mode above the
+//! floor is called converging iff it decays faster than `ln(1 / decay_limit) / ((W - 1) D)`
+//! = 0.0023 1/s (a time constant under 430 s); slower decays count as not converging.
 
 use plant_rt::TwoMassSpring;
 use serde::{Deserialize, Serialize};
@@ -40,8 +49,12 @@ pub struct BoundedCriterion {
     pub windows: usize,
     /// Length of each window, s.
     pub window_s: f64,
-    /// Largest allowed ratio of the last window's peak to the first's.
+    /// Largest allowed ratio of the last window's peak to the first's (bounded).
     pub growth_limit: f64,
+    /// Largest ratio of the last window's peak to the first's that counts as decaying
+    /// (converging), below 1.
+    #[serde(default = "default_decay_limit")]
+    pub decay_limit: f64,
     /// Envelope below which the loop counts as settled, in the units of `a(t)` (m).
     pub floor: f64,
 }
@@ -53,9 +66,17 @@ impl Default for BoundedCriterion {
             windows: 4,
             window_s: 15.0,
             growth_limit: 1.5,
+            decay_limit: DEFAULT_DECAY_LIMIT,
             floor: 0.1,
         }
     }
+}
+
+/// The default [`BoundedCriterion::decay_limit`].
+pub const DEFAULT_DECAY_LIMIT: f64 = 0.9;
+
+fn default_decay_limit() -> f64 {
+    DEFAULT_DECAY_LIMIT
 }
 
 impl BoundedCriterion {
@@ -74,6 +95,12 @@ impl BoundedCriterion {
                 return Err(format!("{name}: expected a finite number > 0, got {v}"));
             }
         }
+        if !(self.decay_limit.is_finite() && self.decay_limit > 0.0 && self.decay_limit < 1.0) {
+            return Err(format!(
+                "decay_limit: expected a number in (0, 1), got {}",
+                self.decay_limit
+            ));
+        }
         if self.windows as f64 * self.window_s > self.horizon_s {
             return Err(format!(
                 "window_s: {} windows of {} s do not fit in the horizon of {} s",
@@ -87,6 +114,25 @@ impl BoundedCriterion {
     pub fn resolved_growth_rate_per_s(&self) -> f64 {
         self.growth_limit.ln() / ((self.windows - 1) as f64 * self.window_s)
     }
+
+    /// The slowest exponential decay rate (above the floor) the criterion calls converging,
+    /// 1/s.
+    pub fn resolved_decay_rate_per_s(&self) -> f64 {
+        (1.0 / self.decay_limit).ln() / ((self.windows - 1) as f64 * self.window_s)
+    }
+
+    /// One line naming the converging criterion with its parameters, for reports.
+    pub fn describe_converging(&self) -> String {
+        format!(
+            "converging: over {} s with noise, the envelope ends below {} m or its peak falls to at most x{} from the first to the last of {} windows of {} s (decay faster than {:.4} 1/s)",
+            self.horizon_s,
+            self.floor,
+            self.decay_limit,
+            self.windows,
+            self.window_s,
+            self.resolved_decay_rate_per_s()
+        )
+    }
 }
 
 /// Why a loop was judged as it was.
@@ -95,7 +141,10 @@ impl BoundedCriterion {
 pub enum Boundedness {
     /// The envelope ended below the floor.
     Settled,
-    /// Above the floor but not growing (e.g. a limit cycle or a slow decay).
+    /// Above the floor, and the envelope fell by at least the decay limit.
+    Decaying,
+    /// Above the floor, neither decaying nor growing (a limit cycle, an undamped oscillation,
+    /// a decay too slow to see): bounded but not converging.
     NotGrowing,
     /// The envelope grew by more than the growth limit.
     Growing,
@@ -106,7 +155,9 @@ pub enum Boundedness {
 /// The verdict of the bounded-states criterion for one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BoundedVerdict {
-    /// Bounded (stable) or not.
+    /// Converging (stable): settled or decaying.
+    pub converged: bool,
+    /// Bounded (settled, decaying or not growing): the weaker verdict, named as such.
     pub bounded: bool,
     /// Why.
     pub reason: Boundedness,
@@ -116,6 +167,24 @@ pub struct BoundedVerdict {
     pub growth_ratio: f64,
     /// When the state left the divergence limit, s.
     pub diverged_at_s: Option<f64>,
+}
+
+/// The envelope ratio band around `decay_limit` (a factor each way) and the floor band (a
+/// factor each way) within which a converging verdict counts as near its threshold.
+pub const NEAR_FACTOR: f64 = 1.25;
+
+impl BoundedVerdict {
+    /// Whether the converging verdict is close to its threshold: the last window's peak
+    /// within x1.25 of the floor, or the growth ratio within x1.25 of the decay limit (an
+    /// undamped oscillation, ratio 1, is near). A diverged run is not.
+    pub fn near_threshold(&self, criterion: &BoundedCriterion) -> bool {
+        if self.reason == Boundedness::Diverged {
+            return false;
+        }
+        let last = self.window_peaks.last().copied().unwrap_or(f64::NAN);
+        let within = |v: f64, t: f64| v >= t / NEAR_FACTOR && v <= t * NEAR_FACTOR;
+        within(last, criterion.floor) || within(self.growth_ratio, criterion.decay_limit)
+    }
 }
 
 /// Accumulates the envelope peaks at every controller sample (no allocation).
@@ -195,6 +264,8 @@ impl EnvelopeTracker {
     fn classify(&self, first_peak: f64, last_peak: f64) -> Boundedness {
         if last_peak <= self.criterion.floor {
             Boundedness::Settled
+        } else if last_peak <= self.criterion.decay_limit * first_peak {
+            Boundedness::Decaying
         } else if last_peak <= self.criterion.growth_limit * first_peak {
             Boundedness::NotGrowing
         } else {
@@ -218,7 +289,11 @@ impl EnvelopeTracker {
             self.classify(window_peaks[0], window_peaks[n - 1])
         };
         BoundedVerdict {
-            bounded: matches!(reason, Boundedness::Settled | Boundedness::NotGrowing),
+            converged: matches!(reason, Boundedness::Settled | Boundedness::Decaying),
+            bounded: matches!(
+                reason,
+                Boundedness::Settled | Boundedness::Decaying | Boundedness::NotGrowing
+            ),
             reason,
             window_peaks,
             growth_ratio,
@@ -274,6 +349,10 @@ mod tests {
         );
         assert_eq!(
             judge(|t| spring_state(0.5 * (-0.005 * t).exp(), t)).reason,
+            Boundedness::Decaying
+        );
+        assert_eq!(
+            judge(|t| spring_state(0.5 * (-0.001 * t).exp(), t)).reason,
             Boundedness::NotGrowing
         );
         assert_eq!(judge(|t| spring_state(0.5, t)).reason, Boundedness::NotGrowing);
@@ -287,6 +366,25 @@ mod tests {
         assert!(!v.bounded && v.reason == Boundedness::Diverged);
     }
 
+    /// An undamped oscillation (the spring swinging at 0.5 m for ever, like QRC A with the
+    /// plain Kalman filter at k = 3 - 10) is bounded but not stable: it never converges.
+    #[test]
+    fn an_undamped_oscillation_is_judged_unstable() {
+        let v = judge(|t| spring_state(0.5, t));
+        assert!(v.bounded, "{v:?}");
+        assert!(!v.converged, "an undamped oscillation judged stable: {v:?}");
+        // A limit cycle of the masses' positions too (y swinging by 3 m about the reference).
+        let v = judge(|t| {
+            let w = 0.7f64;
+            let x = 3.0 * (w * t).sin();
+            [x, x, 3.0 * w * (w * t).cos(), 3.0 * w * (w * t).cos()]
+        });
+        assert!(v.bounded && !v.converged, "{v:?}");
+        // A decaying one is stable, a settled one too.
+        assert!(judge(|t| spring_state(0.5 * (-0.02 * t).exp(), t)).converged);
+        assert!(judge(|t| spring_state(0.01, t)).converged);
+    }
+
     #[test]
     fn the_stated_resolution_matches_the_defaults() {
         let c = BoundedCriterion::default();
@@ -294,5 +392,7 @@ mod tests {
         assert!(c.validate().is_ok());
         assert!(BoundedCriterion { windows: 20, ..c }.validate().is_err());
         assert!(BoundedCriterion { window_s: 40.0, ..c }.validate().is_err());
+        assert!((c.resolved_decay_rate_per_s() - (1.0f64 / 0.9).ln() / 45.0).abs() < 1e-12);
+        assert!(BoundedCriterion { decay_limit: 1.0, ..c }.validate().is_err());
     }
 }

@@ -6,7 +6,7 @@
 //!
 //! Per sample and controller:
 //! - **unstable**: a linear loop by its eigenvalues (spectral radius of the sampled loop >= 1,
-//!   no simulation needed); QRC by the bounded-states criterion ([`super::criterion`]);
+//!   no simulation needed); QRC by the converging criterion ([`super::criterion`]);
 //! - **t_y > 15 s**: `y` not inside its band from 15 s to the end of a run of
 //!   `duration_s` (default: the metric horizon, 40 s: just long enough for the metrics);
 //! - **|u| > 1**: the largest force on m1 over that run exceeds 1 N.
@@ -248,7 +248,7 @@ pub fn evaluate(prepared: &Prepared, sample: &Sample, spec: &MonteCarloSpec) -> 
             },
         )
         .map_err(|e| anyhow::anyhow!("{}: {}", e.field, e.message))?;
-    let unstable = run.bounded.as_ref().is_some_and(|b| !b.bounded);
+    let unstable = run.bounded.as_ref().is_some_and(|b| !b.converged);
     let simulated_s = run.simulated_s;
     let m = run.metrics;
     Ok(SampleOutcome {
@@ -308,7 +308,7 @@ fn run_one(
         stability_by: if prepared.linear_model().is_some() {
             "eigenvalues of the sampled loop".into()
         } else {
-            "bounded states over the criterion's horizon".into()
+            "converging over the criterion's horizon".into()
         },
         p_unstable,
         p_t_y_exceeds,

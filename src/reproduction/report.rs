@@ -2,7 +2,7 @@
 //! verdict, the claims, the figures and how everything was measured.
 
 use super::compare::{intervals_text, published_settling};
-use super::reproduce::{ControllerSpec, RangeResult, Reproduction, TableRow};
+use super::reproduce::{ControllerSpec, RangeResult, Reproduction};
 use plant_rt::metrics::Metrics;
 use std::fmt::Write as _;
 use std::path::{Component, Path, PathBuf};
@@ -66,46 +66,133 @@ fn metric_cells(m: &Metrics) -> [String; 4] {
     ]
 }
 
-fn table_verdict(row: &TableRow) -> String {
-    if row.published.is_none() {
-        return String::new();
-    }
-    let shown: Vec<&String> = row.verdicts.iter().filter(|v| !v.is_empty()).collect();
-    let differs = shown.iter().filter(|v| v.as_str() == "differs").count();
-    if differs == 0 {
-        "agrees".into()
-    } else {
-        format!("**differs** in {differs} of {}", shown.len())
-    }
+/// One line of the fidelity table: a published number (or range), the project's value(s),
+/// the verdict and, beside a disagreement, its cause.
+struct FidelityRow {
+    what: String,
+    published: String,
+    project: String,
+    noiseless: String,
+    verdict: String,
+    cause: Option<String>,
 }
 
-/// Counts of the published numbers compared: (agree, differ).
-pub fn tally(r: &Reproduction) -> (usize, usize) {
-    let mut agree = 0;
-    let mut differ = 0;
+fn spread_cell(sp: &super::compare::Spread, digits: usize) -> String {
+    sp.text(digits)
+}
+
+fn settling_text(st: &plant_rt::metrics::Settling) -> String {
+    st.to_string()
+}
+
+/// The rows of the fidelity table: every published table cell, then every published range.
+fn fidelity_rows(r: &Reproduction, link: &dyn Fn(&str) -> String) -> Vec<FidelityRow> {
+    let mut rows = Vec::new();
+    let cause = |key: &str, what: Disagreement| -> String {
+        match why(key, what) {
+            Some((sentence, file, section)) => format!("{sentence} ([{file}]({}), {section})", link(file)),
+            None => "no measured cause written up yet".into(),
+        }
+    };
     for row in &r.table {
-        for v in &row.verdicts {
-            match v.as_str() {
-                "agrees" => agree += 1,
-                "differs" => differ += 1,
-                _ => {}
+        let Some(p) = &row.published else { continue };
+        let names = ["t_y", "t_L", "y_max", "Σ\\|u\\|15"];
+        let published = [
+            published_settling(p.t_y, &p.t_y_censored, p.unstable),
+            published_settling(p.t_l, &p.t_l_censored, p.unstable),
+            p.y_max.map_or("-".into(), |v| v.to_string()),
+            p.u_sum.map_or("-".into(), |v| v.to_string()),
+        ];
+        let project: [String; 4] = match &row.seeds {
+            Some(sp) => [
+                spread_cell(&sp.t_y, 1),
+                spread_cell(&sp.t_l, 1),
+                spread_cell(&sp.y_max, 2),
+                spread_cell(&sp.effort, 2),
+            ],
+            None => metric_cells(&row.metrics),
+        };
+        let noiseless: [String; 4] = row.noiseless.as_ref().map_or(Default::default(), |m| {
+            let stable = !matches!(m.t_y, plant_rt::metrics::Settling::Unstable);
+            let num = |v: f64| if stable { format!("{v:.2}") } else { "-".into() };
+            [
+                settling_text(&m.t_y),
+                settling_text(&m.t_l),
+                num(m.y_max_m),
+                num(m.effort_abs_n_s),
+            ]
+        });
+        for i in 0..4 {
+            let verdict = &row.verdicts[i];
+            if verdict.is_empty() && !(i == 0 && p.unstable) {
+                continue;
             }
+            let differs = verdict == "differs";
+            rows.push(FidelityRow {
+                what: format!("{}, k = {}: {}", label(r, &row.controller), row.k, names[i]),
+                published: published[i].clone(),
+                project: project[i].clone(),
+                noiseless: noiseless[i].clone(),
+                verdict: if differs { "**differs**".into() } else { verdict.clone() },
+                cause: differs.then(|| cause(&row.controller, Disagreement::Table(row.k))),
+            });
         }
     }
     for cr in &r.ranges {
-        for rr in [&cr.stable, &cr.l_settles] {
-            if let Some(c) = &rr.comparison {
-                for ok in [c.low_agrees, c.high_agrees] {
-                    if ok {
-                        agree += 1;
-                    } else {
-                        differ += 1;
-                    }
-                }
-            }
+        for (rr, kind, what, noiseless) in [
+            (
+                &cr.stable,
+                "stable k",
+                Disagreement::Stable,
+                cr.stable_noiseless.as_ref(),
+            ),
+            (
+                &cr.l_settles,
+                "|L| < 0.05 after 15 s",
+                Disagreement::LSettles,
+                cr.l_settles_noiseless.as_ref(),
+            ),
+        ] {
+            let Some(c) = &rr.comparison else { continue };
+            let differs = c.verdict() != "agrees";
+            let others = rr.measured.len().saturating_sub(1);
+            let project = match c.measured {
+                Some(m) if others > 0 => format!(
+                    "{m} ({}; {} other interval{} below)",
+                    rr.judged_by,
+                    others,
+                    if others == 1 { "" } else { "s" }
+                ),
+                Some(m) => format!("{m} ({})", rr.judged_by),
+                None => format!("none ({})", rr.judged_by),
+            };
+            rows.push(FidelityRow {
+                what: format!("Fig. 10, {}: {}", label(r, &cr.controller), kind.replace('|', "\\|")),
+                published: published_cell(rr),
+                project,
+                noiseless: noiseless
+                    .map(|n| super::compare::headline_interval(n, 1.0).map_or("none".into(), |i| i.to_string()))
+                    .unwrap_or_else(|| {
+                        if rr.judged_by == "eigenvalues" {
+                            "(noise-free)".into()
+                        } else {
+                            "-".into()
+                        }
+                    }),
+                verdict: verdict_cell(rr),
+                cause: differs.then(|| cause(&cr.controller, what)),
+            });
         }
     }
-    (agree, differ)
+    rows
+}
+
+/// Counts of the published numbers and ranges compared (the rows of the fidelity table):
+/// (agree, differ).
+pub fn tally(r: &Reproduction) -> (usize, usize) {
+    let rows = fidelity_rows(r, &|f: &str| f.to_string());
+    let agree = rows.iter().filter(|f| f.verdict == "agrees").count();
+    (agree, rows.len() - agree)
 }
 
 fn label<'a>(r: &'a Reproduction, key: &'a str) -> &'a str {
@@ -149,19 +236,12 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             "Stable ranges",
         ),
         ("lqr", Stable) => (
-            "The printed K_LQR destabilizes the nominal plant (stable only for k <= 0.0512) and none of its \
-             reorderings or single sign flips reproduces the published range, so the LQR here is computed from \
-             Q = C'C, R = 1 and is stable over the whole scan; the paper's two LQR ranges also contradict each \
-             other at k = 0.5.",
+            "The printed K_LQR is not a state-feedback gain (it is a Kalman gain, noise on m2, V = 0.02); the LQR \
+             here is chosen by the paper's design rule (Q = C'C, R = 0.19: peak |u| 2.30 against QRC B's \
+             2.27 - 2.28), and its eigenvalues are stable from the bottom of the scan to 16.0; the paper's own \
+             L-settling range 0.5 - 1.6 contains k < 1, where its stable range [1, 4] says the LQR is unstable.",
             CORR,
             "5. The printed LQR gain",
-        ),
-        ("lqr", LSettles) => (
-            "The computed LQR (R = 1) is weakly damped at the spring mode (poles -0.156 ± 1.457j) and settles L \
-             within 15 s only from k = 16.6; the family J = ∫ y² + R u² measured in qrc.md M3b gives 0.42 - 1.35 \
-             at R = 0.3, near the paper's 0.5 - 1.6, so the paper's (unprinted) weights were likely different.",
-            QRC,
-            "M3b. LQR family",
         ),
         ("lqg_pfi", Stable) => (
             "The LQG uses the computed LQR (the printed K_LQR is unusable); with the plain Kalman filter its range \
@@ -251,24 +331,6 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
     })
 }
 
-fn why_line(r: &Reproduction, key: &str, what: Disagreement, subject: &str, link: &dyn Fn(&str) -> String) -> String {
-    match why(key, what) {
-        Some((sentence, file, section)) => format!(
-            "- **{}, {subject}**: {sentence} ([{file}]({}), {section})\n",
-            label(r, key),
-            link(file)
-        ),
-        None => format!(
-            "- **{}, {subject}**: no measured cause written up yet (see the section at the end).\n",
-            label(r, key)
-        ),
-    }
-}
-
-fn differs(rr: &RangeResult) -> bool {
-    rr.comparison.as_ref().is_some_and(|c| c.verdict() != "agrees")
-}
-
 /// Renders report.md; `out` is the folder it is written to (for relative links).
 pub fn render(r: &Reproduction, out: &Path) -> String {
     let docs = Path::new(&r.published).parent().unwrap_or(Path::new(".")).to_path_buf();
@@ -289,14 +351,17 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
         link("qrc.md"),
         link("linear-references.md")
     );
-    let (agree, differ) = tally(r);
+    let fidelity = fidelity_rows(r, &link);
+    let agree = fidelity.iter().filter(|f| f.verdict == "agrees").count();
+    let differ = fidelity.len() - agree;
     let holds = r.claims.iter().filter(|c| c.verdict == "holds").count();
     let fails = r.claims.iter().filter(|c| c.verdict == "does not hold").count();
     let _ = writeln!(
         s,
-        "**Summary.** Of the published numbers compared (table cells and range edges), {agree} agree and \
-         {differ} differ. Of the paper's {} qualitative claims checked, {holds} hold and {fails} do not \
+        "**Summary.** Of the {} published numbers and ranges compared (the paper's table and Figure 10), {agree} \
+         agree and {differ} differ. Of the paper's {} qualitative claims checked, {holds} hold and {fails} do not \
          ({} not evaluated).\n",
+        fidelity.len(),
         r.claims.len(),
         r.claims.len() - holds - fails
     );
@@ -306,132 +371,135 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
     let _ = writeln!(
         s,
         "- Every run: the config as it is (1 ms plant step and controller period, exact plant discretization, the \
-         config's actuator, measurement noise std 0.02 held for 0.01 s, the config's seed), with only k, m1, m2 \
-         (and, for Figure 8d, the scenario config) changed. Metrics over the config's duration; settling is the \
-         last entry into the band, `>40` when not settled within the 40 s horizon.\n\
-         - **Stable** (linear loops): spectral radius of the sampled closed loop < 1 (saturation left out). \
-         **Stable** (QRC): bounded states over {} s: no state beyond the divergence limit, and the envelope \
-         `a(t) = sqrt((x_c - r)^2 + v_c^2 + L^2 + (L_dot/w_s)^2)` either ends below {} m or grows by at most x{} \
-         between the first and the last of {} windows of {} s at the end of the run (resolves growth rates above \
-         {:.4} 1/s; `src/reproduction/criterion.rs`). Linear loops are judged by this criterion too, as a check \
-         of it (column \"simulated\"); where it finds a stable interval the eigenvalues do not (at large k), \
-         the loop grows more slowly than the criterion resolves.\n\
+         config's actuator, measurement noise std 0.02 held for 0.01 s), with only k, m1, m2, the noise seed or \
+         the noise switch (and, for Figure 8d, the scenario config) changed. Metrics over the config's duration; \
+         settling is the last entry into the band, `>40` when not settled within the 40 s horizon.\n\
+         - **Seeds.** Every published table number is compared with the spread over {} noise seeds (seeds 1 to \
+         {}; the config's seed is 1): `mean [min, max]` (the mean over the seeds that settled; `>40` where some \
+         did not), with the noiseless run beside it. It **agrees** when the published value lies within \
+         `[min - tol, max + tol]`, tol the single-run tolerance (10 % of the value, of `max(t, 1 s)` for a \
+         settling time); a published `>40` agrees when some seed does not settle, `inf` when some seed is \
+         unstable. The ranges are searched with the config's seed, and without noise beside them \
+         (column \"noiseless\"); their spread over seeds is not measured.\n\
+         - **Stable** (linear loops): spectral radius of the sampled closed loop < 1 (saturation left out), \
+         named \"eigenvalues\". **Stable** (QRC), named \"converging\": {}, and no state beyond the divergence \
+         limit; the envelope is `a(t) = sqrt((x_c - r)^2 + v_c^2 + L^2 + (L_dot/w_s)^2)` \
+         (`src/reproduction/criterion.rs`). A limit cycle or an undamped oscillation is **not** stable by it; \
+         the weaker \"bounded states\" verdict (envelope grows by at most x{}) is kept in results.json and named \
+         as such wherever it is used. Linear loops are judged by the converging criterion too, as a check of it \
+         (column \"simulated\" below); where it disagrees with the eigenvalues the loop's slowest mode grows or \
+         decays more slowly than the criterion resolves ({:.4} 1/s growth, {:.4} 1/s decay).\n\
          - **|L| < 0.05 after 15 s**: `t_L <= 15 s` in the run with noise (the paper's vibration criterion).\n\
-         - Ranges: k scanned over [{}, {}] on {} log-spaced points, each edge bisected \
-         (`stability::stable_intervals`) to a relative width of 1e-4 for eigenvalue verdicts and 1e-3 for \
-         simulated ones (a simulated k is snapped to a log grid of that spacing); `<=`/`>=` marks an edge at \
-         the scan bound. The interval \
-         compared with the paper is the one containing k = 1 (else the widest).\n\
-         - **Agrees**: a settling time within 10 % (or the same `>40` / `inf`), a value within 10 %, a range \
-         edge within 10 % (or both at the top of the scan).\n",
-        c.horizon_s,
-        c.floor,
+         - **Ranges.** k scanned over [{}, {}] on {} log-spaced points (x{:.2} apart), refined to a log spacing of \
+         {} % in every cell whose two ends differ **or either of whose ends is near its threshold** (t_L within \
+         {} s of 15 s; the envelope's last peak within x{} of the floor or its decay ratio within x{} of the \
+         decay limit; for eigenvalues, the slowest mode within {} 1/s of zero), then every edge between two \
+         differing neighbours bisected to 1e-4 (eigenvalues, refined to 0.5 %) or 1e-3 (simulated: a k is \
+         snapped to a log grid of that spacing). So every interval and every hole wider than the refined spacing \
+         is found where a metric comes near its threshold; a hole inside a cell whose ends pass with margin is \
+         not looked for. `<=`/`>=` marks an edge at the scan bound. The interval compared with the paper is the \
+         hole-free one containing k = 1 (else the widest); all others are listed in the range table.\n\
+         - **Agrees** (single values: eigenvalue ranges): a range edge within 10 % (or both at the top of the \
+         scan).\n",
+        r.seeds,
+        r.seeds,
+        c.describe_converging(),
         c.growth_limit,
-        c.windows,
-        c.window_s,
         c.resolved_growth_rate_per_s(),
+        c.resolved_decay_rate_per_s(),
         r.scan.k_low,
         r.scan.k_high,
         r.scan.points,
+        (r.scan.k_high / r.scan.k_low).powf(1.0 / (r.scan.points.max(2) - 1) as f64),
+        100.0 * r.scan.fine_step,
+        super::sweep::L_NEAR_S,
+        super::criterion::NEAR_FACTOR,
+        super::criterion::NEAR_FACTOR,
+        crate::stability::EIGEN_NEAR_RATE_PER_S,
     );
 
+    let _ = writeln!(s, "## Fidelity: every published number\n");
+    let _ = writeln!(
+        s,
+        "Every number of the paper's Scenario 1 table and every range of its Figure 10, the project's value \
+         (over {} seeds where noise moves it), the noiseless value, the verdict, and beside each disagreement its \
+         measured cause with the doc that writes it up.\n",
+        r.seeds
+    );
+    let _ = writeln!(
+        s,
+        "| published number | paper | project | noiseless | verdict | cause of the difference |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|");
+    for f in &fidelity {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} |",
+            f.what,
+            f.published,
+            f.project,
+            f.noiseless,
+            f.verdict,
+            f.cause.as_deref().unwrap_or("")
+        );
+    }
+    let _ = writeln!(s);
+
     if !r.ranges.is_empty() {
-        let _ = writeln!(s, "## Figure 10: stable and vibration-suppressing k-ranges\n");
+        let _ = writeln!(s, "## Figure 10: every interval found\n");
         let _ = writeln!(s, "![Figure 10 analogue](fig10.svg)\n");
         let _ = writeln!(
             s,
-            "| controller | feedback | actuator | stable k | judged by | published | verdict | simulated (check) | \
-             \\|L\\| < 0.05 after 15 s | published | verdict |"
+            "Every interval at the stated resolution, with the config's noise (the interval containing k = 1 is the \
+             one the fidelity table compares).\n"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "| controller | feedback | actuator | stable k | judged by | simulated (check) | \\|L\\| < 0.05 after 15 s |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
         for cr in &r.ranges {
             let spec = r.controller(&cr.controller);
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} |",
                 label(r, &cr.controller),
                 feedback(spec),
                 cr.actuator,
                 range_cell(&cr.stable),
                 cr.stable.judged_by,
-                published_cell(&cr.stable),
-                verdict_cell(&cr.stable),
                 cr.stable_simulated
                     .as_ref()
                     .map(range_cell)
                     .unwrap_or_else(|| "-".into()),
                 range_cell(&cr.l_settles),
-                published_cell(&cr.l_settles),
-                verdict_cell(&cr.l_settles),
             );
         }
         let _ = writeln!(s);
-        let mut reasons = String::new();
-        for cr in &r.ranges {
-            if differs(&cr.stable) {
-                reasons += &why_line(r, &cr.controller, Disagreement::Stable, "stable k", &link);
-            }
-            if differs(&cr.l_settles) {
-                reasons += &why_line(
-                    r,
-                    &cr.controller,
-                    Disagreement::LSettles,
-                    "|L| < 0.05 after 15 s",
-                    &link,
-                );
-            }
-        }
-        if !reasons.is_empty() {
-            let _ = writeln!(s, "Why each range differs:\n\n{reasons}");
-        }
     }
 
-    let _ = writeln!(s, "## Scenario 1 at k = 0.5, 1, 2 (the paper's table)\n");
+    let _ = writeln!(s, "## Scenario 1 at k = 0.5, 1, 2 (the paper's table), config's seed\n");
     let _ = writeln!(
         s,
         "`t_y`, `t_L` in s, `y_max` in m, `Σ|u|15` = integral of |u| over the first 15 s in N s, `∫u 15` the \
-         integral of u; published values in parentheses.\n"
+         integral of u; one run with the config's seed (the seed spread of the published entries: fidelity \
+         table).\n"
     );
     let _ = writeln!(
         s,
-        "| controller | feedback | k | t_y | t_L | y_max | Σ\\|u\\|15 | ∫u 15 | verdict |"
+        "| controller | feedback | k | t_y | t_L | y_max | Σ\\|u\\|15 | ∫u 15 |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     for row in &r.table {
         let [ty, tl, ym, u] = metric_cells(&row.metrics);
-        let (pty, ptl, pym, pu) = match &row.published {
-            None => Default::default(),
-            Some(p) => (
-                format!(" ({})", published_settling(p.t_y, &p.t_y_censored, p.unstable)),
-                format!(" ({})", published_settling(p.t_l, &p.t_l_censored, p.unstable)),
-                format!(" ({})", p.y_max.map_or("-".into(), |v| v.to_string())),
-                format!(" ({})", p.u_sum.map_or("-".into(), |v| v.to_string())),
-            ),
-        };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {ty}{pty} | {tl}{ptl} | {ym}{pym} | {u}{pu} | {:.2} | {} |",
+            "| {} | {} | {} | {ty} | {tl} | {ym} | {u} | {:.2} |",
             label(r, &row.controller),
             feedback(r.controller(&row.controller)),
             row.k,
             row.metrics.effort_signed_n_s,
-            table_verdict(row)
         );
-    }
-    let mut reasons = String::new();
-    for row in &r.table {
-        if row.verdicts.iter().any(|v| v == "differs") {
-            reasons += &why_line(
-                r,
-                &row.controller,
-                Disagreement::Table(row.k),
-                &format!("k = {}", row.k),
-                &link,
-            );
-        }
-    }
-    if !reasons.is_empty() {
-        let _ = writeln!(s, "\nWhy each row differs:\n\n{}", reasons.trim_end());
     }
     for row in &r.table {
         if let Some(note) = row.published.as_ref().and_then(|p| p.note.as_ref()) {
@@ -448,8 +516,9 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
     let _ = writeln!(s, "## The paper's claims\n");
     let _ = writeln!(
         s,
-        "Widths are `k_max - k_min` of the interval containing k = 1; `>40` and `unstable` count as infinite \
-         settling times (`src/reproduction/claims.rs`).\n"
+        "Widths are `k_max - k_min` of the interval containing k = 1; stable means eigenvalues for linear loops \
+         and **converging** for QRC (as above); `>40` and `unstable` count as infinite settling times \
+         (`src/reproduction/claims.rs`).\n"
     );
     let _ = writeln!(s, "| section | claim | measured | verdict |");
     let _ = writeln!(s, "|---|---|---|---|");
@@ -497,7 +566,7 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
             "In the sense of Marrison and Stengel: {} plants drawn once (seed {}; k {}, m1 {}, m2 {}, each with its \
              own noise seed) and every controller run on the same plants (common random numbers), Scenario 1 with \
              the config's noise. Per plant: **unstable** by the eigenvalues of the sampled loop (linear) or the \
-             bounded-states criterion above (fuzzy); **t_y > {} s** when y is not inside its band from {} s to the \
+             converging criterion above (fuzzy); **t_y > {} s** when y is not inside its band from {} s to the \
              end of a {} run; **|u| > {} N** when the largest force on m1 over that run exceeds it. An unstable \
              plant counts as missing both specifications. Probabilities in percent with {} % Wilson score intervals \
              (`src/reproduction/montecarlo.rs`); {} samples per controller keep the whole command within its time \
@@ -610,8 +679,9 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
          - **The paper against itself.** Some published numbers contradict each other (e.g. the LQR is published \
          stable for 1 <= k <= 4 but settling L for 0.5 <= k <= 1.6, which includes unstable k); such cells cannot \
          all agree with any simulation.\n\
-         - **Noise.** Every run has the paper's measurement noise with one seed; a settling time near a band edge \
-         can move by more than 10 % with another seed (try `testbench sweep --seeds 1,2,3`).\n",
+         - **Noise.** A settling time near a band edge moves by more than 10 % from seed to seed: the published \
+         table numbers are therefore judged against the spread over seeds (fidelity table); the families of \
+         Figures 5 to 9 and the ranges use the config's seed.\n",
         link("qrc.md"),
         link("paper-corrections.md"),
         link("linear-references.md")

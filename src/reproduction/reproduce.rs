@@ -99,7 +99,7 @@ const fn spec(
 }
 
 /// Every controller of section V (and Ly's and a PID for reference).
-pub const CONTROLLERS: [ControllerSpec; 15] = [
+pub const CONTROLLERS: [ControllerSpec; 16] = [
     spec(
         "ly",
         "Ly (5)",
@@ -146,6 +146,14 @@ pub const CONTROLLERS: [ControllerSpec; 15] = [
         Feedback::OutputPfiKalman,
         "scenario1_lqg_pfi.toml",
         "scenario4_lqg_pfi.toml",
+        "lqg",
+    ),
+    spec(
+        "lqg_pfi_printed_filter",
+        "LQG, PFI Kalman (variant: K_I = -20, K_F = -0.1)",
+        Feedback::OutputPfiKalman,
+        "scenario1_lqg_pfi_printed_filter.toml",
+        "scenario4_lqg_pfi_printed_filter.toml",
         "lqg",
     ),
     spec(
@@ -378,7 +386,13 @@ pub struct ReproduceOptions {
     pub progress: bool,
     /// The stochastic-robustness section (`None`: left out).
     pub montecarlo: Option<MonteCarloSpec>,
+    /// Noise seeds (1..=N) of every table entry with a published value; its verdicts are
+    /// judged against their spread, with the noiseless run beside it.
+    pub seeds: u64,
 }
+
+/// Seeds of every published table entry by default.
+pub const TABLE_SEEDS: u64 = 20;
 
 /// Samples of the Monte Carlo section by default: 40 per controller fit the 30 s budget of
 /// the whole reproduction on two cores (a fuzzy sample is a 120 s run for the criterion).
@@ -401,6 +415,7 @@ impl ReproduceOptions {
             trace_every: 50,
             progress: false,
             montecarlo: Some(MonteCarloSpec::reproduction(MONTECARLO_SAMPLES, MONTECARLO_SEED)),
+            seeds: TABLE_SEEDS,
         }
     }
 }
@@ -449,6 +464,10 @@ pub struct ControllerRanges {
     pub stable_simulated: Option<RangeResult>,
     /// `|L| <= 0.05` after 15 s.
     pub l_settles: RangeResult,
+    /// The simulated stable intervals without measurement noise (published simulated ranges).
+    pub stable_noiseless: Option<Vec<StableInterval>>,
+    /// The `|L| <= 0.05` after 15 s intervals without measurement noise (published ranges).
+    pub l_settles_noiseless: Option<Vec<StableInterval>>,
 }
 
 /// One cell group of the Scenario 1 table.
@@ -462,8 +481,47 @@ pub struct TableRow {
     pub metrics: Metrics,
     /// Published.
     pub published: Option<PublishedCells>,
-    /// Verdicts of t_y, t_L, y_max, Σ|u|15 (empty string: not published).
+    /// Verdicts of t_y, t_L, y_max, Σ|u|15 (empty string: not published): against the
+    /// seeds' spread when there are seeds, else against this one run.
     pub verdicts: [String; 4],
+    /// The spread over the noise seeds (entries with a published value).
+    pub seeds: Option<TableSpread>,
+    /// The same entry without measurement noise.
+    pub noiseless: Option<Metrics>,
+}
+
+/// The spread of a table entry's metrics over N noise seeds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TableSpread {
+    /// Seeds 1..=n.
+    pub n: u64,
+    /// Settling time of y.
+    pub t_y: compare::Spread,
+    /// Settling time of L.
+    pub t_l: compare::Spread,
+    /// Peak of y.
+    pub y_max: compare::Spread,
+    /// Integral of |u| over 15 s.
+    pub effort: compare::Spread,
+}
+
+impl TableSpread {
+    /// The spread of `runs` (one per seed).
+    pub fn of(runs: &[&Metrics]) -> Self {
+        let stable = |m: &Metrics| !matches!(m.t_y, plant_rt::metrics::Settling::Unstable);
+        Self {
+            n: runs.len() as u64,
+            t_y: compare::Spread::of_settling(&runs.iter().map(|m| m.t_y).collect::<Vec<_>>()),
+            t_l: compare::Spread::of_settling(&runs.iter().map(|m| m.t_l).collect::<Vec<_>>()),
+            y_max: compare::Spread::of_values(&runs.iter().map(|m| stable(m).then_some(m.y_max_m)).collect::<Vec<_>>()),
+            effort: compare::Spread::of_values(
+                &runs
+                    .iter()
+                    .map(|m| stable(m).then_some(m.effort_abs_n_s))
+                    .collect::<Vec<_>>(),
+            ),
+        }
+    }
 }
 
 /// The published cells of one table entry (from docs/paper-results.toml).
@@ -557,6 +615,8 @@ pub struct Reproduction {
     pub criterion: BoundedCriterion,
     /// The k scan of the ranges.
     pub scan: EdgeScan,
+    /// Noise seeds of the published table entries (1..=seeds).
+    pub seeds: u64,
     /// Figure 10 ranges.
     pub ranges: Vec<ControllerRanges>,
     /// The Scenario 1 table.
@@ -623,7 +683,8 @@ pub fn published_range<'a>(published: &'a Published, c: &ControllerSpec, kind: &
 }
 
 enum Job<'a> {
-    Ranges(usize),
+    /// The range searches of a controller, with the config's noise (`true`) or without.
+    Ranges(usize, bool),
     Sample {
         controller: usize,
         sample: &'a montecarlo::Sample,
@@ -715,7 +776,14 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
     let samples = options.montecarlo.as_ref().map(montecarlo::draw).unwrap_or_default();
     let mut jobs = Vec::new();
     if options.ranges {
-        jobs.extend(long_first.iter().map(|&i| Job::Ranges(i)));
+        jobs.extend(long_first.iter().map(|&i| Job::Ranges(i, true)));
+        // Without noise, beside every published range that noise can move (a simulated one).
+        jobs.extend(long_first.iter().filter_map(|&i| {
+            let c = &loaded[i].spec;
+            let l = published_range(&published, c, "L_settles_15s").is_some();
+            let s = published_range(&published, c, "stable").is_some() && loaded[i].scenario1.linear_model().is_none();
+            (l || s).then_some(Job::Ranges(i, false))
+        }));
     }
     if let Some(spec) = &options.montecarlo {
         spec.criterion
@@ -731,12 +799,29 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
     }
     for (i, l) in loaded.iter().enumerate() {
         for k in TABLE_K {
+            let point = Point::of(&l.scenario1.config).with_k(k);
             jobs.push(Job::Run {
                 controller: i,
                 step: false,
-                point: Point::of(&l.scenario1.config).with_k(k),
+                point,
                 used_in: "table".into(),
             });
+            if published_impulse(&published, &l.spec, k).is_some() && options.seeds > 0 {
+                for seed in 1..=options.seeds {
+                    jobs.push(Job::Run {
+                        controller: i,
+                        step: false,
+                        point: Point { seed, ..point },
+                        used_in: "table_seeds".into(),
+                    });
+                }
+                jobs.push(Job::Run {
+                    controller: i,
+                    step: false,
+                    point: Point { noise: false, ..point },
+                    used_in: "table_noiseless".into(),
+                });
+            }
         }
     }
     let families: Vec<FamilySpec> = families(options.quick)
@@ -781,10 +866,13 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
         |job| -> anyhow::Result<(JobResult, f64)> {
             let job_started = std::time::Instant::now();
             let result = match job {
-                Job::Ranges(i) => {
+                Job::Ranges(i, noise) => {
                     let p = &loaded[*i].scenario1;
-                    let (r, stats) =
-                        sweep::k_ranges_with_stats(p, &Point::of(&p.config), &criterion, 15.0, &scan, true);
+                    let point = Point {
+                        noise: *noise && p.config.noise.enabled,
+                        ..Point::of(&p.config)
+                    };
+                    let (r, stats) = sweep::k_ranges_with_stats(p, &point, &criterion, 15.0, &scan, *noise);
                     JobResult::Ranges(r, stats)
                 }
                 Job::Sample {
@@ -816,6 +904,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
     );
     let wall_s = started.elapsed().as_secs_f64();
     let mut ranges_found = BTreeMap::new();
+    let mut ranges_noiseless = BTreeMap::new();
     let mut points = Vec::new();
     let mut timings: Vec<Timing> = Vec::new();
     let mut time = |experiment: String, runs: u64, simulated_s: f64, wall_s: f64| match timings
@@ -849,14 +938,22 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                 );
                 outcomes.entry(*controller).or_default().push(o);
             }
-            (Job::Ranges(i), JobResult::Ranges(r, stats)) => {
+            (Job::Ranges(i, noise), JobResult::Ranges(r, stats)) => {
                 time(
-                    format!("ranges {}", loaded[*i].spec.key),
+                    format!(
+                        "ranges{} {}",
+                        if *noise { "" } else { " noiseless" },
+                        loaded[*i].spec.key
+                    ),
                     stats.runs,
                     stats.simulated_s,
                     job_wall_s,
                 );
-                ranges_found.insert(*i, r);
+                if *noise {
+                    ranges_found.insert(*i, r);
+                } else {
+                    ranges_noiseless.insert(*i, r);
+                }
             }
             (
                 Job::Run {
@@ -903,6 +1000,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
             continue;
         };
         let (s, sim, lr) = (found.stable, found.stable_simulated, found.l_settles);
+        let quiet = ranges_noiseless.remove(&i);
         let actuator = match l.scenario1.config.plant.actuator.lag_bandwidth_rad_s {
             Some(w) => format!("{w}/(s+{w})"),
             None => "ideal".into(),
@@ -914,11 +1012,13 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                 &l.spec,
                 s,
                 "stable",
-                if linear { "eigenvalues" } else { "bounded states" },
+                if linear { "eigenvalues" } else { "converging" },
                 nominal,
             ),
-            stable_simulated: sim.map(|r| range_result(&l.spec, r, "stable", "bounded states", nominal)),
+            stable_simulated: sim.map(|r| range_result(&l.spec, r, "stable", "converging", nominal)),
             l_settles: range_result(&l.spec, lr, "L_settles_15s", "|L| <= 0.05 after 15 s", nominal),
+            stable_noiseless: quiet.as_ref().filter(|_| !linear).map(|q| q.stable.clone()),
+            l_settles_noiseless: quiet.map(|q| q.l_settles),
         });
     }
     let table = points
@@ -928,9 +1028,41 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
             let c = selected.iter().find(|c| c.key == p.controller)?;
             let k = p.point.k_n_per_m;
             let pubd = published_impulse(&published, c, k);
-            let verdicts = match pubd {
-                None => Default::default(),
-                Some(pr) => {
+            let same = |q: &&PointRecord| q.controller == p.controller && (q.point.k_n_per_m - k).abs() < 1e-9;
+            let seed_runs: Vec<&Metrics> = points
+                .iter()
+                .filter(|q| q.used_in == "table_seeds" && same(q))
+                .map(|q| &q.metrics)
+                .collect();
+            let seeds = (!seed_runs.is_empty()).then(|| TableSpread::of(&seed_runs));
+            let noiseless = points
+                .iter()
+                .find(|q| q.used_in == "table_noiseless" && same(q))
+                .map(|q| q.metrics);
+            let verdicts = match (pubd, &seeds) {
+                (None, _) => Default::default(),
+                (Some(pr), Some(sp)) => {
+                    let unstable = pr.unstable.unwrap_or(false);
+                    [
+                        compare::spread_settling_agreement(&sp.t_y, pr.t_y, &pr.t_y_censored, unstable).to_string(),
+                        if unstable {
+                            String::new()
+                        } else {
+                            compare::spread_settling_agreement(&sp.t_l, pr.t_l, &pr.t_l_censored, false).to_string()
+                        },
+                        if unstable {
+                            String::new()
+                        } else {
+                            compare::spread_value_agreement(&sp.y_max, pr.y_max).to_string()
+                        },
+                        if unstable {
+                            String::new()
+                        } else {
+                            compare::spread_value_agreement(&sp.effort, pr.u_sum).to_string()
+                        },
+                    ]
+                }
+                (Some(pr), None) => {
                     let unstable = pr.unstable.unwrap_or(false);
                     let m = &p.metrics;
                     [
@@ -959,6 +1091,8 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                 metrics: p.metrics,
                 published: pubd.map(PublishedCells::from),
                 verdicts,
+                seeds,
+                noiseless,
             })
         })
         .collect();
@@ -973,7 +1107,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                     stability_by: if loaded[i].scenario1.linear_model().is_some() {
                         "eigenvalues".into()
                     } else {
-                        "bounded states".into()
+                        "converging".into()
                     },
                     p_unstable,
                     p_t_y_exceeds,
@@ -990,6 +1124,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
         controllers: selected,
         criterion,
         scan,
+        seeds: options.seeds,
         ranges,
         table,
         families,

@@ -302,8 +302,8 @@ impl Prepared {
     /// The two verdicts of a range search at one point, with the run stopped as soon as the
     /// verdicts asked for are decided; they are exactly those of [`Self::run`]
     /// (`tests/sweep_early_stop.rs`):
-    /// - `bounded` (when `criterion` is given): the bounded-states verdict over the
-    ///   criterion's horizon. The run stops once the last window's envelope peak exceeds both
+    /// - `converged` and `bounded` (when `criterion` is given): the converging (stable) and
+    ///   the bounded-states verdicts over the criterion's horizon. The run stops once the last window's envelope peak exceeds both
     ///   the floor and `growth_limit` times the first window's peak (peaks only grow, so the
     ///   verdict can only be "growing" or "diverged" from then on, both unbounded), or at a
     ///   divergence; otherwise it runs the whole horizon.
@@ -350,8 +350,11 @@ impl Prepared {
             }
         });
         let l_settles = !stopped_unsettled && l_settles_within(&metrics.unwrap_or_else(|| rig.metrics()), l_within_s);
-        let bounded = envelope.map(|e| !stopped_growing && e.verdict(rig.diverged(), None).bounded);
+        let verdict = envelope.map(|e| e.verdict(rig.diverged(), None));
+        let bounded = verdict.as_ref().map(|v| !stopped_growing && v.bounded);
+        let converged = verdict.as_ref().map(|v| !stopped_growing && v.converged);
         Ok(Verdicts {
+            converged,
             bounded,
             l_settles,
             simulated_s: rig.time_s(),
@@ -378,7 +381,9 @@ struct Opening {
 /// What [`Prepared::judge`] decided.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Verdicts {
-    /// Bounded states (when a criterion was given).
+    /// Converging, the stable verdict (when a criterion was given).
+    pub converged: Option<bool>,
+    /// Bounded states, the weaker verdict (when a criterion was given).
     pub bounded: Option<bool>,
     /// `t_L <= l_within_s`.
     pub l_settles: bool,

@@ -73,9 +73,15 @@ pub struct EdgeScan {
     pub k_low: f64,
     /// Upper scan bound, N/m.
     pub k_high: f64,
-    /// Log-spaced grid points before bisection.
+    /// Log-spaced grid points before refinement and bisection.
     pub points: usize,
+    /// Relative spacing of the refined grid in every cell whose ends differ or are near their
+    /// threshold (`stability::SearchResolution`).
+    pub fine_step: f64,
 }
+
+/// The default [`EdgeScan::fine_step`]: 3 %.
+pub const DEFAULT_FINE_STEP: f64 = 0.03;
 
 impl Default for EdgeScan {
     fn default() -> Self {
@@ -83,7 +89,20 @@ impl Default for EdgeScan {
             k_low: 0.01,
             k_high: 1000.0,
             points: 41,
+            fine_step: DEFAULT_FINE_STEP,
         }
+    }
+}
+
+/// A settling time within this many seconds of the vibration criterion's `within_s` counts as
+/// near its threshold (the range search refines around it).
+pub const L_NEAR_S: f64 = 5.0;
+
+/// The L-settling probe of a full run's metrics.
+pub fn l_probe(metrics: &Metrics, within_s: f64) -> crate::stability::Probe {
+    crate::stability::Probe {
+        pass: l_settles_within(metrics, within_s),
+        near: metrics.t_l.time_s().is_some_and(|t| (t - within_s).abs() <= L_NEAR_S),
     }
 }
 
@@ -109,9 +128,9 @@ pub struct SweepPoint {
     pub l_settles: bool,
     /// Linear loops: the eigenvalue verdict.
     pub eigen: Option<EigenVerdict>,
-    /// The bounded-states verdict (QRC, or linear on request).
+    /// The simulated verdict, converging and bounded (QRC, or linear on request).
     pub bounded: Option<BoundedVerdict>,
-    /// The verdict used: eigenvalues when there are, the bounded-states criterion otherwise.
+    /// The verdict used: eigenvalues when there are, the converging criterion otherwise.
     pub stable: bool,
     /// Non-finite commands replaced by the last finite one.
     pub non_finite_commands: u64,
@@ -179,7 +198,7 @@ pub fn evaluate(prepared: &Prepared, point: &Point, spec: &SweepSpec) -> anyhow:
         .map_err(|e| anyhow::anyhow!("{}: {}", e.field, e.message))?;
     let stable = match (&eigen, &run.bounded) {
         (Some(e), _) => e.stable,
-        (None, Some(b)) => b.bounded,
+        (None, Some(b)) => b.converged,
         (None, None) => false,
     };
     Ok(SweepPoint {
@@ -196,9 +215,9 @@ pub fn evaluate(prepared: &Prepared, point: &Point, spec: &SweepSpec) -> anyhow:
 /// The k-ranges around one point (its k is scanned, everything else kept).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct KRanges {
-    /// Stable k intervals: eigenvalues for a linear loop, bounded states for QRC.
+    /// Stable k intervals: eigenvalues for a linear loop, the converging criterion for QRC.
     pub stable: Vec<StableInterval>,
-    /// A linear loop's stable intervals by the bounded-states criterion, when asked for.
+    /// A linear loop's stable intervals by the converging criterion, when asked for.
     pub stable_simulated: Option<Vec<StableInterval>>,
     /// k intervals with `|L| <= band` from `within_s` on.
     pub l_settles: Vec<StableInterval>,
@@ -220,8 +239,10 @@ pub struct SearchStats {
 
 #[derive(Debug, Clone, Copy, Default)]
 struct Memo {
-    bounded: Option<bool>,
+    converged: Option<bool>,
     l_settles: Option<bool>,
+    stable_probe: Option<crate::stability::Probe>,
+    l_probe: Option<crate::stability::Probe>,
 }
 
 /// The stable and the L-settling k-ranges around `point`, each scanned on `scan`'s log grid
@@ -254,70 +275,150 @@ pub fn k_ranges_with_stats(
     scan: &EdgeScan,
     simulate_linear: bool,
 ) -> (KRanges, SearchStats) {
+    use crate::stability::{Probe, SearchResolution, eigen_probe, find_intervals};
     use rayon::prelude::*;
     let linear = prepared.linear_model().is_some();
     let simulate = !linear || simulate_linear;
     let memo: Mutex<HashMap<i64, Memo>> = Mutex::new(HashMap::new());
     let stats: Mutex<SearchStats> = Mutex::new(SearchStats::default());
     let step = SIMULATED_EDGE_RESOLUTION.ln_1p();
+    let index_of = |k: f64| (k.ln() / step).round() as i64;
     let lookup = |index: i64| {
         memo.lock()
             .map(|m| m.get(&index).copied().unwrap_or_default())
             .unwrap_or_default()
     };
-    // `bounded`: the stable search's verdict is wanted (and the L one comes with it).
-    let verdicts = |k: f64, bounded: bool| -> Memo {
-        let index = (k.ln() / step).round() as i64;
+    let count = |simulated_s: f64| {
+        if let Ok(mut s) = stats.lock() {
+            s.runs += 1;
+            s.simulated_s += simulated_s;
+        }
+    };
+    // Merged under the lock: another thread may have stored a verdict for this k since it
+    // was read, and it must not be overwritten with `None`.
+    let store = |index: i64, found: Memo| match memo.lock() {
+        Ok(mut m) => {
+            let e = m.entry(index).or_default();
+            e.converged = e.converged.or(found.converged);
+            e.l_settles = e.l_settles.or(found.l_settles);
+            e.stable_probe = e.stable_probe.or(found.stable_probe);
+            e.l_probe = e.l_probe.or(found.l_probe);
+            *e
+        }
+        Err(_) => found,
+    };
+    // A full run (no early stop) at a grid point: both verdicts with their margins.
+    let probe_run = |k: f64| -> Memo {
+        let index = index_of(k);
         let known = lookup(index);
-        if known.l_settles.is_some() && (!bounded || known.bounded.is_some()) {
+        if known.l_probe.is_some() && (!simulate || known.stable_probe.is_some()) {
             return known;
         }
         let k = (index as f64 * step).exp();
-        let judged = prepared.judge(&point.with_k(k), bounded.then_some(criterion), within_s);
-        let found = match judged {
-            Ok(v) => {
-                if let Ok(mut s) = stats.lock() {
-                    s.runs += 1;
-                    s.simulated_s += v.simulated_s;
-                }
+        let options = RunOptions {
+            bounded: simulate.then_some(*criterion),
+            ..Default::default()
+        };
+        let found = match prepared.run(&point.with_k(k), &options) {
+            Ok(run) => {
+                count(run.simulated_s);
+                let l = l_probe(&run.metrics, within_s);
+                let stable = run.bounded.as_ref().map(|v| Probe {
+                    pass: v.converged,
+                    near: v.near_threshold(criterion),
+                });
                 Memo {
-                    bounded: v.bounded.or(known.bounded),
-                    l_settles: Some(v.l_settles),
+                    converged: stable.map(|p| p.pass),
+                    l_settles: Some(l.pass),
+                    stable_probe: stable,
+                    l_probe: Some(l),
                 }
             }
             Err(_) => Memo {
-                bounded: Some(false),
+                converged: Some(false),
                 l_settles: Some(false),
+                stable_probe: Some(Probe::default()),
+                l_probe: Some(Probe::default()),
             },
         };
-        // Merged under the lock: another thread may have stored a verdict for this k since
-        // `known` was read, and it must not be overwritten with `None`.
-        match memo.lock() {
-            Ok(mut m) => {
-                let e = m.entry(index).or_default();
-                e.bounded = e.bounded.or(found.bounded);
-                e.l_settles = e.l_settles.or(found.l_settles);
-                *e
-            }
-            Err(_) => found,
+        store(index, found)
+    };
+    // A judged run (stopped once decided) at a refined point or a bisection step.
+    // `converging`: the stable search's verdict is wanted (and the L one comes with it).
+    let verdicts = |k: f64, converging: bool| -> Memo {
+        let index = index_of(k);
+        let known = lookup(index);
+        if known.l_settles.is_some() && (!converging || known.converged.is_some()) {
+            return known;
         }
+        let k = (index as f64 * step).exp();
+        let found = match prepared.judge(&point.with_k(k), converging.then_some(criterion), within_s) {
+            Ok(v) => {
+                count(v.simulated_s);
+                Memo {
+                    converged: v.converged,
+                    l_settles: Some(v.l_settles),
+                    ..Default::default()
+                }
+            }
+            Err(_) => Memo {
+                converged: Some(false),
+                l_settles: Some(false),
+                ..Default::default()
+            },
+        };
+        store(index, found)
     };
     // Every grid point once, for both verdicts, on every core.
     let grid = crate::stability::scan_grid(scan.k_low, scan.k_high, scan.points);
     grid.par_iter().for_each(|&k| {
-        verdicts(k, simulate);
+        probe_run(k);
     });
-    let search = |f: &(dyn Fn(f64) -> bool + Sync)| {
-        crate::stability::stable_intervals_parallel(f, scan.k_low, scan.k_high, scan.points)
+    let resolution = SearchResolution {
+        points: scan.points,
+        fine_step: scan.fine_step,
     };
+    let period_s = prepared.config.run.controller_period_s;
     let ((l_settles, simulated), eigen) = rayon::join(
         || {
             rayon::join(
-                || search(&|k| verdicts(k, false).l_settles.unwrap_or(false)),
-                || simulate.then(|| search(&|k| verdicts(k, true).bounded.unwrap_or(false))),
+                || {
+                    find_intervals(
+                        |k| probe_run(k).l_probe.unwrap_or_default(),
+                        |k| verdicts(k, false).l_settles.unwrap_or(false),
+                        scan.k_low,
+                        scan.k_high,
+                        resolution,
+                    )
+                },
+                || {
+                    simulate.then(|| {
+                        find_intervals(
+                            |k| probe_run(k).stable_probe.unwrap_or_default(),
+                            |k| verdicts(k, true).converged.unwrap_or(false),
+                            scan.k_low,
+                            scan.k_high,
+                            resolution,
+                        )
+                    })
+                },
             )
         },
-        || linear.then(|| search(&|k| eigen_verdict(prepared, &point.with_k(k)).is_some_and(|e| e.stable))),
+        || {
+            linear.then(|| {
+                let radius = |k: f64| prepared.spectral_radius(&point.with_k(k));
+                find_intervals(
+                    |k| eigen_probe(radius(k), period_s),
+                    |k| radius(k).is_some_and(|r| r < 1.0),
+                    scan.k_low,
+                    scan.k_high,
+                    SearchResolution {
+                        points: scan.points,
+                        fine_step: 0.005,
+                    },
+                )
+            })
+        },
     );
     let stats = stats.into_inner().unwrap_or_default();
     let ranges = match eigen {
@@ -451,6 +552,7 @@ fn reason_name(r: super::criterion::Boundedness) -> &'static str {
     use super::criterion::Boundedness::*;
     match r {
         Settled => "settled",
+        Decaying => "decaying",
         NotGrowing => "not_growing",
         Growing => "growing",
         Diverged => "diverged",
