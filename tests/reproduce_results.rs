@@ -17,6 +17,8 @@ fn options(only: &[&str]) -> ReproduceOptions {
     let mut o = ReproduceOptions::new(root().join("configs"), root().join("docs/paper-results.toml"));
     o.only = only.iter().map(|s| s.to_string()).collect();
     o.quick = true;
+    // Three seeds keep the tests short; the committed reproduction uses TABLE_SEEDS.
+    o.seeds = 3;
     o
 }
 
@@ -72,10 +74,12 @@ fn results_json_reruns_exactly_with_the_in_process_simulator() {
     let results: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).expect("read")).expect("json");
     // table 2 x 3, fig6 B only x 2, fig8 a-d 2 x 2 x 4, fig9 2 (the families of absent
-    // controllers are left out): 26 points.
-    assert_eq!(results["points"].as_array().expect("points").len(), 26);
+    // controllers are left out): 26 points, and the seeds and the noiseless run of each of the
+    // 2 x 3 published table entries.
+    let n = 26 + 2 * 3 * (o.seeds as usize + 1);
+    assert_eq!(results["points"].as_array().expect("points").len(), n);
     let checked = rerun_points(&results, &root().join("configs"), 3);
-    assert_eq!(checked, 9);
+    assert_eq!(checked, n.div_ceil(3));
     // The table carries the published Comp1 and QRC B cells with a verdict for each.
     let comp1 = r.table_row("comp1", 1.0).expect("row");
     assert_eq!(comp1.published.as_ref().and_then(|p| p.t_y), Some(14.4));
@@ -142,7 +146,12 @@ fn the_report_links_the_corrections_and_puts_published_beside_measured() {
     let row = r.table_row("comp3", 0.5).expect("row");
     assert!(row.published.as_ref().is_some_and(|p| p.unstable));
     assert_eq!(row.verdicts[0], "agrees");
-    assert!(report.contains("unstable (inf)"), "{report}");
+    // Judged over the seeds: every seed unstable, beside the published "inf", in the one
+    // fidelity table.
+    let seeds = row.seeds.expect("seeds of a published entry");
+    assert_eq!((seeds.n, seeds.t_y.unstable), (o.seeds, o.seeds as usize));
+    assert!(row.noiseless.is_some());
+    assert!(report.contains("| Comp3 (7), k = 0.5: t_y | inf | inf | unstable | agrees |"), "{report}");
     assert!(
         r.claims.iter().any(|c| c.verdict == "not evaluated"),
         "claims needing absent controllers"
