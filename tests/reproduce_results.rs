@@ -151,7 +151,10 @@ fn the_report_links_the_corrections_and_puts_published_beside_measured() {
     let seeds = row.seeds.expect("seeds of a published entry");
     assert_eq!((seeds.n, seeds.t_y.unstable), (o.seeds, o.seeds as usize));
     assert!(row.noiseless.is_some());
-    assert!(report.contains("| Comp3 (7), k = 0.5: t_y | inf | inf | unstable | agrees |"), "{report}");
+    assert!(
+        report.contains("| Comp3 (7), k = 0.5: t_y | inf | inf | unstable | agrees |"),
+        "{report}"
+    );
     assert!(
         r.claims.iter().any(|c| c.verdict == "not evaluated"),
         "claims needing absent controllers"
