@@ -243,12 +243,12 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             CORR,
             "5. The printed LQR gain",
         ),
-        ("lqg_pfi", Stable) => (
-            "The LQG uses the computed LQR (the printed K_LQR is unusable); with the plain Kalman filter its range \
-             [0.810, 1.39] matches the paper's [0.8, 1.4], while the PFI filter, whose fading gain K_F the paper \
-             does not give and this project chose, narrows it.",
+        ("lqg_pfi", Stable) | ("lqg_pfi_printed_filter", Stable) => (
+            "The LQG is the design-rule LQR (R = 0.19) on a PFI filter whose fading gain K_F the paper does not \
+             give: with the QRC's filter (K_I = +20, K_F = -1) its eigenvalue range is [0.741, 1.52], with the \
+             printed K_I = -20 and K_F = -0.1 [0.921, 1.09].",
             CORR,
-            "6. LQG",
+            "6. LQG and the one PFI filter",
         ),
         ("stability_fsfb", LSettles) => (
             "At soft springs the first pulse (t = 0) stops the spring about 0.26 m from neutral (k = 0.15), where \
@@ -265,17 +265,15 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             "5. The fading gain K_F and 7. Spring model membership functions",
         ),
         ("qrc_a_fsfb", Stable) => (
-            "Stable here means bounded states (limit cycles and slow decays count), a weaker test than settling: \
-             qrc.md M1, demanding settling into the bands over the last 50 s of 200 s, measures 0.35 - >=1000 \
-             against the paper's 0.2 - 1000; the paper does not state its criterion.",
+            "qrc.md M1, demanding settling into the bands over the last 50 s of a 200 s run, measures 0.35 - \
+             >=1000 against the paper's 0.2 - 1000; the paper does not state its stability criterion.",
             QRC,
             "M1. k-ranges",
         ),
         ("qrc_a_pfi", Stable) => (
-            "Bounded states reach up to 23.5 (limit cycles count), settling reaches 0.49 - 3.11 (qrc.md M1); \
-             below about 0.4 the nominal-model filter sees too little of the slow spring (gain L_hat / L 0.52 at \
-             k = 0.5, qrc.md E1), and the paper's own A range (0.1 - 3.0) is wider than its L range, which \
-             suggests a weaker criterion.",
+            "Settling into the bands (qrc.md M1) reaches 0.49 - 3.11; below about 0.4 the nominal-model filter \
+             sees too little of the slow spring (gain L_hat / L 0.52 at k = 0.5, qrc.md E1), and the paper's own \
+             A range (0.1 - 3.0) is wider than its L range.",
             QRC,
             "What still differs (lower edge of QRC A) and E1",
         ),
@@ -315,8 +313,8 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             "What still differs (QRC A's peak) and E1",
         ),
         ("qrc_b_pfi", Table(k)) if (k - 0.5).abs() < 1e-9 => (
-            "k = 0.5 lies just below B's stable range with the PFI filter (lower edge 0.523 here, 0.55 in \
-             qrc.md M1), so the loop diverges where the paper's stays bounded.",
+            "k = 0.5 lies at the lower edge of B's stable range with the PFI filter (0.55 by the settling \
+             criterion of qrc.md M1), where the paper's loop stays bounded.",
             QRC,
             "What still differs (QRC B at k = 0.5)",
         ),
