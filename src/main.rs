@@ -179,7 +179,7 @@ enum Command {
     ///
     ///   testbench replay runs/run_123 --controller configs/scenario1_comp3.toml
     ///   testbench replay recording.rrd --open-loop
-    ///   testbench replay tests/fixtures/replay/run --tolerance t_y=0.05 --tolerance delta_y=1e-3
+    ///   testbench replay runs/run_123 --controller my.toml --tolerance t_y=0.05 --tolerance y_max=0.01
     #[command(verbatim_doc_comment)]
     Replay(testbench::replay::ReplayArgs),
     /// Rule bases as MATLAB .fis and fuzzylite .fll files: export, import, eval.
