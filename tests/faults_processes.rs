@@ -250,7 +250,21 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
     let _s = serial();
     let dir = scratch("kills");
     let inst = instance("kills");
-    let cfg = config(&dir, 14.0, &[], "");
+    // The LQR on the measured states, not the Comp1 of the other tests: a restarted
+    // controller starts from a zero state, and a dynamic compensator (Comp1, Comp3, LQG, Ly,
+    // PID) reset every 0.6 s, with the 70-290 ms gaps of the restarts, is an unstable switched
+    // loop (|y| reached 250-820 m in 14 s with Comp1, and crossed the divergence limit when a
+    // loaded machine made the gaps longer). The static state feedback has no state to lose
+    // (docs/faults.md, "Restarting a controller loses its state"). This test is about the
+    // supervision; the physics must not decide it.
+    let cfg = dir.join("config.toml");
+    let text = format!(
+        "extends = [{:?}, {:?}]\n\n[run]\nduration_s = 14.0\n\n\
+         [realtime]\nmode = \"realtime\"\nwait = \"busy_poll\"\non_miss = \"hold_last\"\n",
+        repo("configs/scenarios/scenario1.toml"),
+        repo("configs/controllers/lqr.toml"),
+    );
+    std::fs::write(&cfg, text).expect("write config");
     let started = Instant::now();
     let run = testbench_run(
         &cfg,
@@ -266,7 +280,13 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
     assert!(run.status.success(), "{}\n{}", run.stdout, run.stderr);
     eprintln!("20-kill run took {:.1} s", started.elapsed().as_secs_f64());
     let s = json(&run.dir.join("summary.json"));
-    assert_eq!(s["ended"], "completed");
+    assert_eq!(s["ended"], "completed", "{}", s["metrics"]);
+    // Measured on a quiet machine: |y| at most 0.86 m (the impulse response alone peaks near 0.8).
+    let y_max = s["metrics"]["y_abs_max_m"].as_f64().expect("y_abs_max_m");
+    assert!(
+        y_max < 10.0,
+        "the LQR loop stays bounded through 20 restarts: |y| max {y_max} m"
+    );
     assert_eq!(
         s["supervision"]["restarts"].as_array().map(Vec::len),
         Some(20),
