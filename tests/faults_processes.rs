@@ -251,15 +251,15 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
     let dir = scratch("kills");
     let inst = instance("kills");
     // The LQR on the measured states, not the Comp1 of the other tests: a restarted
-    // controller starts from a zero state, and a dynamic compensator (Comp1, Comp3, LQG, Ly,
-    // PID) reset every 0.6 s, with the 70-290 ms gaps of the restarts, is an unstable switched
+    // controller starts from a zero state, and a dynamic compensator (Comp1, LQG, Ly, PID)
+    // reset every 0.6 s, with the 70-290 ms gaps of the restarts, is an unstable switched
     // loop (|y| reached 250-820 m in 14 s with Comp1, and crossed the divergence limit when a
     // loaded machine made the gaps longer). The static state feedback has no state to lose
     // (docs/faults.md, "Restarting a controller loses its state"). This test is about the
     // supervision; the physics must not decide it.
     let cfg = dir.join("config.toml");
     let text = format!(
-        "extends = [{:?}, {:?}]\n\n[run]\nduration_s = 14.0\n\n\
+        "extends = [{:?}, {:?}]\n\n[run]\nduration_s = 21.0\n\n\
          [realtime]\nmode = \"realtime\"\nwait = \"busy_poll\"\non_miss = \"hold_last\"\n",
         repo("configs/scenarios/scenario1.toml"),
         repo("configs/controllers/lqr.toml"),
@@ -272,7 +272,7 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
         &inst,
         &[
             "--fault",
-            "kill:step=1000,every=600,count=20",
+            "kill:step=1000,every=1000,count=20",
             "--restart",
             "controller",
         ],
@@ -313,11 +313,25 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
     let rec = Recording::read(&run.dir.join("recording.rrd"), false);
     let rec_dead = recorded(&rec, "peer dead");
     let rec_joined = recorded(&rec, "peer joined");
-    assert_eq!(rec_dead.len(), 20, "{rec_dead:?}");
+    // A restart slower than the 1 s between kills (seen once in CI: 1.15 s on a loaded
+    // machine) is killed before it joined: the plant never knew that controller, and the
+    // report says so instead of claiming the next kill's PEER_DEAD.
+    let before_join = |f: &Value| {
+        f["detected"]["event"]
+            .as_str()
+            .is_some_and(|e| e.starts_with("killed before it joined"))
+    };
+    let unjoined = kills.iter().filter(|f| before_join(f)).count();
+    assert!(unjoined <= 2, "{unjoined} of 20 restarts took longer than 1 s");
+    assert_eq!(rec_dead.len(), 20 - unjoined, "{rec_dead:?}");
     let u = u_commands(&run.dir);
     for (k, f) in kills.iter().enumerate() {
         let id = format!("0.{k}");
         assert_eq!(f["id"], id.as_str());
+        if before_join(f) {
+            assert_eq!(f["recovered"]["event"], "PEER_JOINED", "{id}: {f}");
+            continue;
+        }
         let d = &f["detected"];
         assert_eq!(d["event"], "PEER_DEAD", "{id}: {f}");
         // Within one period plus the deadline of the process being gone, plus the node
@@ -335,7 +349,11 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
             f["recovered"]["step"].as_i64().expect("step"),
         );
         assert!(kill_step <= dead_step && dead_step < joined_step, "{id}: {f}");
-        assert!(joined_step < kill_step + 600, "{id}: rejoined before the next kill");
+        let next_unjoined = kills.get(k + 1).is_some_and(|n| before_join(n));
+        assert!(
+            next_unjoined || joined_step < kill_step + 1000,
+            "{id}: rejoined before the next kill"
+        );
         // The recording has the injection, the death and the rejoin at the same steps.
         let inj = recorded(&rec, &format!("#{id} kill"));
         assert_eq!(inj.len(), 1, "{id}: {inj:?}");
@@ -355,7 +373,7 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
     }
     // The first join at the start, one rejoin per kill, and one after each stall of a live
     // controller (PEER_SILENT) that a loaded machine causes: the same in both.
-    assert!(rec_joined.len() >= 21, "{rec_joined:?}");
+    assert!(rec_joined.len() >= 21 - unjoined, "{rec_joined:?}");
     let joined: Vec<i64> = rec_joined.iter().map(|l| l.0).collect();
     assert_eq!(joined, event_steps(&s, event_kind::PEER_JOINED));
     let dead: Vec<i64> = rec_dead.iter().map(|l| l.0).collect();

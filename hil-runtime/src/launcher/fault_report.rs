@@ -149,7 +149,31 @@ fn kill_entry(k: &KillDone, spec: &FaultSpec, input: &FaultInputs<'_>, totals: &
     e.reaped_after_kill_ms = k.reaped_ns.map(|r| ms(r.saturating_sub(k.killed_ns) as f64));
     match k.target {
         FaultTarget::Controller => {
-            let Some(d) = first(input.events, event_kind::PEER_DEAD, k.killed_ns) else {
+            if !killed_a_joined_controller(k, input) {
+                // A restarted controller killed before it joined: the plant never knew it, so
+                // no PEER_DEAD can be its detection (the next one belongs to a later kill).
+                // The launcher saw it end and restarted it; the next join recovers.
+                totals.detected += 1;
+                e.detected = Some(FaultSignal::note(
+                    "killed before it joined the loop: invisible to the plant; the launcher saw it end",
+                ));
+                if let Some(j) = first(input.events, event_kind::PEER_JOINED, k.killed_ns) {
+                    totals.recovered += 1;
+                    e.recovered = Some(Recovery::Signal(FaultSignal {
+                        after_kill_ms: Some(ms(j.monotonic_ns.saturating_sub(k.killed_ns) as f64)),
+                        ..j.into()
+                    }));
+                    e.misses = Some(misses_in(input.codes, k.step.saturating_sub(1), j.step));
+                }
+                return e;
+            }
+            let next_kill_ns = controller_kills(input)
+                .filter(|&t| t > k.killed_ns)
+                .min()
+                .unwrap_or(u64::MAX);
+            let Some(d) =
+                first(input.events, event_kind::PEER_DEAD, k.killed_ns).filter(|d| d.monotonic_ns < next_kill_ns)
+            else {
                 return e;
             };
             totals.detected += 1;
@@ -198,6 +222,25 @@ fn kill_entry(k: &KillDone, spec: &FaultSpec, input: &FaultInputs<'_>, totals: &
         }
     }
     e
+}
+
+/// When each controller kill happened, ns.
+fn controller_kills<'a>(input: &'a FaultInputs<'_>) -> impl Iterator<Item = u64> + 'a {
+    input
+        .kills
+        .iter()
+        .filter(|o| o.target == FaultTarget::Controller)
+        .map(|o| o.killed_ns)
+}
+
+/// Whether the controller `k` killed had joined the loop: a `PEER_JOINED` after the previous
+/// controller kill (or the start) and before this one.
+fn killed_a_joined_controller(k: &KillDone, input: &FaultInputs<'_>) -> bool {
+    let since = controller_kills(input).filter(|&t| t < k.killed_ns).max().unwrap_or(0);
+    input
+        .events
+        .iter()
+        .any(|e| e.kind == event_kind::PEER_JOINED && e.monotonic_ns >= since && e.monotonic_ns < k.killed_ns)
 }
 
 /// The faults controller-rt injected, as it announced them (the first announcement of each).
@@ -375,6 +418,7 @@ mod tests {
             reaped_ns: Some(101 * MS),
         };
         let events = [
+            ev(event_kind::PEER_JOINED, 0, 5 * MS, 0.0, "controller answering"),
             ev(event_kind::PEER_DEAD, 11, 104 * MS, 0.0025, "controller dead"),
             ev(event_kind::PEER_JOINED, 40, 250 * MS, 0.0, "controller joined"),
         ];
@@ -402,6 +446,48 @@ mod tests {
         assert_eq!((t.injected, t.detected, t.recovered), (1, 1, 1));
         assert_eq!(t.kill_detection_after_kill_ms.map(|s| s.max), Some(4.0));
         assert!(t.freeze_detection_after_injection_ms.is_none());
+    }
+
+    #[test]
+    fn a_restarted_controller_killed_before_it_joined_is_not_detected_by_the_next_kills_peer_dead() {
+        // Kill 0.0 hits the first controller; its restart is killed (0.1) before it joined;
+        // the second restart joins and is killed (0.2): one PEER_DEAD, for 0.2 only.
+        let faults = [FaultSpec::parse("kill:step=10,every=10,count=3").expect("fault")];
+        let kill = |occurrence: u64, step: u64, at_ms: u64| KillDone {
+            fault: 0,
+            occurrence,
+            target: FaultTarget::Controller,
+            step,
+            killed_ns: at_ms * MS,
+            pid: 40 + occurrence as u32,
+            reaped_ns: Some((at_ms + 1) * MS),
+        };
+        let kills = [kill(0, 10, 100), kill(1, 20, 200), kill(2, 30, 300)];
+        let events = [
+            ev(event_kind::PEER_JOINED, 0, 5 * MS, 0.0, "controller answering"),
+            ev(event_kind::PEER_DEAD, 11, 102 * MS, 0.002, "controller dead"),
+            ev(event_kind::PEER_JOINED, 28, 280 * MS, 0.0, "controller rejoined"),
+            ev(event_kind::PEER_DEAD, 31, 302 * MS, 0.002, "controller dead"),
+            ev(event_kind::PEER_JOINED, 40, 400 * MS, 0.0, "controller rejoined"),
+        ];
+        let r = report(&faults, &kills, &events, &codes(50, &[]), &[]);
+        let detected: Vec<(String, Option<u64>)> = r
+            .injected
+            .iter()
+            .map(|e| {
+                let d = e.detected.as_ref().expect("accounted for");
+                (d.event.clone(), d.step)
+            })
+            .collect();
+        assert_eq!(detected[0], ("PEER_DEAD".to_string(), Some(11)));
+        assert!(detected[1].0.starts_with("killed before it joined"), "{detected:?}");
+        assert_eq!(detected[2], ("PEER_DEAD".to_string(), Some(31)));
+        match r.injected[1].recovered.as_ref().expect("recovered") {
+            Recovery::Signal(j) => assert_eq!(j.step, Some(28)),
+            other => panic!("{other:?}"),
+        }
+        // Only real detections enter the kill-detection latencies.
+        assert_eq!(r.totals.kill_detection_after_kill_ms.map(|s| s.count), Some(2));
     }
 
     #[test]
