@@ -98,9 +98,11 @@ pub struct RealtimeConfig {
     #[serde(default = "default_command_limit")]
     pub command_limit_n: f64,
     /// The plant sleeps (clock_nanosleep, absolute) until this long before each tick and
-    /// spins the rest, s. Must be in `[0, period)`.
-    #[serde(default = "default_spin_margin")]
-    pub spin_margin_s: f64,
+    /// spins the rest, s. Must be in `[0, period)`. Absent: 150 us, or half the period when
+    /// that is shorter (a 10 kHz loop sleeps 50 us and spins 50 us of its 100 us; see
+    /// [`RealtimeConfig::spin_margin_s`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spin_margin_s: Option<f64>,
     /// A real-time busy-polling controller sleeps after each answer until this long before
     /// the next sample is due and spins the rest, s; `>= period`: it spins the whole period.
     /// Absent: it spins the whole period (one core busy, the lowest latency), except under
@@ -132,9 +134,8 @@ pub struct RealtimeConfig {
 fn default_command_limit() -> f64 {
     1e4
 }
-fn default_spin_margin() -> f64 {
-    150e-6
-}
+/// The spin margin at 1 kHz and slower, s: longer than this VM's usual sleep overshoot.
+const SPIN_MARGIN_CAP_S: f64 = 150e-6;
 fn default_startup_timeout() -> f64 {
     10.0
 }
@@ -157,7 +158,7 @@ impl Default for RealtimeConfig {
             on_miss: MissPolicy::default(),
             stop_after_consecutive_misses: None,
             command_limit_n: default_command_limit(),
-            spin_margin_s: default_spin_margin(),
+            spin_margin_s: None,
             controller_spin_margin_s: None,
             startup_timeout_s: default_startup_timeout(),
             lockstep_timeout_s: default_lockstep_timeout(),
@@ -190,6 +191,15 @@ impl RealtimeConfig {
         self.deadline_s.unwrap_or(0.5 * period_s)
     }
 
+    /// How long before each tick the plant stops sleeping and spins, s: `spin_margin_s` if
+    /// set, else 150 us or half the period, whichever is shorter. Half the period keeps a
+    /// spinning SCHED_FIFO task far from the kernel's real-time throttling (by default a
+    /// real-time task may run 950 ms of each second: `/proc/sys/kernel/sched_rt_runtime_us`),
+    /// and a default longer than the period would refuse every config faster than 6.7 kHz.
+    pub fn spin_margin_s(&self, period_s: f64) -> f64 {
+        self.spin_margin_s.unwrap_or(SPIN_MARGIN_CAP_S.min(0.5 * period_s))
+    }
+
     /// Checks every value against the controller period.
     pub fn validate(&self, period_s: f64) -> Result<(), RealtimeConfigError> {
         positive("run.controller_period_s", period_s)?;
@@ -201,13 +211,12 @@ impl RealtimeConfig {
                 format!("expected a number in (0, run.controller_period_s = {period_s}] s, got {d}"),
             ));
         }
-        if !(self.spin_margin_s.is_finite() && self.spin_margin_s >= 0.0 && self.spin_margin_s < period_s) {
+        if let Some(m) = self.spin_margin_s
+            && !(m.is_finite() && m >= 0.0 && m < period_s)
+        {
             return Err(err(
                 "realtime.spin_margin_s",
-                format!(
-                    "expected a number in [0, run.controller_period_s = {period_s}) s, got {}",
-                    self.spin_margin_s
-                ),
+                format!("expected a number in [0, run.controller_period_s = {period_s}) s, got {m}"),
             ));
         }
         if let Some(m) = self.controller_spin_margin_s
@@ -242,7 +251,7 @@ impl RealtimeConfig {
     pub fn controller_spin_margin_ns(&self, period_s: f64, sched_fifo: bool) -> Option<u64> {
         let margin_s = match self.controller_spin_margin_s {
             Some(m) => m,
-            None if sched_fifo => self.spin_margin_s,
+            None if sched_fifo => self.spin_margin_s(period_s),
             None => return None,
         };
         (margin_s < period_s).then(|| (margin_s * 1e9).round() as u64)
@@ -285,10 +294,29 @@ mod tests {
         let e = c.validate(0.001).expect_err("refused");
         assert_eq!(e.field, "realtime.deadline_s");
         let c = RealtimeConfig {
-            spin_margin_s: 0.001,
+            spin_margin_s: Some(0.001),
             ..Default::default()
         };
         assert_eq!(c.validate(0.001).expect_err("refused").field, "realtime.spin_margin_s");
+    }
+
+    #[test]
+    fn the_default_spin_margin_scales_with_the_period() {
+        let c = RealtimeConfig::default();
+        assert_eq!(c.spin_margin_s(1e-3), 150e-6);
+        assert_eq!(c.spin_margin_s(1e-4), 50e-6);
+        // Every period gets a valid default: a 10 kHz config needs no hand-set margin.
+        for period_s in [1e-2, 1e-3, 2e-4, 1e-4, 5e-5] {
+            c.validate(period_s).expect("default valid");
+            assert!(c.spin_margin_s(period_s) < period_s);
+        }
+        let set = RealtimeConfig {
+            spin_margin_s: Some(20e-6),
+            ..Default::default()
+        };
+        assert_eq!(set.spin_margin_s(1e-4), 20e-6);
+        assert_eq!(set.controller_spin_margin_ns(1e-4, true), Some(20_000));
+        assert_eq!(c.controller_spin_margin_ns(1e-4, true), Some(50_000));
     }
 
     #[test]

@@ -484,7 +484,7 @@ pub fn run_rig<R: Rig>(
 ) -> Result<PlantReport, PlantError> {
     let rt = &cfg.realtime;
     let period_s = cfg.run.controller_period_s;
-    let margin_ns = s_to_ns(rt.spin_margin_s);
+    let margin_ns = s_to_ns(rt.spin_margin_s(period_s));
     match rt.mode {
         LoopMode::Realtime => {
             let deadline_ns = s_to_ns(rt.deadline_s(period_s));
@@ -579,7 +579,7 @@ fn run_on<R: Rig, C: Clock>(
             scheduling,
             period_s,
             deadline_s: rt.deadline_s(period_s),
-            spin_margin_s: rt.spin_margin_s,
+            spin_margin_s: rt.spin_margin_s(period_s),
             wakeup_error: realtime.then(|| lp.wakeup.summary()),
             round_trip: lp.round_trip.summary(),
             controller_execution: lp.execution.summary(),
