@@ -22,6 +22,18 @@ fn options(only: &[&str]) -> ReproduceOptions {
     o
 }
 
+/// What of a config the in-process simulator reads: `[realtime]`, `[[faults]]` and
+/// `[supervision]` only shape a `testbench run` over IPC (a new `[realtime]` default must not
+/// stop every committed point from being checked).
+fn in_process_part(mut config: serde_json::Value) -> serde_json::Value {
+    if let Some(m) = config.as_object_mut() {
+        for key in ["realtime", "faults", "supervision"] {
+            m.remove(key);
+        }
+    }
+    config
+}
+
 /// Reruns the points of a results.json whose config still loads to the value recorded there;
 /// returns how many were checked.
 fn rerun_points(results: &serde_json::Value, configs_dir: &Path, every: usize) -> usize {
@@ -33,7 +45,8 @@ fn rerun_points(results: &serde_json::Value, configs_dir: &Path, every: usize) -
         }
         let file = p["config"].as_str().expect("config file");
         let config = RunConfig::load(&configs_dir.join(file)).expect("loads");
-        if serde_json::to_value(&config).expect("serializes") != stored[file] {
+        if in_process_part(serde_json::to_value(&config).expect("serializes")) != in_process_part(stored[file].clone())
+        {
             eprintln!("{file} changed since results.json was written: point {i} not rerun");
             continue;
         }
