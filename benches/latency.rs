@@ -13,144 +13,31 @@
 //! QRC B controller with its PFI filter; 10 s, 3 repetitions; `--realtime` adds a line to the
 //! loop's `[realtime]` section); prints a table and writes `target/latency.json`.
 
-use hil_runtime::clock::{monotonic_ns, wait_until_ns};
-use hil_runtime::stats::{LatencyRecorder, LatencySummary};
-use iceoryx2::prelude::PortFactory;
+use hil_runtime::WaitStrategy;
+use hil_runtime::stats::LatencySummary;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::Duration;
-use wire_contract::ports::{self, NODE_CONTROLLER, NODE_PLANT};
-use wire_contract::{ActuatorSample, CONTRACT_VERSION, SensorSample, Stream};
+use testbench::latency::{floor, ping_pong};
 
-const PONG_ENV: &str = "ACC_LATENCY_PONG";
-
-fn pong(instance: &str, event: bool) -> anyhow::Result<()> {
-    let node = ports::create_node(instance, NODE_CONTROLLER)?;
-    let s_svc = ports::open_stream::<SensorSample>(&node, instance, Stream::Sensor)?;
-    let sub = ports::subscriber(&s_svc, instance, Stream::Sensor, ports::LOOP_SUBSCRIBER_BUFFER)?;
-    let sr = ports::open_event(&node, instance, Stream::SensorReady, None)?;
-    let listener = ports::listener(&sr, instance, Stream::SensorReady)?;
-    let ar = ports::open_event(&node, instance, Stream::ActuatorReady, None)?;
-    let notifier = ports::notifier(&ar, instance, Stream::ActuatorReady)?;
-    let a_svc = ports::open_stream::<ActuatorSample>(&node, instance, Stream::Actuator)?;
-    let publisher = ports::publisher(&a_svc, instance, Stream::Actuator)?;
-    loop {
-        let Some(s) = sub.receive()? else {
-            if event {
-                listener.timed_wait(|_| {}, Duration::from_millis(100))?;
-            } else {
-                std::hint::spin_loop();
-            }
-            continue;
-        };
-        let s = *s.payload();
-        if s.flags != 0 {
-            return Ok(());
-        }
-        let now = monotonic_ns();
-        publisher
-            .loan_uninit()?
-            .write_payload(ActuatorSample {
-                contract_version: CONTRACT_VERSION,
-                flags: 0,
-                answers_sequence: s.sequence,
-                u_command_n: s.y_measured_m,
-                sensor_published_monotonic_ns: s.published_monotonic_ns,
-                received_monotonic_ns: now,
-                published_monotonic_ns: now,
-            })
-            .send()?;
-        let _ = notifier.notify();
-    }
-}
-
-/// The bare ping-pong's round trips and, counted like the loop's misses, the answers later
-/// than the default deadline (half the period) and those that never came before the next ping.
-struct Bare {
-    round_trip: LatencySummary,
-    late: u64,
-    missing: u64,
-}
-
-fn ping(seconds: f64, event: bool) -> anyhow::Result<Bare> {
-    let instance = format!("bench_pp_{}_{}", std::process::id(), event as u8);
-    let _ = wire_contract::instance::remove_leftovers(&instance);
-    let exe = std::env::current_exe()?;
-    let mut child = Command::new(exe)
-        .env(PONG_ENV, format!("{instance},{}", if event { "event" } else { "busy" }))
-        .stdout(Stdio::null())
-        .spawn()?;
-    let node = ports::create_node(&instance, NODE_PLANT)?;
-    let s_svc = ports::open_stream::<SensorSample>(&node, &instance, Stream::Sensor)?;
-    let publisher = ports::publisher(&s_svc, &instance, Stream::Sensor)?;
-    let a_svc = ports::open_stream::<ActuatorSample>(&node, &instance, Stream::Actuator)?;
-    let sub = ports::subscriber(&a_svc, &instance, Stream::Actuator, ports::LOOP_SUBSCRIBER_BUFFER)?;
-    let sr = ports::open_event(&node, &instance, Stream::SensorReady, None)?;
-    let notifier = ports::notifier(&sr, &instance, Stream::SensorReady)?;
-    let ar = ports::open_event(&node, &instance, Stream::ActuatorReady, None)?;
-    let listener = ports::listener(&ar, &instance, Stream::ActuatorReady)?;
-    while a_svc.dynamic_config().number_of_publishers() == 0 {
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    std::thread::sleep(Duration::from_millis(50));
-    let n = (seconds * 1000.0) as u64;
-    let mut rec = LatencyRecorder::new();
-    let t0 = monotonic_ns() + 1_000_000;
-    let sample = |seq: u64, flags: u32| SensorSample {
-        contract_version: CONTRACT_VERSION,
-        flags,
-        sequence: seq,
-        sim_time_s: seq as f64 * 1e-3,
-        published_monotonic_ns: monotonic_ns(),
-        y_measured_m: 0.5,
-        state_measured: [0.0; 4],
-        reference_m: 0.0,
+/// The bare ping-pong at 1 kHz with the default deadline and spin margin (half the period,
+/// 150 us), SCHED_OTHER, unpinned: `testbench latency`'s own measurement.
+fn ping(seconds: f64, event: bool) -> anyhow::Result<ping_pong::PingPong> {
+    let spec = ping_pong::PingPongSpec {
+        instance: format!("bench_pp_{}_{}", std::process::id(), event as u8),
+        period_ns: 1_000_000,
+        deadline_ns: 500_000,
+        spin_margin_ns: 150_000,
+        seconds,
+        wait: if event {
+            WaitStrategy::Event
+        } else {
+            WaitStrategy::BusyPoll
+        },
+        fifo_priority: None,
+        cpus: (None, None),
     };
-    let (mut late, mut missing) = (0u64, 0u64);
-    for seq in 0..n {
-        let tick = t0 + seq * 1_000_000;
-        wait_until_ns(tick, 150_000);
-        let s = sample(seq, 0);
-        publisher.loan_uninit()?.write_payload(s).send()?;
-        let _ = notifier.notify();
-        // As the plant does: a late answer still counts (its round trip is recorded) if it
-        // comes before the next tick's wait begins.
-        let give_up = tick + 1_000_000 - 150_000;
-        'answer: loop {
-            // Drain: stale answers (to pings given up on) come before this one in the queue.
-            while let Some(a) = sub.receive()? {
-                if a.payload().answers_sequence == seq {
-                    let now = monotonic_ns();
-                    rec.record(now - s.published_monotonic_ns);
-                    if now > tick + 500_000 {
-                        late += 1;
-                    }
-                    break 'answer;
-                }
-            }
-            let now = monotonic_ns();
-            if now > give_up {
-                missing += 1;
-                break;
-            }
-            if event {
-                listener.timed_wait(|_| {}, Duration::from_nanos(give_up - now))?;
-            } else {
-                std::hint::spin_loop();
-            }
-        }
-    }
-    publisher.loan_uninit()?.write_payload(sample(n, 1)).send()?;
-    let _ = notifier.notify();
-    child.wait()?;
-    drop((sub, publisher, notifier, listener, s_svc, a_svc, sr, ar, node));
-    let _ = wire_contract::instance::remove_leftovers(&instance);
-    Ok(Bare {
-        round_trip: rec.summary(),
-        late,
-        missing,
-    })
+    ping_pong::measure(Path::new(env!("CARGO_BIN_EXE_testbench")), &spec)
 }
 
 fn loop_run(
@@ -240,42 +127,25 @@ fn loop_run(
     Ok(serde_json::from_str(&std::fs::read_to_string(dir.join("plant.json"))?)?)
 }
 
-/// `cyclictest` for `seconds` on CPU 1 at SCHED_FIFO 80 with a 1 ms interval, its histogram
-/// (1 us buckets up to 10 ms, overflows counted at the maximum) summarized; `None` if it is not
-/// installed or fails.
+/// The machine's floor for `seconds` on CPU 1 at SCHED_FIFO 80 with a 1 ms interval:
+/// `testbench latency`'s measurement (cyclictest if installed); `None` if cyclictest is
+/// missing, as before (the bench reports the machine's floor only from cyclictest).
 fn cyclictest_floor(seconds: u64) -> Option<LatencySummary> {
-    let out = Command::new("cyclictest")
-        .args([
-            "-m", "-p", "80", "-i", "1000", "-t", "1", "-a", "1", "-q", "-h", "10000",
-        ])
-        .args(["-D", &seconds.to_string()])
-        .stderr(Stdio::null())
-        .output()
-        .ok()?;
-    if !out.status.success() {
-        return None;
+    let spec = floor::FloorSpec {
+        period_ns: 1_000_000,
+        seconds: seconds as f64,
+        fifo_priority: Some(80),
+        cpu: Some(1),
+        deadline_ns: 500_000,
+    };
+    match floor::measure(&spec).ok()? {
+        floor::Floor {
+            method: floor::FloorMethod::Cyclictest { .. },
+            latency,
+            ..
+        } => Some(latency),
+        _ => None,
     }
-    let text = String::from_utf8_lossy(&out.stdout);
-    let mut rec = LatencyRecorder::new();
-    let mut max_us = 0u64;
-    for line in text.lines() {
-        let mut f = line.split_whitespace();
-        if let (Some(a), Some(b)) = (f.next(), f.next()) {
-            if let (Ok(us), Ok(n)) = (a.parse::<u64>(), b.parse::<u64>()) {
-                for _ in 0..n {
-                    rec.record(us * 1000);
-                }
-            } else if line.starts_with("# Max Latencies:") {
-                max_us = line.rsplit(' ').next().and_then(|v| v.parse().ok()).unwrap_or(0);
-            } else if line.starts_with("# Histogram Overflows:") {
-                let over: u64 = line.rsplit(' ').next().and_then(|v| v.parse().ok()).unwrap_or(0);
-                for _ in 0..over {
-                    rec.record(max_us.max(10_000) * 1000);
-                }
-            }
-        }
-    }
-    (rec.count() > 0).then(|| rec.summary())
 }
 
 /// Time the hypervisor ran something else while each vCPU wanted to run (`steal` of
@@ -312,10 +182,6 @@ fn us(ns: u64) -> String {
 }
 
 fn main() -> anyhow::Result<()> {
-    if let Ok(v) = std::env::var(PONG_ENV) {
-        let (instance, mode) = v.split_once(',').ok_or_else(|| anyhow::anyhow!("bad {PONG_ENV}"))?;
-        return pong(instance, mode == "event");
-    }
     let args: Vec<String> = std::env::args().collect();
     let arg = |name: &str| {
         args.iter()
@@ -372,7 +238,7 @@ fn main() -> anyhow::Result<()> {
         let mut reps = Vec::new();
         let (mut r50, mut r99) = (Vec::new(), Vec::new());
         for rep in 1..=repeat {
-            let Bare {
+            let ping_pong::PingPong {
                 round_trip: bare,
                 late,
                 missing,

@@ -189,6 +189,35 @@ enum Command {
     ///   testbench fuzzy eval configs/qrc/spring_model.fis --grid 11 --json
     #[command(subcommand)]
     Fuzzy(fuzzy_cli::FuzzyCommand),
+    /// Timing and jitter test: is this host good enough for the loop at this rate?
+    ///
+    /// In rounds, one after the other: the host's floor (cyclictest from Debian's rt-tests
+    /// where installed, else the same measurement of the project's own: a thread sleeping to
+    /// absolute times), the bare iceoryx2 ping-pong, and the full loop (plant-rt with
+    /// controller-rt or an external controller, the monitor off, on or both). Prints each
+    /// round cyclictest-style and the loop's ratios to the floors at p50, p99, p99.9 and max
+    /// (the median over the rounds), and writes DIR/latency.json, DIR/latency.svg (latency
+    /// histograms with log-scale counts) and each loop's run folder. With --check, exit status
+    /// 3 when a threshold fails, so a rig's CI can gate on it (docs/latency.md).
+    ///
+    ///   testbench latency --rt --check configs/latency/check.toml
+    ///   testbench latency configs/default.toml --rate 10000 --wait busy-poll --rt --duration 15
+    ///   testbench latency --monitor both --rounds 5 --out runs/latency
+    #[command(verbatim_doc_comment)]
+    Latency(testbench::latency::LatencyArgs),
+    /// The ping-pong's answering end (started by `testbench latency`).
+    #[command(hide = true)]
+    LatencyPong {
+        instance: String,
+        #[arg(value_enum)]
+        wait: hil_runtime::WaitStrategy,
+        period_ns: u64,
+        spin_margin_ns: u64,
+        #[arg(long)]
+        rt_priority: Option<i32>,
+        #[arg(long)]
+        cpu: Option<usize>,
+    },
 }
 
 fn main() -> std::process::ExitCode {
@@ -252,6 +281,7 @@ fn run() -> anyhow::Result<()> {
                     })
                     .collect(),
                 no_timeseries,
+                quiet: false,
             })?;
             if code != 0 {
                 std::process::exit(i32::from(code));
@@ -276,6 +306,21 @@ fn run() -> anyhow::Result<()> {
             Ok(())
         }
         Command::Fuzzy(command) => fuzzy_cli::run(command),
+        Command::Latency(args) => {
+            let code = testbench::latency::latency(&args)?;
+            if code != 0 {
+                std::process::exit(i32::from(code));
+            }
+            Ok(())
+        }
+        Command::LatencyPong {
+            instance,
+            wait,
+            period_ns,
+            spin_margin_ns,
+            rt_priority,
+            cpu,
+        } => testbench::latency::ping_pong::pong(&instance, wait, period_ns, spin_margin_ns, rt_priority, cpu),
     }
 }
 

@@ -93,6 +93,27 @@ pub fn prepare(who: &str, rt: bool, priority: i32, cpu: Option<usize>) -> Schedu
     }
 }
 
+/// A warning when a real-time run starts without `--rt` on a loaded machine: the load
+/// average over the last minute against the CPUs (`/proc/loadavg`); `None` when not loaded
+/// or unreadable.
+pub fn load_warning(rt: bool, cpus: usize) -> Option<String> {
+    if rt {
+        return None;
+    }
+    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let load: f64 = text.split_whitespace().next()?.parse().ok()?;
+    loaded_warning(load, cpus)
+}
+
+fn loaded_warning(load: f64, cpus: usize) -> Option<String> {
+    (load >= 0.75 * cpus as f64).then(|| {
+        format!(
+            "warning: the machine is loaded (load average {load:.2} on {cpus} CPUs) and --rt is off: \
+             plant-rt and controller-rt compete as SCHED_OTHER and will miss deadlines; --rt gives them SCHED_FIFO"
+        )
+    })
+}
+
 /// A flag raised by SIGINT or SIGTERM, installed before any iceoryx2 node exists (iceoryx2
 /// would install its own handlers only once a node or WaitSet wait is entered, and the
 /// processes create their nodes with its signal handling disabled).
@@ -101,4 +122,16 @@ pub fn stop_flag() -> std::io::Result<Arc<AtomicBool>> {
     signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&flag))?;
     signal_hook::flag::register(signal_hook::consts::SIGTERM, Arc::clone(&flag))?;
     Ok(flag)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_loaded_machine_without_rt_is_warned_about() {
+        assert!(loaded_warning(1.6, 2).is_some_and(|w| w.contains("load average 1.60 on 2 CPUs")));
+        assert_eq!(loaded_warning(0.4, 2), None);
+        assert_eq!(load_warning(true, 1), None, "never with --rt");
+    }
 }

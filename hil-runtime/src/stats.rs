@@ -7,6 +7,10 @@ use serde::{Deserialize, Serialize};
 /// Largest recordable value: 10 s in ns (larger values are clamped to it).
 const HIGHEST_NS: u64 = 10_000_000_000;
 
+/// The ratio of consecutive bucket bounds of [`LatencySummary::histogram`]: a quarter octave,
+/// fine enough for a latency plot (`testbench latency`), 4 buckets per doubling.
+const BUCKET_RATIO: f64 = 1.189_207_115_002_721;
+
 /// One quantity's histogram (ns, 3 significant digits).
 #[derive(Debug, Clone)]
 pub struct LatencyRecorder {
@@ -45,8 +49,8 @@ pub struct LatencySummary {
     pub p999_ns: u64,
     /// Largest, ns.
     pub max_ns: u64,
-    /// Histogram in buckets doubling from 1 us; empty buckets above the largest value are
-    /// left out.
+    /// Histogram in buckets of a quarter octave from 1 us (each bound 2^(1/4) = 1.19 times the
+    /// one before, hdrhistogram's 3 digits); empty buckets above the largest value are left out.
     pub histogram: Vec<Bucket>,
 }
 
@@ -122,7 +126,7 @@ impl LatencyRecorder {
             };
         }
         let mut histogram = Vec::new();
-        for v in h.iter_log(1000, 2.0) {
+        for v in h.iter_log(1000, BUCKET_RATIO) {
             histogram.push(Bucket {
                 le_ns: v.value_iterated_to(),
                 count: v.count_since_last_iteration(),

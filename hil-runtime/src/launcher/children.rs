@@ -169,6 +169,10 @@ pub(super) struct Launch {
     /// Pin plant-rt and controller-rt to CPUs 1 and 0.
     pin: bool,
     no_timeseries: bool,
+    /// The CPUs of plant-rt and controller-rt, when pinned (automatically or by the config).
+    pub loop_cpus: (Option<usize>, Option<usize>),
+    /// CPUs of the machine.
+    pub cpus: usize,
 }
 
 impl Launch {
@@ -188,6 +192,12 @@ impl Launch {
             common,
             pin,
             no_timeseries: opts.no_timeseries,
+            loop_cpus: if pin {
+                (Some(1), Some(0))
+            } else {
+                (plan.realtime.plant_cpu, plan.realtime.controller_cpu)
+            },
+            cpus,
         })
     }
 

@@ -28,6 +28,7 @@ mod children;
 mod console;
 mod fault_report;
 mod options;
+mod placement;
 mod progress;
 mod shm;
 mod summary;
@@ -55,7 +56,25 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let plan = Plan::resolve(opts)?;
     shm::prepare(&plan.instance, opts)?;
     let launch = Launch::new(&plan, opts)?;
-    console::print_start(&plan, opts);
+    let placement = placement::Placement::plan(opts.rt, launch.cpus, launch.loop_cpus);
+    if !opts.quiet {
+        console::print_start(&plan, opts);
+        println!("  {}", placement.describe(launch.cpus));
+    }
+    if !opts.quiet
+        && plan.realtime.mode == crate::LoopMode::Realtime
+        && let Some(w) = crate::os::load_warning(opts.rt, launch.cpus)
+    {
+        eprintln!("{w}");
+    }
+    // Restored when the run is over (a caller such as `testbench latency` goes on).
+    let _affinity = match placement.background_cpus.as_deref().map(placement::move_to) {
+        Some(Err(w)) => {
+            eprintln!("warning: {w}");
+            None
+        }
+        other => other.and_then(Result::ok),
+    };
     // Progress comes from the plant's timing stream: subscribe before the plant starts.
     let streams = Streams::open(&plan.instance)?;
     let mut children = Children::start(&launch, &plan, opts)?;
@@ -65,7 +84,9 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     let leftovers = teardown::finish(&mut children, streams, &mut observed, &plan.instance, opts)?;
     let summary = summarize(&plan, opts, &children, observed, sup, interrupted, leftovers.shm_files);
     let path = summary.write(&plan.dir).context("writing summary.json")?;
-    console::print_report(&summary, &children, &plan.dir, &path);
+    if !opts.quiet {
+        console::print_report(&summary, &children, &plan.dir, &path);
+    }
     let ends: Vec<(bool, Option<i32>)> = children
         .all()
         .iter()

@@ -35,6 +35,9 @@ pub struct RunOptions {
     pub restart: Vec<FaultTarget>,
     /// plant-rt keeps no time series (plant.json only): long and soak runs.
     pub no_timeseries: bool,
+    /// No start line, progress lines or final report (a caller that reports itself, as
+    /// `testbench latency`); warnings and errors are still printed.
+    pub quiet: bool,
 }
 
 /// One run, resolved: the config with the command line applied, its instance and folder.
@@ -243,6 +246,7 @@ pub(super) mod tests {
             faults: Vec::new(),
             restart: Vec::new(),
             no_timeseries: false,
+            quiet: false,
         }
     }
 

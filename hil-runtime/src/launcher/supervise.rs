@@ -282,7 +282,9 @@ pub(super) fn supervise(
     let mut plant_done_at: Option<Instant> = None;
     loop {
         observed.drain(streams);
-        observed.progress.print_when_due();
+        if !opts.quiet {
+            observed.progress.print_when_due();
+        }
         if stop.load(Ordering::Relaxed) {
             println!("interrupted: stopping every process");
             stop_all(&mut children.all_mut(), libc::SIGINT, Duration::from_secs(3));
