@@ -292,41 +292,8 @@ pub struct LauncherDetails {
     pub shm_leftovers_removed: usize,
 }
 
-/// Deadline misses by kind.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Misses {
-    /// Every miss.
-    pub total: u64,
-    /// Answer arrived after the deadline.
-    pub late: u64,
-    /// No answer.
-    pub missing: u64,
-    /// Only answers to other steps.
-    pub wrong_sequence: u64,
-    /// Command not finite.
-    pub not_finite: u64,
-    /// Command outside the plausibility range.
-    pub out_of_range: u64,
-    /// Only answers of another contract version.
-    pub bad_version: u64,
-    /// Longest run of consecutive misses.
-    pub max_consecutive: u64,
-}
-
-impl From<crate::plant_loop::MissCounts> for Misses {
-    fn from(m: crate::plant_loop::MissCounts) -> Self {
-        Misses {
-            total: m.total,
-            late: m.late,
-            missing: m.missing,
-            wrong_sequence: m.wrong_sequence,
-            not_finite: m.not_finite,
-            out_of_range: m.out_of_range,
-            bad_version: m.bad_version,
-            max_consecutive: m.max_consecutive,
-        }
-    }
-}
+/// Deadline misses by kind: the plant loop's own counts.
+pub type Misses = crate::plant_loop::MissCounts;
 
 /// How a process ended up being scheduled (`crate::os::SchedulingReport` as the
 /// processes write it).

@@ -90,7 +90,7 @@ impl TimingTally {
             },
             steps: self.steps,
             metrics: None,
-            misses: self.misses.into(),
+            misses: self.misses,
             refused_samples: None,
             timing_samples_lost: Some(self.lost),
             clock_source: None,

@@ -5,7 +5,7 @@ use crate::os::SchedulingReport;
 use crate::stats::LatencySummary;
 use plant_rt::metrics::Metrics;
 use plant_rt::rig::StepRecord;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use wire_contract::Answer;
 
 /// Why the run ended.
@@ -22,8 +22,8 @@ pub enum EndReason {
     Diverged,
 }
 
-/// Miss counts by kind.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+/// Miss counts by kind (also summary.json's `misses`, [`crate::run_summary::Misses`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct MissCounts {
     /// Every miss.
     pub total: u64,
