@@ -49,9 +49,13 @@ impl Pacing {
         (due > margin_ns && now_ns + margin_ns < due).then(|| due - margin_ns)
     }
 
-    /// No sample at `now_ns`: spin, or sleep a little when the sample is overdue.
+    /// No sample at `now_ns`: spin, or sleep a little when the sample is overdue or when
+    /// nothing says when it is due (before the first sample, after a freeze): a paced
+    /// (SCHED_FIFO) controller that spun from its start until the plant's first sample could
+    /// use up the kernel's real-time budget of the second (950 ms by default) and be throttled
+    /// tens of milliseconds into the run.
     pub fn idle(&self, now_ns: u64) -> Idle {
-        if self.sleep_margin_ns.is_some() && now_ns > self.spin_until_ns {
+        if self.sleep_margin_ns.is_some() && (self.spin_until_ns == u64::MAX || now_ns > self.spin_until_ns) {
             Idle::SleepUntil(now_ns + LATE_POLL_NS)
         } else {
             Idle::Spin
@@ -138,7 +142,11 @@ mod tests {
     #[test]
     fn a_paced_controller_sleeps_to_the_margin_and_polls_gently_when_the_sample_is_late() {
         let mut p = Pacing::new(Some(150_000), MS, MS / 2);
-        assert_eq!(p.idle(5 * MS), Idle::Spin, "nothing answered yet: spin");
+        assert_eq!(
+            p.idle(5 * MS),
+            Idle::SleepUntil(5 * MS + LATE_POLL_NS),
+            "nothing answered yet: when the first sample comes is unknown, poll gently"
+        );
         assert_eq!(p.after_answer(10 * MS, 10 * MS + 50_000), Some(11 * MS - 150_000));
         assert_eq!(
             p.after_answer(10 * MS, 11 * MS - 100_000),
@@ -151,7 +159,11 @@ mod tests {
             Idle::SleepUntil(11 * MS + MS / 2 + 1 + LATE_POLL_NS)
         );
         p.forget_due();
-        assert_eq!(p.idle(20 * MS), Idle::Spin);
+        assert_eq!(
+            p.idle(20 * MS),
+            Idle::SleepUntil(20 * MS + LATE_POLL_NS),
+            "after a freeze too"
+        );
         let mut spin = Pacing::new(None, MS, MS / 2);
         assert_eq!(spin.after_answer(10 * MS, 10 * MS), None);
         assert_eq!(spin.idle(100 * MS), Idle::Spin);
