@@ -18,7 +18,7 @@ use hil_runtime::stats::LatencySummary;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use testbench::latency::{floor, ping_pong};
+use testbench::latency::{floor, ping_pong, report};
 
 /// The bare ping-pong at 1 kHz with the default deadline and spin margin (half the period,
 /// 150 us), SCHED_OTHER, unpinned: `testbench latency`'s own measurement.
@@ -165,18 +165,6 @@ fn steal_since(before: &[f64]) -> Vec<f64> {
     steal_ms().iter().zip(before).map(|(a, b)| a - b).collect()
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 fn us(ns: u64) -> String {
     format!("{:.1}", ns as f64 / 1e3)
 }
@@ -271,7 +259,7 @@ fn main() -> anyhow::Result<()> {
                    "ratio_p50": ratio50, "ratio_p99": ratio99}),
             );
         }
-        let (m50, m99) = (median(&mut r50), median(&mut r99));
+        let (m50, m99) = (report::median(&r50), report::median(&r99));
         println!("| {mode} | median of {repeat} | | | {m50:.2} / {m99:.2} | | |");
         results.insert(
             mode.into(),

@@ -116,6 +116,22 @@ pub struct Setup {
     pub monitor: MonitorChoice,
     /// What was changed in the config, one line each.
     pub notes: Vec<String>,
+    /// The kernel's real-time throttling: SCHED_FIFO tasks may run `runtime` of every
+    /// `period` us (`/proc/sys/kernel/sched_rt_{runtime,period}_us`; runtime -1: never
+    /// throttled); `None` where unreadable.
+    pub rt_throttling_us: Option<(i64, i64)>,
+}
+
+/// `/proc/sys/kernel/sched_rt_runtime_us` and `sched_rt_period_us`.
+fn rt_throttling_us() -> Option<(i64, i64)> {
+    let read = |name: &str| -> Option<i64> {
+        std::fs::read_to_string(format!("/proc/sys/kernel/{name}"))
+            .ok()?
+            .trim()
+            .parse()
+            .ok()
+    };
+    Some((read("sched_rt_runtime_us")?, read("sched_rt_period_us")?))
 }
 
 /// What one loop segment measured, read back from its summary.json.
@@ -244,6 +260,7 @@ pub fn setup(args: &LatencyArgs, config_file: &Path, config: &RunConfig) -> anyh
         controller: args.controller,
         monitor: args.monitor,
         notes,
+        rt_throttling_us: rt_throttling_us(),
     })
 }
 

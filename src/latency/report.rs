@@ -58,7 +58,8 @@ pub struct Report {
     pub checks: Vec<Verdict>,
 }
 
-fn median(v: &[f64]) -> f64 {
+/// The median of the values that are not NaN (NaN if none).
+pub fn median(v: &[f64]) -> f64 {
     let mut v: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -331,6 +332,15 @@ pub fn print_setup(s: &Setup) {
     );
     for n in &s.notes {
         println!("  {n}");
+    }
+    if let (Some(_), Some((runtime, period))) = (s.fifo_priority, s.rt_throttling_us) {
+        if runtime >= 0 {
+            println!(
+                "  kernel real-time throttling: SCHED_FIFO tasks may run {runtime} us of every {period} us (a task spinning longer is stopped until the period ends)"
+            );
+        } else {
+            println!("  kernel real-time throttling: off (sched_rt_runtime_us = -1)");
+        }
     }
 }
 
