@@ -175,15 +175,18 @@ pub const NEAR_FACTOR: f64 = 1.25;
 
 impl BoundedVerdict {
     /// Whether the converging verdict is close to its threshold: the last window's peak
-    /// within x1.25 of the floor, or the growth ratio within x1.25 of the decay limit (an
-    /// undamped oscillation, ratio 1, is near). A diverged run is not.
+    /// within x1.25 of the floor, or, above the floor (where the ratio decides), the growth
+    /// ratio within x1.25 of the decay limit (an undamped oscillation, ratio 1, is near). A
+    /// loop settled below the floor by more than that factor is not near whatever its ratio:
+    /// its noise-driven (or dead-band) residual keeps the ratio about 1, but the verdict
+    /// "settled" does not depend on it. A diverged run is not near.
     pub fn near_threshold(&self, criterion: &BoundedCriterion) -> bool {
         if self.reason == Boundedness::Diverged {
             return false;
         }
         let last = self.window_peaks.last().copied().unwrap_or(f64::NAN);
         let within = |v: f64, t: f64| v >= t / NEAR_FACTOR && v <= t * NEAR_FACTOR;
-        within(last, criterion.floor) || within(self.growth_ratio, criterion.decay_limit)
+        within(last, criterion.floor) || (last > criterion.floor && within(self.growth_ratio, criterion.decay_limit))
     }
 }
 
@@ -383,6 +386,24 @@ mod tests {
         // A decaying one is stable, a settled one too.
         assert!(judge(|t| spring_state(0.5 * (-0.02 * t).exp(), t)).converged);
         assert!(judge(|t| spring_state(0.01, t)).converged);
+    }
+
+    /// Near the threshold: an undamped oscillation above the floor, a residual at the floor;
+    /// not near: a loop settled well below the floor (its ratio, about 1, does not decide),
+    /// a fast decay, a divergence.
+    #[test]
+    fn only_verdicts_a_small_change_could_flip_count_as_near() {
+        let c = BoundedCriterion::default();
+        assert!(judge(|t| spring_state(0.5, t)).near_threshold(&c));
+        assert!(judge(|t| spring_state(0.1, t)).near_threshold(&c));
+        let settled = judge(|t| spring_state(0.04, t));
+        assert!(
+            settled.converged && (settled.growth_ratio - 1.0).abs() < 0.05,
+            "{settled:?}"
+        );
+        assert!(!settled.near_threshold(&c), "{settled:?}");
+        assert!(!judge(|t| spring_state(5.0 * (-0.01 * t).exp(), t)).near_threshold(&c));
+        assert!(!tracker().verdict(true, Some(3.0)).near_threshold(&c));
     }
 
     #[test]

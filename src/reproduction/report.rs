@@ -243,6 +243,29 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             CORR,
             "5. The printed LQR gain",
         ),
+        ("lqr", LSettles) => (
+            "The paper prints no LQR weights (its printed gain is a Kalman gain); over the family \
+             J = ∫ y² + R u² (Q = C'C) the lower edge stays at 0.41 - 0.43 for R = 0.3 to 0.03 while the upper \
+             moves with R (qrc.md M3b), so no R of this family gives the published 0.5; the design-rule R = 0.19 \
+             gives the published upper edge (1.62 against 1.6).",
+            QRC,
+            "M3b. LQR family",
+        ),
+        ("qrc_b_fsfb", Stable) => (
+            "Not traced; not the criterion: the settling and the bounded criteria of qrc.md M1 put the edge at \
+             0.46 too. B's large-error terms and membership functions, which set how B handles soft springs, are \
+             this project's choices (qrc.md 9).",
+            QRC,
+            "M1. k-ranges and 9. Position-error terms",
+        ),
+        ("qrc_b_pfi", LSettles) => (
+            "A hole: k = 0.754 - 0.935 fail (t_L 17.4 s at k = 0.8, Figure 8a's table), so the hole-free interval \
+             around k = 1 starts at 0.935 (qrc.md M1, seed 1: 0.94 - 1.86); below the hole [0.723, 0.754] passes. \
+             The soft-spring response that sets it comes from B's membership functions and the PFI fading gain, \
+             both this project's choices (qrc.md 5, 9); not traced further.",
+            QRC,
+            "M1. k-ranges",
+        ),
         ("lqg_pfi", Stable) | ("lqg_pfi_printed_filter", Stable) => (
             "The LQG is the design-rule LQR (R = 0.19) on a PFI filter whose fading gain K_F the paper does not \
              give: with the QRC's filter (K_I = +20, K_F = -1) its eigenvalue range is [0.741, 1.52], with the \
@@ -313,8 +336,9 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             "What still differs (QRC A's peak) and E1",
         ),
         ("qrc_b_pfi", Table(k)) if (k - 0.5).abs() < 1e-9 => (
-            "k = 0.5 lies at the lower edge of B's stable range with the PFI filter (0.55 by the settling \
-             criterion of qrc.md M1), where the paper's loop stays bounded.",
+            "k = 0.5 lies below B's converging range with the PFI filter ([0.538, 2.85] here, 0.55 - 2.83 by \
+             the settling criterion of qrc.md M1): 15 of 20 seeds diverge or do not settle, where the paper's loop \
+             stays bounded.",
             QRC,
             "What still differs (QRC B at k = 0.5)",
         ),
@@ -390,7 +414,7 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
          - **|L| < 0.05 after 15 s**: `t_L <= 15 s` in the run with noise (the paper's vibration criterion).\n\
          - **Ranges.** k scanned over [{}, {}] on {} log-spaced points (x{:.2} apart), refined to a log spacing of \
          {} % in every cell whose two ends differ **or either of whose ends is near its threshold** (t_L within \
-         {} s of 15 s; the envelope's last peak within x{} of the floor or its decay ratio within x{} of the \
+         {} s of 15 s; the envelope's last peak within x{} of the floor or, above the floor, its decay ratio within x{} of the \
          decay limit; for eigenvalues, the slowest mode within {} 1/s of zero), then every edge between two \
          differing neighbours bisected to 1e-4 (eigenvalues, refined to 0.5 %) or 1e-3 (simulated: a k is \
          snapped to a log grid of that spacing). So every interval and every hole wider than the refined spacing \
