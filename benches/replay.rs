@@ -37,7 +37,15 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(20usize);
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir: PathBuf = repo.join("target/bench-replay");
+    // Scratch files in the cargo target dir this bench was built into (CARGO_TARGET_DIR
+    // respected), beside the binaries.
+    let exe = std::env::current_exe().expect("bench binary path");
+    let target = exe
+        .ancestors()
+        .find(|p| p.join("CACHEDIR.TAG").is_file())
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| repo.join("target"));
+    let dir: PathBuf = target.join("bench-replay");
     std::fs::create_dir_all(&dir).expect("bench folder");
     println!("| config | what | min ms | median ms | max ms |");
     println!("|---|---|---|---|---|");

@@ -5,6 +5,8 @@
 
 #[path = "support/processes.rs"]
 mod processes;
+#[path = "support/python.rs"]
+mod python;
 
 use processes::{config_variant, fresh_dir, json, serial};
 use std::path::{Path, PathBuf};
@@ -298,4 +300,50 @@ fn a_bare_or_truncated_recording_replays_and_bad_input_is_refused_in_one_line() 
     let o = replay(&["--tolerance", "speed=1"], &run, &dir.join("tol_out"));
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown metric `speed`"));
+}
+
+/// Writes, with the PyPI rerun-sdk (another writer than this build's recorder), a recording
+/// with what a recorder of wire contract `0` puts in: `run/info` with all its fields,
+/// `run/config` (the resolved config) and a few steps of `plant/y`.
+const OTHER_CONTRACT_RECORDER: &str = r#"
+import sys
+import rerun as rr
+out, config = sys.argv[1], sys.argv[2]
+rec = rr.RecordingStream("acc_hil_testbench")
+rec.save(out)
+rec.log("run/info", rr.AnyValues(source="simulate", config_file="scenario1_comp1.toml", seed="1",
+                                 git_revision="unknown", contract_version="0"), static=True)
+rec.log("run/config", rr.TextDocument(open(config).read()), static=True)
+for n in range(100):
+    rec.set_time("step", sequence=n)
+    rec.log("plant/y", rr.Scalars([0.0]))
+rec.flush()
+"#;
+
+#[test]
+fn a_recording_of_another_contract_version_is_refused_in_one_line() {
+    let dir = scratch("contract");
+    let config = dir.join("resolved.toml");
+    std::fs::write(
+        &config,
+        config_file::resolved_text(&processes::repo("configs/scenario1_comp1.toml")).expect("config"),
+    )
+    .expect("write");
+    let rrd = dir.join("contract0.rrd");
+    let st = Command::new(python::python())
+        .arg("-c")
+        .arg(OTHER_CONTRACT_RECORDER)
+        .arg(&rrd)
+        .arg(&config)
+        .status()
+        .expect("python runs");
+    assert!(st.success(), "writing the recording: {st}");
+    let o = replay(&[], &rrd, &dir.join("out"));
+    assert!(!o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr).trim().to_string();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("contract0.rrd") && err.contains("run/info.contract_version") && err.contains("wire contract 0"),
+        "{err}"
+    );
 }
