@@ -325,9 +325,10 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             "Traced: the PFI filter's transient spoils the first two spring crossings (a false stretching crossing \
              at 0.7 - 1.1 s pushes m1 forward, the real compression crossing at 1.90 s is seen 0.17 s late), so \
              the brake stops the spring past neutral with both masses moving; with full-state feedback the peak \
-             is 1.80 m.",
+             is 1.80 m, and no reading of rules 7 - 9 the text allows (AND, aggregation, tinyBell width and \
+             slope) brings it below 2.16 m with PFI.",
             QRC,
-            "What still differs (QRC A's peak)",
+            "What still differs (QRC A's peak) and Issue 14, item 6",
         ),
         ("qrc_a_pfi", Table(_)) => (
             "Not traced at this k; at k = 1 the peak and t_L are set by the PFI filter's transient at the first \
@@ -345,9 +346,10 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
         ("qrc_b_pfi", Table(_)) => (
             "The last 0.1 - 0.2 m of error is handled by B's small-error PD (slow pole about 0.1 1/s, halved by \
              rule 3), so whether y dips under its band early is sensitive: t_y ranges over 7.7 - 19.7 s across \
-             B's variants (qrc.md T2).",
+             B's variants (qrc.md T2), and with tinyBell's slope 1 (the text fixes no slope) it is 12.4 s \
+             [7.8, 15.9] over 20 seeds at k = 1.",
             QRC,
-            "What still differs (QRC B's settling time) and T2",
+            "What still differs (QRC B's settling time), T2 and Issue 14, item 6",
         ),
         _ => return None,
     })
