@@ -83,7 +83,7 @@ fn sweep_of_a_qrc_config_judges_by_simulation_and_finds_edges() {
     let p = &json["points"][0];
     assert!(p["eigen"].is_null());
     assert!(p["bounded"]["reason"].is_string(), "{p}");
-    assert_eq!(json["edges"][0]["stable_by"], "bounded states");
+    assert_eq!(json["edges"][0]["stable_by"], "converging");
     assert_eq!(json["spec"]["criterion"]["horizon_s"], 60.0);
 }
 

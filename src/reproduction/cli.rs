@@ -212,7 +212,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     println!(
         "  {n} points in {elapsed:.2} s on {} threads: {stable} stable ({}), {settles} with |L| <= band after {} s",
         rayon::current_num_threads(),
-        if result.linear { "eigenvalues" } else { "bounded states" },
+        if result.linear { "eigenvalues" } else { "converging" },
         spec.l_within_s
     );
     for e in &result.edges {

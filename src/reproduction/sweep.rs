@@ -492,7 +492,7 @@ pub fn run(config_file: &Path, spec: &SweepSpec, progress: bool) -> anyhow::Resu
                     noise: c.noise,
                     seed: c.seed,
                     stable: r.stable,
-                    stable_by: if linear { "eigenvalues" } else { "bounded states" }.into(),
+                    stable_by: if linear { "eigenvalues" } else { "converging" }.into(),
                     stable_simulated: r.stable_simulated,
                     l_settles: r.l_settles,
                 })
