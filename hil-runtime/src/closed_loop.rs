@@ -53,13 +53,7 @@ pub struct ClosedLoop {
 impl ClosedLoop {
     /// Builds every part of a config.
     pub fn new(config: &RunConfig) -> Result<Self, BuildError> {
-        let rig = SimulatedRig::new(
-            &config.run,
-            &config.plant,
-            config.scenario,
-            &config.noise,
-            config.metrics,
-        )?;
+        let rig = config.rig()?;
         let controller = Controller::from_config(&config.controller, config.run.controller_period_s)?;
         Ok(Self { rig, controller })
     }

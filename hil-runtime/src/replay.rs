@@ -15,9 +15,9 @@
 use crate::plant_loop::{Settler, StepAnswer};
 use crate::run_config::RunConfig;
 use controller_rt::{Controller, ControllerConfig};
+use plant_rt::SensorReading;
 use plant_rt::metrics::Metrics;
 use plant_rt::rig::StepRecord;
-use plant_rt::{SensorReading, SimulatedRig};
 use serde::Serialize;
 use wire_contract::Answer;
 
@@ -100,13 +100,7 @@ pub fn closed_loop(recorded: &Recorded, controller: Option<&ControllerConfig>) -
     let period_s = config.run.controller_period_s;
     let controller_config = controller.unwrap_or(&config.controller);
     let mut controller = Controller::from_config(controller_config, period_s)?;
-    let mut rig = SimulatedRig::new(
-        &config.run,
-        &config.plant,
-        config.scenario,
-        &config.noise,
-        config.metrics,
-    )?;
+    let mut rig = config.rig()?;
     let rt = &config.realtime;
     let mut settler = Settler::new(rt.on_miss, rt.stop_after_consecutive_misses);
     let mut trajectory = Vec::with_capacity(recorded.steps.len());
@@ -249,14 +243,7 @@ mod tests {
     /// A recording of an in-process run with the given per-step misses and faults, made by
     /// running the same logic forwards (the plant's settler) and writing down what it saw.
     fn record(config: &RunConfig, missed: impl Fn(u64) -> bool, fault: impl Fn(u64) -> Option<StepFault>) -> Recorded {
-        let mut rig = SimulatedRig::new(
-            &config.run,
-            &config.plant,
-            config.scenario,
-            &config.noise,
-            config.metrics,
-        )
-        .expect("rig");
+        let mut rig = config.rig().expect("rig");
         let mut c = Controller::from_config(&config.controller, config.run.controller_period_s).expect("controller");
         let mut settler = Settler::new(config.realtime.on_miss, None);
         let mut steps = Vec::new();

@@ -102,6 +102,11 @@ impl RunConfig {
         crate::closed_loop::ClosedLoop::new(self).map(|_| ())
     }
 
+    /// A fresh rig of this config: the plant, noise, scenario and metrics of one run.
+    pub fn rig(&self) -> Result<plant_rt::SimulatedRig, plant_rt::rig::RigError> {
+        plant_rt::SimulatedRig::new(&self.run, &self.plant, self.scenario, &self.noise, self.metrics)
+    }
+
     /// A display name: `[run].name` or the scenario and controller kind.
     pub fn display_name(&self) -> String {
         self.run
