@@ -19,7 +19,7 @@ fn load(name: &str) -> RunConfig {
 fn steps(c: &mut Criterion) {
     let config = load("scenario1_comp1.toml");
     let lp = ClosedLoop::new(&config).expect("builds");
-    let mut plant = lp.plant().clone();
+    let mut plant = lp.plant().expect("the benchmark plant").clone();
     c.bench_function("plant_step", |b| b.iter(|| plant.step(black_box(0.1))));
     for name in [
         "scenario1_ly.toml",

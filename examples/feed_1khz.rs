@@ -53,7 +53,10 @@ fn main() -> anyhow::Result<()> {
     run_section.duration_s = seconds;
     let mut rig = SimulatedRig::new(
         &run_section,
-        &plant_cfg.plant,
+        plant_cfg
+            .plant
+            .benchmark()
+            .ok_or_else(|| anyhow::anyhow!("this example feeds the benchmark plant, not an FMU"))?,
         plant_cfg.scenario,
         &plant_cfg.noise,
         plant_cfg.metrics,

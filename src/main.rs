@@ -145,6 +145,18 @@ enum Command {
         #[arg(long, default_value_t = 20_000)]
         pid_samples: usize,
     },
+    /// Write the benchmark plant as an FMI 3.0 co-simulation FMU (two masses, spring, actuator
+    /// lag and saturation: the native plant's own code, units declared).
+    ///
+    /// Load it back as the plant with `[plant] kind = "fmu"` (configs/fmu/, docs/fmu.md), or
+    /// in any FMI tool (FMPy, Dymola, OpenModelica, Simulink):
+    ///
+    ///   testbench export-fmu plants/acc_benchmark.fmu
+    ///   testbench simulate configs/fmu/acc_benchmark_comp1.toml
+    ExportFmu {
+        /// Where to write the .fmu file.
+        out: PathBuf,
+    },
     /// Sweep a controller over a grid of k, m1, m2 (noise on/off, seeds), on all cores.
     ///
     /// Every point's metrics and stability verdict (eigenvalues for linear loops, bounded
@@ -295,6 +307,17 @@ fn run() -> anyhow::Result<()> {
             json,
             pid_samples,
         } => paper_check(configs, published, out, json, pid_samples),
+        Command::ExportFmu { out } => {
+            let exe = std::env::current_exe()?;
+            let library = benchmark_fmu::export::library_beside(&exe)?;
+            benchmark_fmu::export::write_fmu(&out, &library)?;
+            println!(
+                "wrote {} (FMI 3.0 co-simulation, model identifier {})",
+                out.display(),
+                benchmark_fmu::export::MODEL_IDENTIFIER
+            );
+            Ok(())
+        }
         Command::Sweep(args) => testbench::reproduction::cli::sweep(args),
         Command::Montecarlo(args) => testbench::reproduction::cli::montecarlo(args),
         Command::Reproduce(args) => testbench::reproduction::cli::reproduce(args),

@@ -142,7 +142,9 @@ pub struct ReferenceCheck {
 
 fn with_k(config: &RunConfig, k: f64) -> RunConfig {
     let mut c = config.clone();
-    c.plant.k_n_per_m = k;
+    if let Some(p) = c.plant.benchmark_mut() {
+        p.k_n_per_m = k;
+    }
     c
 }
 
@@ -380,8 +382,10 @@ pub struct PidSearch {
 /// derivative filter time constant log-uniform in [1e-3, 1] s, seeded.
 pub fn pid_search(base: &RunConfig, samples: usize, seed: u64, with_actuator_lag: bool) -> PidSearch {
     let mut config = base.clone();
-    config.plant.actuator.lag_bandwidth_rad_s = with_actuator_lag.then_some(40.0);
-    config.plant.actuator.saturation_n = None;
+    if let Some(p) = config.plant.benchmark_mut() {
+        p.actuator.lag_bandwidth_rad_s = with_actuator_lag.then_some(40.0);
+        p.actuator.saturation_n = None;
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let exponent = Uniform::new(-3.0f64, 3.0).ok();
     let filter_exp = Uniform::new(-3.0f64, 0.0).ok();
@@ -426,7 +430,7 @@ pub fn pid_search(base: &RunConfig, samples: usize, seed: u64, with_actuator_lag
         let Some(model) = controller.linear_model() else {
             continue;
         };
-        if let Some(r) = stability::spectral_radius(&config, &model, config.plant.parameters()) {
+        if let Some(r) = stability::spectral_radius(&config, &model, config.plant.benchmark_or_nan().parameters()) {
             if r < 1.0 {
                 stabilizing += 1;
             }

@@ -90,7 +90,12 @@ pub fn closed_loop_matrix(plant: &Plant, model: &LinearModel, period_s: f64) -> 
 
 /// Spectral radius of the closed loop with plant parameters `params`.
 pub fn spectral_radius(config: &RunConfig, model: &LinearModel, params: TwoMassSpring) -> Option<f64> {
-    let plant = Plant::new(params, config.plant.actuator, config.run.controller_period_s).ok()?;
+    let plant = Plant::new(
+        params,
+        config.plant.benchmark_or_nan().actuator,
+        config.run.controller_period_s,
+    )
+    .ok()?;
     lti::spectrum::spectral_radius(&closed_loop_matrix(&plant, model, config.run.controller_period_s)).ok()
 }
 
@@ -315,7 +320,12 @@ pub fn continuous_closed_loop_matrix(config: &RunConfig, params: TwoMassSpring) 
     let sign = tc.sign.factor();
     k.c *= sign;
     k.d *= sign;
-    let plant = Plant::new(params, config.plant.actuator, config.run.controller_period_s).ok()?;
+    let plant = Plant::new(
+        params,
+        config.plant.benchmark_or_nan().actuator,
+        config.run.controller_period_s,
+    )
+    .ok()?;
     let (a, b) = plant.continuous();
     let n = a.nrows();
     let mut c = DMatrix::zeros(1, n);
@@ -371,7 +381,7 @@ pub fn edge_sensitivity(
     periods_s: &[f64],
     band: &[f64],
 ) -> Option<EdgeSensitivity> {
-    let base = config.plant.parameters();
+    let base = config.plant.benchmark_or_nan().parameters();
     let edge = |period: Option<f64>| -> Option<f64> {
         let rate = |v: f64| slowest_mode_rate(config, parameter.apply(base, v), period);
         let (mut i, mut o) = (inside, outside);
@@ -454,13 +464,22 @@ pub fn scan_bounds(p: Parameter) -> [f64; 2] {
 
 /// Analyses a config's linear loop.
 pub fn analyse(config: &RunConfig) -> Result<StabilityReport, String> {
+    config
+        .plant
+        .require_benchmark("the eigenvalue analysis")
+        .map_err(|e| e.to_string())?;
     let controller =
         Controller::from_config(&config.controller, config.run.controller_period_s).map_err(|e| e.to_string())?;
     let model = controller
         .linear_model()
         .ok_or("not a linear controller: its stability is judged from simulation (testbench sweep)")?;
-    let base = config.plant.parameters();
-    let plant = Plant::new(base, config.plant.actuator, config.run.controller_period_s).map_err(|e| e.to_string())?;
+    let base = config.plant.benchmark_or_nan().parameters();
+    let plant = Plant::new(
+        base,
+        config.plant.benchmark_or_nan().actuator,
+        config.run.controller_period_s,
+    )
+    .map_err(|e| e.to_string())?;
     let acl = closed_loop_matrix(&plant, &model, config.run.controller_period_s);
     let eig = lti::spectrum::eigenvalues(&acl).map_err(|e| e.to_string())?;
     let t = config.run.controller_period_s;

@@ -37,9 +37,19 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("plant-rt", &["config-file", "lti"]),
     ("controller-rt", &["config-file", "lti", "plant-rt"]),
     ("wire-contract", &[]),
+    // Plant adapters: a plant behind plant-rt's `Rig` (an FMU) or packed for other tools.
+    ("fmu-plant", &["config-file", "lti", "plant-rt"]),
+    ("benchmark-fmu", &["config-file", "lti", "plant-rt"]),
     (
         "hil-runtime",
-        &["config-file", "lti", "plant-rt", "controller-rt", "wire-contract"],
+        &[
+            "config-file",
+            "lti",
+            "plant-rt",
+            "controller-rt",
+            "wire-contract",
+            "fmu-plant",
+        ],
     ),
     ("monitor", &["config-file", "wire-contract"]),
 ];
@@ -50,6 +60,8 @@ const WORKSPACE: &[&str] = &[
     "plant-rt",
     "controller-rt",
     "wire-contract",
+    "fmu-plant",
+    "benchmark-fmu",
     "hil-runtime",
     "monitor",
     "testbench",

@@ -32,7 +32,11 @@ fn noise_free_run_follows_the_closed_loop_matrix() {
         cfg.run.duration_s = 20.0;
         let lp = ClosedLoop::new(&cfg).expect("builds");
         let model = lp.controller().linear_model().expect("linear controller");
-        let acl = closed_loop_matrix(lp.plant(), &model, cfg.run.controller_period_s);
+        let acl = closed_loop_matrix(
+            lp.plant().expect("the benchmark plant"),
+            &model,
+            cfg.run.controller_period_s,
+        );
         let run = samples(&cfg);
         let mut x = DVector::zeros(acl.nrows());
         x[3] = 1.0; // impulse on m2

@@ -131,7 +131,14 @@ fn every_experiment_resolves_to_exactly_its_values_before_the_split() {
     assert_eq!(names.len(), 39);
     let mut wrong = Vec::new();
     for name in &names {
-        let got = serde_json::to_value(resolved(&configs.join(name)).table()).expect("json");
+        let mut got = serde_json::to_value(resolved(&configs.join(name)).table()).expect("json");
+        // `[plant] kind = "benchmark"` (the default) is written in common/benchmark.toml since
+        // FMU plants came: a `[plant]` of kind "fmu" replaces the base's instead of merging.
+        if let Some(plant) = got.get_mut("plant").and_then(|p| p.as_object_mut())
+            && plant.get("kind").and_then(|k| k.as_str()) == Some("benchmark")
+        {
+            plant.remove("kind");
+        }
         let text = std::fs::read_to_string(fixture(name)).expect("fixture");
         let want: serde_json::Value = serde_json::from_str(&text).expect("fixture json");
         let mut d = Vec::new();

@@ -41,7 +41,7 @@ fn corrected_comp1_matches_the_published_table() {
     let published = [(0.5, 26.9, 1.8, 2.6), (1.0, 14.4, 2.1, 2.8), (2.0, 14.3, 2.0, 2.7)];
     for (k, t_y, y_max, u_sum) in published {
         let mut c = config.clone();
-        c.plant.k_n_per_m = k;
+        c.plant.benchmark_mut().expect("a benchmark config").k_n_per_m = k;
         let m = paper_check::metrics_of(&c).expect("runs");
         let t = m.t_y.time_s().expect("settles");
         assert!((t - t_y).abs() < 0.05 * t_y, "k={k}: t_y {t} vs {t_y}");

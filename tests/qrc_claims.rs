@@ -20,7 +20,7 @@ fn load(name: &str) -> RunConfig {
 
 fn at(config: &RunConfig, k: f64, duration_s: f64) -> RunConfig {
     let mut c = config.clone();
-    c.plant.k_n_per_m = k;
+    c.plant.benchmark_mut().expect("a benchmark config").k_n_per_m = k;
     c.run.duration_s = duration_s;
     c
 }

@@ -179,7 +179,7 @@ fn montecarlo_outcomes_recount_and_the_instability_probability_is_right() {
     let config = load("scenario1_comp3.toml");
     for o in c.outcomes.iter().filter(|o| !o.unstable).take(3) {
         let mut cfg = config.clone();
-        cfg.plant.k_n_per_m = o.sample.k_n_per_m;
+        cfg.plant.benchmark_mut().expect("a benchmark config").k_n_per_m = o.sample.k_n_per_m;
         cfg.run.seed = o.sample.noise_seed;
         cfg.run.duration_s = cfg.metrics.horizon_s;
         let m = closed_loop_metrics(&cfg);

@@ -1,13 +1,14 @@
-//! The in-process closed loop, stepped in lockstep: a [`SimulatedRig`] and a controller.
+//! The in-process closed loop, stepped in lockstep: a rig ([`AnyRig`]) and a controller.
 //!
 //! The step protocol is the rig's (see `plant_rt::rig`), the same one the real-time
 //! processes follow, so an in-process run and a lockstep IPC run of the same config and
 //! seed produce the same samples bit for bit.
 
+use crate::plant_model::AnyRig;
 use crate::run_config::RunConfig;
 use controller_rt::Controller;
-use plant_rt::SimulatedRig;
 use plant_rt::metrics::Metrics;
+use plant_rt::rig::Rig;
 use serde::Serialize;
 
 /// A build error: the config field and what was expected.
@@ -44,23 +45,32 @@ pub struct RunOutcome {
 }
 
 /// Rig and controller of one run.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct ClosedLoop {
-    rig: SimulatedRig,
+    rig: AnyRig,
     controller: Controller,
 }
 
 impl ClosedLoop {
-    /// Builds every part of a config.
+    /// Builds every part of a config (an FMU plant unpacked under `$TMPDIR/acc-hil-fmu`).
     pub fn new(config: &RunConfig) -> Result<Self, BuildError> {
-        let rig = config.rig()?;
+        Self::with_rig(config, config.rig()?)
+    }
+
+    /// Builds the controller of a config around `rig`.
+    pub fn with_rig(config: &RunConfig, rig: AnyRig) -> Result<Self, BuildError> {
         let controller = Controller::from_config(&config.controller, config.run.controller_period_s)?;
         Ok(Self { rig, controller })
     }
 
-    /// The plant (for analysis).
-    pub fn plant(&self) -> &plant_rt::Plant {
-        self.rig.plant()
+    /// The benchmark plant (for analysis), `None` for an FMU plant.
+    pub fn plant(&self) -> Option<&plant_rt::Plant> {
+        self.rig.benchmark_plant()
+    }
+
+    /// The rig.
+    pub fn rig(&self) -> &AnyRig {
+        &self.rig
     }
 
     /// The controller (for analysis).

@@ -31,6 +31,7 @@ pub mod launcher;
 pub mod liveness;
 pub mod os;
 pub mod plant_loop;
+pub mod plant_model;
 pub mod realtime_config;
 pub mod replay;
 pub mod run_config;

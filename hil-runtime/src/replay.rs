@@ -17,7 +17,7 @@ use crate::run_config::RunConfig;
 use controller_rt::{Controller, ControllerConfig};
 use plant_rt::SensorReading;
 use plant_rt::metrics::Metrics;
-use plant_rt::rig::StepRecord;
+use plant_rt::rig::{Rig, StepRecord};
 use serde::Serialize;
 use wire_contract::Answer;
 

@@ -1,8 +1,9 @@
 //! The run configuration: one TOML file per experiment, unknown fields refused.
 
+use crate::plant_model::{AnyRig, PlantModel};
 use config_file::FieldError;
 use controller_rt::ControllerConfig;
-use plant_rt::{MetricsConfig, NoiseConfig, PlantConfig, RunSection, Scenario};
+use plant_rt::{MetricsConfig, NoiseConfig, RunSection, Scenario};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -12,8 +13,8 @@ use std::path::Path;
 pub struct RunConfig {
     /// `[run]`: rates, duration, seed.
     pub run: RunSection,
-    /// `[plant]`: masses, spring, actuator.
-    pub plant: PlantConfig,
+    /// `[plant]`: the benchmark's masses, spring and actuator, or an FMU.
+    pub plant: PlantModel,
     /// `[scenario]`: impulse on m2 or reference step.
     pub scenario: Scenario,
     /// `[noise]`: measurement noise.
@@ -58,10 +59,11 @@ impl RunConfig {
     /// the base and its line after the field ([`config_file::Resolved::error`]).
     fn from_resolved(doc: &config_file::Resolved) -> Result<Self, ConfigError> {
         let mut config: RunConfig = doc.deserialize()?;
+        let base = Path::new(doc.file()).parent().unwrap_or(Path::new("."));
         if let ControllerConfig::Qrc(q) = &mut config.controller {
-            let base = Path::new(doc.file()).parent().unwrap_or(Path::new("."));
             q.load_rule_bases(base).map_err(|e| doc.error(&e.field, e.message))?;
         }
+        config.plant.resolve_paths(base);
         config.validate().map_err(|e| doc.error(&e.field, e.message))?;
         Ok(config)
     }
@@ -99,12 +101,21 @@ impl RunConfig {
             f.validate(i, total_steps)?;
         }
         self.supervision.validate()?;
-        crate::closed_loop::ClosedLoop::new(self).map(|_| ())
+        self.plant.check(&self.run, self.scenario, &self.noise, self.metrics)?;
+        controller_rt::Controller::from_config(&self.controller, self.run.controller_period_s).map(|_| ())
     }
 
     /// A fresh rig of this config: the plant, noise, scenario and metrics of one run.
-    pub fn rig(&self) -> Result<plant_rt::SimulatedRig, plant_rt::rig::RigError> {
-        plant_rt::SimulatedRig::new(&self.run, &self.plant, self.scenario, &self.noise, self.metrics)
+    /// An FMU plant is unpacked into a new folder under `$TMPDIR/acc-hil-fmu`.
+    pub fn rig(&self) -> Result<AnyRig, plant_rt::rig::RigError> {
+        self.rig_in(&crate::plant_model::default_unpack_folder())
+    }
+
+    /// [`Self::rig`] with an FMU plant unpacked into a new folder under `unpack_into` (the
+    /// run folder).
+    pub fn rig_in(&self, unpack_into: &Path) -> Result<AnyRig, plant_rt::rig::RigError> {
+        self.plant
+            .rig(&self.run, self.scenario, &self.noise, self.metrics, unpack_into)
     }
 
     /// A display name: `[run].name` or the scenario and controller kind.

@@ -105,6 +105,9 @@ pub enum Ended {
     Interrupted,
     /// The state diverged (`metrics.diverged_at_s` says when).
     Diverged,
+    /// The plant itself failed (an FMU's `doStep` returned an error; plant.json's
+    /// `plant_fault` says why).
+    PlantFailed,
     /// External plant: it announced the end of the run (`RUN_ENDED` on `events`).
     RunEndedEvent,
     /// External plant: no `RUN_ENDED` was seen.
@@ -119,6 +122,7 @@ impl Ended {
             Ended::SafeStop => "safe_stop",
             Ended::Interrupted => "interrupted",
             Ended::Diverged => "diverged",
+            Ended::PlantFailed => "plant_failed",
             Ended::RunEndedEvent => "run_ended_event",
             Ended::NoRunEndedEvent => "no_run_ended_event",
         }
@@ -827,6 +831,7 @@ mod tests {
             Ended::SafeStop,
             Ended::Interrupted,
             Ended::Diverged,
+            Ended::PlantFailed,
             Ended::RunEndedEvent,
             Ended::NoRunEndedEvent,
         ] {
@@ -843,12 +848,14 @@ mod tests {
             EndReason::SafeStop,
             EndReason::Interrupted,
             EndReason::Diverged,
+            EndReason::PlantFailed,
         ] {
             let want = match r {
                 EndReason::Completed => Ended::Completed,
                 EndReason::SafeStop => Ended::SafeStop,
                 EndReason::Interrupted => Ended::Interrupted,
                 EndReason::Diverged => Ended::Diverged,
+                EndReason::PlantFailed => Ended::PlantFailed,
             };
             let got: Ended = serde_json::from_value(serde_json::to_value(r).expect("json")).expect("an Ended");
             assert_eq!(got, want);

@@ -94,6 +94,11 @@ pub trait Rig {
     fn diverged(&self) -> bool;
     /// The paper's metrics so far.
     fn metrics(&self) -> Metrics;
+    /// Why the plant itself stopped, if it failed (an FMU whose `doStep` returned an error):
+    /// the run ends at once with this reason. The native plant never fails.
+    fn fault(&self) -> Option<&str> {
+        None
+    }
 }
 
 /// Plant, noise, scenario and metrics of one run.

@@ -80,7 +80,16 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
             MAX_TIMESERIES_BYTES / (1u64 << 30) as f64
         );
     }
-    let report = match hil_runtime::plant_loop::run(&cfg, &opts, &stop) {
+    // The rig is built before the loop starts any thread: an FMU is unpacked into the run
+    // folder (a pythonfmu FMU also sets up its interpreter's environment here).
+    let unpack_into = args
+        .out
+        .clone()
+        .unwrap_or_else(hil_runtime::plant_model::default_unpack_folder);
+    let rig = cfg
+        .rig(&unpack_into)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.common.config.display()))?;
+    let report = match hil_runtime::plant_loop::run_rig(rig, &cfg, &opts, &stop) {
         Ok(r) => r,
         Err(PlantError::Interrupted) => {
             // Nothing ran: no report, and the exit status of an interruption.
@@ -95,7 +104,7 @@ fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     Ok(match report.ended {
         EndReason::Completed | EndReason::Diverged => ExitCode::SUCCESS,
-        EndReason::SafeStop => ExitCode::from(3),
+        EndReason::SafeStop | EndReason::PlantFailed => ExitCode::from(3),
         EndReason::Interrupted => ExitCode::from(130),
     })
 }

@@ -994,14 +994,15 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
     };
     let mut ranges = Vec::new();
     for (i, l) in loaded.iter().enumerate() {
-        let nominal = l.scenario1.config.plant.k_n_per_m;
+        let bench = l.scenario1.config.plant.benchmark_or_nan();
+        let nominal = bench.k_n_per_m;
         let linear = l.scenario1.linear_model().is_some();
         let Some(found) = ranges_found.remove(&i) else {
             continue;
         };
         let (s, sim, lr) = (found.stable, found.stable_simulated, found.l_settles);
         let quiet = ranges_noiseless.remove(&i);
-        let actuator = match l.scenario1.config.plant.actuator.lag_bandwidth_rad_s {
+        let actuator = match bench.actuator.lag_bandwidth_rad_s {
             Some(w) => format!("{w}/(s+{w})"),
             None => "ideal".into(),
         };

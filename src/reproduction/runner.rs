@@ -50,10 +50,11 @@ pub struct Point {
 impl Point {
     /// The config's own point: its plant, scenario, noise switch and seed.
     pub fn of(config: &RunConfig) -> Self {
+        let plant = config.plant.benchmark_or_nan();
         Self {
-            k_n_per_m: config.plant.k_n_per_m,
-            m1_kg: config.plant.m1_kg,
-            m2_kg: config.plant.m2_kg,
+            k_n_per_m: plant.k_n_per_m,
+            m1_kg: plant.m1_kg,
+            m2_kg: plant.m2_kg,
             scenario: ScenarioChoice::Config,
             noise: config.noise.enabled,
             seed: config.run.seed,
@@ -78,9 +79,11 @@ impl Point {
     /// `config` with this point's overrides applied.
     pub fn apply(&self, config: &RunConfig) -> RunConfig {
         let mut c = config.clone();
-        c.plant.k_n_per_m = self.k_n_per_m;
-        c.plant.m1_kg = self.m1_kg;
-        c.plant.m2_kg = self.m2_kg;
+        if let Some(p) = c.plant.benchmark_mut() {
+            p.k_n_per_m = self.k_n_per_m;
+            p.m1_kg = self.m1_kg;
+            p.m2_kg = self.m2_kg;
+        }
         c.noise.enabled = self.noise;
         c.run.seed = self.seed;
         match self.scenario {
@@ -88,7 +91,9 @@ impl Point {
             ScenarioChoice::Impulse => c.scenario = Scenario::ImpulseOnM2 { impulse_n_s: 1.0 },
             ScenarioChoice::Step => {
                 c.scenario = Scenario::ReferenceStep { reference_m: 1.0 };
-                c.plant.actuator.saturation_n.get_or_insert(1.0);
+                if let Some(p) = c.plant.benchmark_mut() {
+                    p.actuator.saturation_n.get_or_insert(1.0);
+                }
             }
         }
         c
@@ -149,6 +154,7 @@ pub struct Prepared {
 impl Prepared {
     /// Builds the controller of `config`.
     pub fn new(config: RunConfig) -> Result<Self, BuildError> {
+        config.plant.require_benchmark("a sweep over k, m1, m2")?;
         let controller = Controller::from_config(&config.controller, config.run.controller_period_s)?;
         let linear = controller.linear_model();
         Ok(Self {
@@ -175,7 +181,13 @@ impl Prepared {
     fn rig(&self, config: &RunConfig, run_duration_s: f64) -> Result<SimulatedRig, BuildError> {
         let mut run = config.run.clone();
         run.duration_s = run_duration_s;
-        SimulatedRig::new(&run, &config.plant, config.scenario, &config.noise, config.metrics)
+        SimulatedRig::new(
+            &run,
+            &config.plant.benchmark_or_nan(),
+            config.scenario,
+            &config.noise,
+            config.metrics,
+        )
     }
 
     /// The opening of [`Self::run`] and [`Self::judge`]: the point's config, its metrics

@@ -45,15 +45,16 @@ pub struct SweepSpec {
 impl SweepSpec {
     /// A sweep of the config's own point only (override the fields to widen it).
     pub fn at_config(config: &hil_runtime::run_config::RunConfig) -> Self {
+        let plant = config.plant.benchmark_or_nan();
         Self {
             k: Axis::List {
-                values: vec![config.plant.k_n_per_m],
+                values: vec![plant.k_n_per_m],
             },
             m1: Axis::List {
-                values: vec![config.plant.m1_kg],
+                values: vec![plant.m1_kg],
             },
             m2: Axis::List {
-                values: vec![config.plant.m2_kg],
+                values: vec![plant.m2_kg],
             },
             scenario: ScenarioChoice::Config,
             noise: vec![config.noise.enabled],
@@ -453,7 +454,7 @@ pub fn run(config_file: &Path, spec: &SweepSpec, progress: bool) -> anyhow::Resu
             for m2 in spec.m2.values() {
                 for m1 in spec.m1.values() {
                     let base = Point {
-                        k_n_per_m: prepared.config.plant.k_n_per_m,
+                        k_n_per_m: prepared.config.plant.benchmark_or_nan().k_n_per_m,
                         m1_kg: m1,
                         m2_kg: m2,
                         scenario: spec.scenario,

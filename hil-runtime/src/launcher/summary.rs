@@ -230,6 +230,7 @@ mod tests {
             wait: "busy_poll",
             on_miss: "hold_last",
             ended: EndReason::SafeStop,
+            plant_fault: None,
             steps: 1234,
             total_steps: 10_000,
             metrics: metrics(),

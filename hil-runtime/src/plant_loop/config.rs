@@ -4,8 +4,8 @@
 //! anything.
 
 use crate::RealtimeConfig;
-use plant_rt::config::{MetricsConfig, NoiseConfig, PlantConfig, RunSection};
-use plant_rt::rig::SimulatedRig;
+use crate::plant_model::{AnyRig, PlantModel};
+use plant_rt::config::{MetricsConfig, NoiseConfig, RunSection};
 use plant_rt::scenario::Scenario;
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
@@ -82,7 +82,7 @@ pub struct PlantProcessConfig {
     /// `[run]`: rates, duration, seed.
     pub run: RunSection,
     /// `[plant]`.
-    pub plant: PlantConfig,
+    pub plant: PlantModel,
     /// `[scenario]`.
     pub scenario: Scenario,
     /// `[noise]`.
@@ -99,7 +99,8 @@ pub struct PlantProcessConfig {
 impl PlantProcessConfig {
     /// Reads and validates the plant's sections of a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigFileError> {
-        let c: Self = load_sections(path)?;
+        let mut c: Self = load_sections(path)?;
+        c.plant.resolve_paths(path.parent().unwrap_or(Path::new(".")));
         let file = path.display().to_string();
         c.validate().map_err(|e| e.in_file(file))?;
         Ok(c)
@@ -109,12 +110,14 @@ impl PlantProcessConfig {
     pub fn validate(&self) -> Result<(), FieldError> {
         check_run_limits(&self.run)?;
         self.realtime.validate(self.run.controller_period_s)?;
-        self.rig().map(|_| ())
+        self.plant.check(&self.run, self.scenario, &self.noise, self.metrics)
     }
 
-    /// A fresh rig of this config.
-    pub fn rig(&self) -> Result<SimulatedRig, plant_rt::rig::RigError> {
-        SimulatedRig::new(&self.run, &self.plant, self.scenario, &self.noise, self.metrics)
+    /// A fresh rig of this config; an FMU plant is unpacked into a new folder under
+    /// `unpack_into`.
+    pub fn rig(&self, unpack_into: &Path) -> Result<AnyRig, plant_rt::rig::RigError> {
+        self.plant
+            .rig(&self.run, self.scenario, &self.noise, self.metrics, unpack_into)
     }
 }
 

@@ -376,7 +376,10 @@ impl<C: Clock> Loop<'_, C> {
                 }
                 rig.advance(s.applied_n);
                 if rig.finished() {
-                    break if rig.diverged() {
+                    break if let Some(fault) = rig.fault() {
+                        eprintln!("plant-rt: the plant failed at step {step}: {fault}");
+                        EndReason::PlantFailed
+                    } else if rig.diverged() {
                         EndReason::Diverged
                     } else {
                         EndReason::Completed
@@ -471,7 +474,9 @@ fn await_peers(
 /// Runs the plant side of one instance with the config's benchmark rig until the scenario
 /// ends, a safe stop, or `stop`.
 pub fn run(cfg: &PlantProcessConfig, opts: &PlantOptions, stop: &AtomicBool) -> Result<PlantReport, PlantError> {
-    let rig = cfg.rig().map_err(|e| PlantError::Rig(e.to_string()))?;
+    let rig = cfg
+        .rig(&crate::plant_model::default_unpack_folder())
+        .map_err(|e| PlantError::Rig(e.to_string()))?;
     run_rig(rig, cfg, opts, stop)
 }
 
@@ -565,6 +570,7 @@ fn run_on<R: Rig, C: Clock>(
         wait: rt.wait.name(),
         on_miss: rt.on_miss.name(),
         ended: end.ended,
+        plant_fault: rig.fault().map(str::to_string),
         steps: end.settled,
         total_steps: total,
         metrics: rig.metrics(),

@@ -20,6 +20,8 @@ pub enum EndReason {
     Interrupted,
     /// The state diverged (the metrics say when).
     Diverged,
+    /// The plant itself failed (an FMU's `doStep` returned an error): `plant_fault` says why.
+    PlantFailed,
 }
 
 /// Miss counts by kind (also summary.json's `misses`, [`crate::run_summary::Misses`]).
@@ -118,6 +120,9 @@ pub struct PlantReport {
     pub on_miss: &'static str,
     /// Why the run ended.
     pub ended: EndReason,
+    /// Why the plant failed, when `ended` is `plant_failed`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plant_fault: Option<String>,
     /// Steps settled (answered or missed).
     pub steps: u64,
     /// Steps of the scenario.

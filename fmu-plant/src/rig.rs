@@ -1,0 +1,377 @@
+//! [`FmuRig`]: an FMU behind the step protocol, with the benchmark's noise, scenario and
+//! metrics. One `doStep` per plant step (`[run].plant_step_s`), the command held over the
+//! controller period, the metrics updated after every step, exactly as
+//! [`plant_rt::SimulatedRig`] does for the native plant.
+
+use crate::config::FmuPlantConfig;
+use crate::fmu::{Causality, Description, Instance, Unpacked};
+use crate::{FmuError, python};
+use plant_rt::config::{MetricsConfig, NoiseConfig, RunSection};
+use plant_rt::metrics::{Metrics, MetricsAccumulator, StepSignals};
+use plant_rt::rig::{Rig, RigError, TrueState};
+use plant_rt::{MeasurementNoise, Scenario, SensorReading};
+use std::path::Path;
+
+/// Where each mapped output sits in the value buffer read after every step.
+#[derive(Debug, Clone, PartialEq)]
+struct Mapping {
+    input: u32,
+    /// Value references of every mapped output, each once ([`crate::FmuOutputs::all`]).
+    outputs: Vec<u32>,
+    names: Vec<String>,
+    y: usize,
+    state: Option<[usize; 4]>,
+    spring_length: Option<usize>,
+    force: Option<usize>,
+    start_values: Vec<(u32, f64)>,
+    impulse: Option<u32>,
+}
+
+const OUTPUTS: &[Causality] = &[Causality::Output];
+const SETTABLE: &[Causality] = &[Causality::Parameter, Causality::Input, Causality::Local];
+
+impl Mapping {
+    fn resolve(d: &Description, cfg: &FmuPlantConfig, scenario: Scenario) -> Result<Self, FmuError> {
+        let input = d.real("plant.input", &cfg.input, &[Causality::Input])?;
+        let all = cfg.outputs.all();
+        let mut outputs = Vec::with_capacity(all.len());
+        for name in &all {
+            outputs.push(d.real(&field_of(cfg, name), name, OUTPUTS)?);
+        }
+        let at = |name: &str| all.iter().position(|n| *n == name).unwrap_or(0);
+        let state = cfg
+            .outputs
+            .state
+            .as_ref()
+            .map(|s| [at(&s[0]), at(&s[1]), at(&s[2]), at(&s[3])]);
+        let mut start_values = Vec::with_capacity(cfg.start_values.len());
+        for (name, value) in &cfg.start_values {
+            let field = format!("plant.start_values.{name}");
+            if !value.is_finite() {
+                return Err(FmuError::new(field, format!("expected a finite number, got {value}")));
+            }
+            start_values.push((d.real(&field, name, SETTABLE)?, *value));
+        }
+        let impulse_n_s = scenario.initial_impulse_n_s();
+        let impulse = match &cfg.impulse_parameter {
+            Some(p) => Some(d.real("plant.impulse_parameter", p, &[Causality::Parameter])?),
+            None if impulse_n_s != 0.0 => {
+                return Err(FmuError::new(
+                    "plant.impulse_parameter",
+                    format!(
+                        "the scenario applies an impulse of {impulse_n_s} N.s at t = 0: expected the name of the FMU parameter that receives it"
+                    ),
+                ));
+            }
+            None => None,
+        };
+        Ok(Self {
+            input,
+            outputs,
+            names: all.iter().map(|s| s.to_string()).collect(),
+            y: at(&cfg.outputs.y),
+            state,
+            spring_length: cfg.outputs.spring_length.as_deref().map(at),
+            force: cfg.outputs.force.as_deref().map(at),
+            start_values,
+            impulse,
+        })
+    }
+}
+
+fn field_of(cfg: &FmuPlantConfig, name: &str) -> String {
+    let o = &cfg.outputs;
+    if o.y == name {
+        "plant.outputs.y".into()
+    } else if o.state.as_ref().is_some_and(|s| s.iter().any(|n| n == name)) {
+        "plant.outputs.state".into()
+    } else if o.spring_length.as_deref() == Some(name) {
+        "plant.outputs.spring_length".into()
+    } else if o.force.as_deref() == Some(name) {
+        "plant.outputs.force".into()
+    } else {
+        "plant.outputs.record".into()
+    }
+}
+
+/// Opens the FMU of `cfg` and checks the config against its modelDescription (variables,
+/// causalities, co-simulation, the platform binary) without instantiating it: what the
+/// launcher validates before it starts any process.
+pub fn check(cfg: &FmuPlantConfig, scenario: Scenario, unpack_into: &Path) -> Result<Description, FmuError> {
+    let unpacked = Unpacked::open(&cfg.fmu_file, unpack_into)?;
+    check_unpacked(&unpacked, cfg, scenario)?;
+    Ok(unpacked.description().clone())
+}
+
+fn check_unpacked(u: &Unpacked, cfg: &FmuPlantConfig, scenario: Scenario) -> Result<Mapping, FmuError> {
+    let d = u.description();
+    if !d.co_simulation {
+        return Err(FmuError::new(
+            "plant.fmu_file",
+            format!(
+                "{}: expected a co-simulation FMU, {:?} has no CoSimulation interface (model exchange only)",
+                cfg.fmu_file.display(),
+                d.model_name
+            ),
+        ));
+    }
+    if cfg.python.is_none() && python::is_pythonfmu(d.generation_tool.as_deref()) {
+        return Err(FmuError::new(
+            "plant.python",
+            "this FMU was written with pythonfmu: expected the Python interpreter it runs on (the one with pythonfmu installed)",
+        ));
+    }
+    u.binary()?;
+    Mapping::resolve(d, cfg, scenario)
+}
+
+/// An FMU as the plant of one run.
+pub struct FmuRig {
+    // Field order is drop order: the instance is freed before its folder is removed.
+    instance: Box<Instance>,
+    unpacked: Unpacked,
+    map: Mapping,
+    values: Vec<f64>,
+    noise: MeasurementNoise,
+    scenario: Scenario,
+    metrics: MetricsAccumulator,
+    metrics_config: MetricsConfig,
+    plant_step_s: f64,
+    steps_per_control: u64,
+    controller_period_s: f64,
+    total_samples: u64,
+    sample: u64,
+    plant_steps: u64,
+    held_n: f64,
+    diverged: bool,
+    fault: Option<String>,
+}
+
+impl std::fmt::Debug for FmuRig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FmuRig")
+            .field("model", &self.unpacked.description().model_name)
+            .field("sample", &self.sample)
+            .finish_non_exhaustive()
+    }
+}
+
+fn init_failed(e: crate::fmu::CallError) -> FmuError {
+    FmuError::new("plant.fmu_file", format!("the FMU refused its initialization: {}", e.0))
+}
+
+impl FmuRig {
+    /// Unpacks the FMU into a new folder under `unpack_into`, instantiates it, sets the start
+    /// values (and the scenario's impulse), initializes it at t = 0 and reads its outputs.
+    pub fn new(
+        run: &RunSection,
+        cfg: &FmuPlantConfig,
+        scenario: Scenario,
+        noise: &NoiseConfig,
+        metrics: MetricsConfig,
+        unpack_into: &Path,
+    ) -> Result<Self, RigError> {
+        let steps_per_control = run
+            .steps_per_control()
+            .map_err(|message| RigError::new("run.controller_period_s", message))?;
+        if let Some(p) = &cfg.python {
+            python::prepare(p)?;
+        }
+        let unpacked = Unpacked::open(&cfg.fmu_file, unpack_into)?;
+        let map = check_unpacked(&unpacked, cfg, scenario)?;
+        let mut instance = Box::new(unpacked.instantiate("plant")?);
+        for &(vr, v) in &map.start_values {
+            instance.set_reals(&[vr], &[v]).map_err(init_failed)?;
+        }
+        if let Some(vr) = map.impulse {
+            instance
+                .set_reals(&[vr], &[scenario.initial_impulse_n_s()])
+                .map_err(init_failed)?;
+        }
+        instance.initialize().map_err(init_failed)?;
+        instance.set_reals(&[map.input], &[0.0]).map_err(init_failed)?;
+        let mut values = vec![0.0; map.outputs.len()];
+        instance.get_reals(&map.outputs, &mut values).map_err(init_failed)?;
+        let noise = MeasurementNoise::new(noise, run.plant_step_s, run.seed)?;
+        let y0 = values[map.y];
+        let l0 = map.spring_length.map_or(0.0, |i| values[i]);
+        let acc = MetricsAccumulator::new(metrics, y0, l0, scenario.reference_m(0.0));
+        Ok(Self {
+            instance,
+            unpacked,
+            map,
+            values,
+            noise,
+            scenario,
+            metrics: acc,
+            metrics_config: metrics,
+            plant_step_s: run.plant_step_s,
+            steps_per_control,
+            controller_period_s: run.controller_period_s,
+            total_samples: (run.duration_s / run.controller_period_s).round() as u64,
+            sample: 0,
+            plant_steps: 0,
+            held_n: 0.0,
+            diverged: false,
+            fault: None,
+        })
+    }
+
+    /// The modelDescription's parts the plant uses.
+    pub fn description(&self) -> &Description {
+        self.unpacked.description()
+    }
+
+    /// Every mapped output's name and its value at the current sample (y, state, L, force,
+    /// then `record`), for the recording.
+    pub fn outputs(&self) -> impl Iterator<Item = (&str, f64)> {
+        self.map
+            .names
+            .iter()
+            .map(String::as_str)
+            .zip(self.values.iter().copied())
+    }
+
+    /// Index of the current controller sample.
+    pub fn sample(&self) -> u64 {
+        self.sample
+    }
+
+    /// `doStep`s taken so far (plant steps).
+    pub fn plant_steps(&self) -> u64 {
+        self.plant_steps
+    }
+
+    fn time_s(&self) -> f64 {
+        self.sample as f64 * self.controller_period_s
+    }
+
+    fn state(&self) -> [f64; 4] {
+        match self.map.state {
+            Some(i) => [
+                self.values[i[0]],
+                self.values[i[1]],
+                self.values[i[2]],
+                self.values[i[3]],
+            ],
+            None => [0.0; 4],
+        }
+    }
+
+    fn force_now(&mut self, command_n: f64) -> Result<f64, crate::fmu::CallError> {
+        match self.map.force {
+            Some(i) => {
+                let mut f = [0.0];
+                self.instance.get_reals(&self.map.outputs[i..=i], &mut f)?;
+                Ok(f[0])
+            }
+            None => Ok(command_n),
+        }
+    }
+
+    fn step_once(&mut self, command_n: f64, t: f64) -> Result<f64, crate::fmu::CallError> {
+        let force_start = self.force_now(command_n)?;
+        self.instance.do_step(t, self.plant_step_s)?;
+        self.instance.get_reals(&self.map.outputs, &mut self.values)?;
+        Ok(force_start)
+    }
+}
+
+impl Rig for FmuRig {
+    fn total_samples(&self) -> u64 {
+        self.total_samples
+    }
+
+    fn reading(&self) -> SensorReading {
+        let e = self.noise.current();
+        let x = self.state();
+        let t = self.time_s();
+        SensorReading {
+            step: self.sample,
+            time_s: t,
+            y_m: self.values[self.map.y] + e[1],
+            state_measured: if self.map.state.is_some() {
+                [x[0] + e[0], x[1] + e[1], x[2] + e[2], x[3] + e[3]]
+            } else {
+                [0.0; 4]
+            },
+            reference_m: self.scenario.reference_m(t),
+        }
+    }
+
+    fn true_state(&self) -> TrueState {
+        TrueState {
+            step: self.sample,
+            time_s: self.time_s(),
+            state: self.state(),
+            spring_length_m: self.map.spring_length.map_or(0.0, |i| self.values[i]),
+            u_applied_n: self.map.force.map_or(self.held_n, |i| self.values[i]),
+            u_held_n: self.held_n,
+        }
+    }
+
+    fn advance(&mut self, command_n: f64) {
+        if self.finished() {
+            return;
+        }
+        let h = self.plant_step_s;
+        let t = self.time_s();
+        let limit = self.metrics_config.divergence_limit;
+        self.held_n = command_n;
+        if let Err(e) = self.instance.set_reals(&[self.map.input], &[command_n]) {
+            self.fault = Some(format!("t = {t} s: {}", e.0));
+            return;
+        }
+        for i in 0..self.steps_per_control {
+            let ts_start = t + i as f64 * h;
+            let force_start = match self.step_once(command_n, ts_start) {
+                Ok(f) => f,
+                Err(e) => {
+                    self.fault = Some(format!("t = {ts_start} s: {}", e.0));
+                    return;
+                }
+            };
+            self.noise.advance();
+            self.plant_steps += 1;
+            let ts = t + (i + 1) as f64 * h;
+            let force_end = self.map.force.map_or(command_n, |k| self.values[k]);
+            self.metrics.update(&StepSignals {
+                time_s: ts,
+                y_m: self.values[self.map.y],
+                spring_length_m: self.map.spring_length.map_or(0.0, |k| self.values[k]),
+                reference_m: self.scenario.reference_m(ts),
+                force_start_n: force_start,
+                force_end_n: force_end,
+                step_s: h,
+            });
+            if self.values.iter().any(|v| v.is_nan() || v.abs() > limit) {
+                self.metrics.diverged(ts);
+                self.diverged = true;
+                break;
+            }
+        }
+        self.sample += 1;
+    }
+
+    fn finished(&self) -> bool {
+        self.diverged || self.fault.is_some() || self.sample >= self.total_samples
+    }
+
+    fn diverged(&self) -> bool {
+        self.diverged
+    }
+
+    fn metrics(&self) -> Metrics {
+        self.metrics.finish()
+    }
+
+    fn fault(&self) -> Option<&str> {
+        self.fault.as_deref()
+    }
+}
+
+impl Drop for FmuRig {
+    fn drop(&mut self) {
+        self.instance.terminate();
+    }
+}
