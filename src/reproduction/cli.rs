@@ -6,8 +6,7 @@ use super::grid::{Axis, ParameterDistribution};
 use super::montecarlo::{self, MonteCarloSpec};
 use super::reproduce::{self, ReproduceOptions};
 use super::runner::ScenarioChoice;
-use super::sweep::{self, EdgeScan, SweepSpec};
-use anyhow::Context;
+use super::sweep::{self, EdgeScan, SweepPieces, SweepSpec};
 use hil_runtime::run_config::RunConfig;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -197,14 +196,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "config".into());
     let out = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/sweep-{stem}")));
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    let csv_path = out.join("sweep.csv");
-    let file = std::fs::File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?;
-    sweep::write_csv(&result, std::io::BufWriter::new(file))
-        .with_context(|| format!("writing {}", csv_path.display()))?;
-    let json_path = out.join("sweep.json");
-    std::fs::write(&json_path, serde_json::to_string_pretty(&result)? + "\n")
-        .with_context(|| format!("writing {}", json_path.display()))?;
+    let (csv_path, json_path) = SweepPieces::of_result(&result)?.write(&out)?;
     let n = result.points.len();
     let stable = result.points.iter().filter(|p| p.stable).count();
     let settles = result.points.iter().filter(|p| p.l_settles).count();
@@ -216,16 +208,7 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
         spec.l_within_s
     );
     for e in &result.edges {
-        println!(
-            "  m1 = {}, m2 = {}, noise {}, seed {}: stable k in {} ({}); |L| settles for k in {}",
-            e.m1_kg,
-            e.m2_kg,
-            if e.noise { "on" } else { "off" },
-            e.seed,
-            super::compare::intervals_text(&e.stable),
-            e.stable_by,
-            super::compare::intervals_text(&e.l_settles)
-        );
+        println!("  {}", sweep::edge_line(e));
     }
     println!("  wrote {} and {}", csv_path.display(), json_path.display());
     Ok(())
@@ -334,14 +317,7 @@ pub fn montecarlo(args: MonteCarloArgs) -> anyhow::Result<()> {
         );
     }
     if let Some(out) = args.out {
-        std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-        let json = out.join("montecarlo.json");
-        std::fs::write(&json, serde_json::to_string_pretty(&result)? + "\n")
-            .with_context(|| format!("writing {}", json.display()))?;
-        let csv_path = out.join("montecarlo.csv");
-        let file = std::fs::File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?;
-        montecarlo::write_csv(&result, std::io::BufWriter::new(file))
-            .with_context(|| format!("writing {}", csv_path.display()))?;
+        let (json, csv_path) = montecarlo::MonteCarloPieces::of(&result)?.write(&out)?;
         println!("  wrote {} and {}", json.display(), csv_path.display());
     }
     Ok(())

@@ -10,6 +10,7 @@
 //! - [`parallel`]: work on all cores (rayon) behind a progress bar (indicatif).
 //! - [`sweep`]: `testbench sweep`, a cartesian grid with verdicts and bisected range edges.
 //! - [`montecarlo`]: `testbench montecarlo`, probabilities with Wilson intervals.
+//! - [`shard`]: their output files assembled from per-item pieces.
 //! - [`reproduce`], [`claims`], [`report`], [`plots`]: `testbench reproduce`, the section V
 //!   experiments, the paper's claims decided, report.md and the figures.
 //! - [`cli`]: the arguments and output of the three subcommands.
@@ -26,4 +27,5 @@ pub mod plots;
 pub mod report;
 pub mod reproduce;
 pub mod runner;
+pub mod shard;
 pub mod sweep;

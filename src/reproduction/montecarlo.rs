@@ -21,7 +21,7 @@ use super::runner::{Point, Prepared, RunOptions, ScenarioChoice};
 use plant_rt::metrics::Settling;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// What a Monte Carlo run draws and judges.
@@ -329,7 +329,7 @@ pub fn estimates(outcomes: &[SampleOutcome], z: f64) -> [Estimate; 3] {
     ]
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Debug, Default, Serialize)]
 struct CsvRow<'a> {
     config_file: &'a str,
     index: usize,
@@ -347,29 +347,187 @@ struct CsvRow<'a> {
 }
 
 /// Writes every sample's outcome, one row per (controller, sample).
-pub fn write_csv(result: &MonteCarloResult, out: impl std::io::Write) -> anyhow::Result<()> {
-    let mut w = csv::Writer::from_writer(out);
-    for c in &result.controllers {
-        for o in &c.outcomes {
-            w.serialize(CsvRow {
-                config_file: &c.config_file,
-                index: o.sample.index,
-                k_n_per_m: o.sample.k_n_per_m,
-                m1_kg: o.sample.m1_kg,
-                m2_kg: o.sample.m2_kg,
-                noise_seed: o.sample.noise_seed,
-                spectral_radius: o.spectral_radius,
-                unstable: o.unstable,
-                t_y_status: o.t_y.as_ref().map(super::sweep::settling_status),
-                t_y_s: o.t_y.and_then(|t| t.time_s()),
-                u_abs_max_n: o.u_abs_max_n,
-                t_y_exceeds: o.t_y_exceeds,
-                u_exceeds: o.u_exceeds,
-            })?;
+pub fn write_csv(result: &MonteCarloResult, mut out: impl std::io::Write) -> anyhow::Result<()> {
+    out.write_all(MonteCarloPieces::of(result)?.csv().as_bytes())?;
+    out.flush()?;
+    Ok(())
+}
+
+fn csv_row<'a>(config_file: &'a str, o: &SampleOutcome) -> CsvRow<'a> {
+    CsvRow {
+        config_file,
+        index: o.sample.index,
+        k_n_per_m: o.sample.k_n_per_m,
+        m1_kg: o.sample.m1_kg,
+        m2_kg: o.sample.m2_kg,
+        noise_seed: o.sample.noise_seed,
+        spectral_radius: o.spectral_radius,
+        unstable: o.unstable,
+        t_y_status: o.t_y.as_ref().map(super::sweep::settling_status),
+        t_y_s: o.t_y.and_then(|t| t.time_s()),
+        u_abs_max_n: o.u_abs_max_n,
+        t_y_exceeds: o.t_y_exceeds,
+        u_exceeds: o.u_exceeds,
+    }
+}
+
+/// One sample's outcome for one controller: its verdicts (counted into the estimates) and
+/// its `montecarlo.csv` row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutcomePiece {
+    /// [`Sample::index`].
+    pub index: usize,
+    /// [`SampleOutcome::unstable`].
+    pub unstable: bool,
+    /// [`SampleOutcome::t_y_exceeds`].
+    pub t_y_exceeds: bool,
+    /// [`SampleOutcome::u_exceeds`].
+    pub u_exceeds: bool,
+    /// The CSV row.
+    pub csv: String,
+}
+
+/// One controller's pieces.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerPieces {
+    /// The config file.
+    pub config_file: String,
+    /// Its display name.
+    pub name: String,
+    /// How instability was judged.
+    pub stability_by: String,
+    /// Wall time of the samples held, s (a merge adds the shards' up).
+    pub wall_s: f64,
+    /// The samples held, in order.
+    pub outcomes: Vec<OutcomePiece>,
+}
+
+impl ControllerPieces {
+    /// The estimates over the samples held (as [`estimates`] computes them).
+    pub fn estimates(&self, z: f64) -> ControllerEstimates {
+        let n = self.outcomes.len();
+        let count = |f: fn(&OutcomePiece) -> bool| self.outcomes.iter().filter(|o| f(o)).count();
+        ControllerEstimates {
+            config_file: self.config_file.clone(),
+            name: self.name.clone(),
+            stability_by: self.stability_by.clone(),
+            p_unstable: wilson(count(|o| o.unstable), n, z),
+            p_t_y_exceeds: wilson(count(|o| o.t_y_exceeds), n, z),
+            p_u_exceeds: wilson(count(|o| o.u_exceeds), n, z),
+            wall_s: self.wall_s,
+            outcomes: Vec::new(),
         }
     }
-    w.flush()?;
-    Ok(())
+}
+
+/// A Monte Carlo run's output files as pieces: `montecarlo.json` and `montecarlo.csv` are
+/// assembled from them, for an unsharded run from all its samples, for a merge from every
+/// shard's (a shard file holds its own pieces), so the two are the same bytes (but for the
+/// wall times, which a merge adds up; [`super::shard`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonteCarloPieces {
+    /// Pretty JSON of the [`MonteCarloSpec`].
+    pub spec_json: String,
+    /// Samples of the whole run.
+    pub samples: usize,
+    /// The spec's z (the estimates are computed from the counts).
+    pub z: f64,
+    /// The spec's t_y limit, s (for the summary).
+    pub t_y_limit_s: f64,
+    /// The spec's u limit, N (for the summary).
+    pub u_limit_n: f64,
+    /// The summary's first line.
+    pub title: String,
+    /// The header of `montecarlo.csv`.
+    pub csv_header: String,
+    /// One per config, in order.
+    pub controllers: Vec<ControllerPieces>,
+}
+
+impl MonteCarloPieces {
+    /// The pieces of a run (of all samples or some: [`run_samples`]).
+    pub fn of(result: &MonteCarloResult) -> anyhow::Result<Self> {
+        let spec = &result.spec;
+        let controllers = result
+            .controllers
+            .iter()
+            .map(|c| {
+                let outcomes = c
+                    .outcomes
+                    .iter()
+                    .map(|o| {
+                        Ok(OutcomePiece {
+                            index: o.sample.index,
+                            unstable: o.unstable,
+                            t_y_exceeds: o.t_y_exceeds,
+                            u_exceeds: o.u_exceeds,
+                            csv: super::shard::csv_record(&csv_row(&c.config_file, o))?,
+                        })
+                    })
+                    .collect::<anyhow::Result<Vec<_>>>()?;
+                Ok(ControllerPieces {
+                    config_file: c.config_file.clone(),
+                    name: c.name.clone(),
+                    stability_by: c.stability_by.clone(),
+                    wall_s: c.wall_s,
+                    outcomes,
+                })
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(Self {
+            spec_json: super::shard::pretty::value(spec)?,
+            samples: spec.samples,
+            z: spec.z,
+            t_y_limit_s: spec.t_y_limit_s,
+            u_limit_n: spec.u_limit_n,
+            title: format!(
+                "{} samples: k {}, m1 {}, m2 {} (seed {}); 95 % Wilson intervals at z = {}",
+                spec.samples,
+                spec.k.describe(),
+                spec.m1.describe(),
+                spec.m2.describe(),
+                spec.seed,
+                spec.z
+            ),
+            csv_header: super::shard::csv_header::<CsvRow>()?,
+            controllers,
+        })
+    }
+
+    /// `montecarlo.json`.
+    pub fn json(&self) -> anyhow::Result<String> {
+        use super::shard::pretty::{array, object, value};
+        let controllers = self
+            .controllers
+            .iter()
+            .map(|c| value(&c.estimates(self.z)))
+            .collect::<serde_json::Result<Vec<_>>>()?;
+        Ok(object(&[("spec", self.spec_json.clone()), ("controllers", array(&controllers))])? + "\n")
+    }
+
+    /// `montecarlo.csv`.
+    pub fn csv(&self) -> String {
+        super::shard::csv_text(
+            &self.csv_header,
+            self.controllers
+                .iter()
+                .flat_map(|c| c.outcomes.iter().map(|o| o.csv.as_str())),
+        )
+    }
+
+    /// Writes `out/montecarlo.json` and `out/montecarlo.csv`; returns their paths.
+    pub fn write(&self, out: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
+        use anyhow::Context;
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        let json = out.join("montecarlo.json");
+        std::fs::write(&json, self.json()?).with_context(|| format!("writing {}", json.display()))?;
+        let csv_path = out.join("montecarlo.csv");
+        std::fs::write(&csv_path, self.csv()).with_context(|| format!("writing {}", csv_path.display()))?;
+        Ok((json, csv_path))
+    }
 }
 
 #[cfg(test)]
@@ -399,6 +557,33 @@ mod tests {
             draw(&spec)
                 .iter()
                 .all(|s| (0.5..2.0).contains(&s.k_n_per_m) && s.m1_kg == 1.0)
+        );
+    }
+
+    fn config(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)
+    }
+
+    #[test]
+    fn pieces_assemble_to_the_files_of_a_whole_run() {
+        let mut spec = MonteCarloSpec::new(5, 3);
+        spec.duration_s = Some(20.0);
+        let configs = [config("scenario1_comp1.toml"), config("scenario1_comp3.toml")];
+        let result = run(&configs, &spec, false).expect("run");
+        let whole = MonteCarloPieces::of(&result).expect("pieces");
+        assert_eq!(
+            whole.json().expect("json"),
+            serde_json::to_string_pretty(&result).expect("json") + "\n"
+        );
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for c in &result.controllers {
+            for o in &c.outcomes {
+                w.serialize(csv_row(&c.config_file, o)).expect("csv");
+            }
+        }
+        assert_eq!(
+            whole.csv(),
+            String::from_utf8(w.into_inner().expect("csv")).expect("utf-8")
         );
     }
 }

@@ -11,10 +11,11 @@ use super::grid::Axis;
 use super::parallel::par_map;
 use super::runner::{Point, Prepared, RunOptions, ScenarioChoice};
 use crate::stability::StableInterval;
+use anyhow::Context;
 use plant_rt::metrics::{Metrics, Settling};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 /// What a sweep covers.
@@ -436,8 +437,75 @@ pub fn k_ranges_with_stats(
     (ranges, stats)
 }
 
-/// Runs a sweep of `config_file`.
-pub fn run(config_file: &Path, spec: &SweepSpec, progress: bool) -> anyhow::Result<SweepResult> {
+/// The work of a sweep, in the order the unsharded run evaluates it: every grid point (k
+/// fastest, then m1, m2, noise, seed) and, with `spec.edges`, one edge search per (m1, m2,
+/// noise, seed) of the grid (its k is the config's).
+pub fn work(spec: &SweepSpec, config_k: f64) -> (Vec<Point>, Vec<Point>) {
+    let mut points = Vec::new();
+    let mut combos = Vec::new();
+    for &seed in &spec.seeds {
+        for &noise in &spec.noise {
+            for m2 in spec.m2.values() {
+                for m1 in spec.m1.values() {
+                    let base = Point {
+                        k_n_per_m: config_k,
+                        m1_kg: m1,
+                        m2_kg: m2,
+                        scenario: spec.scenario,
+                        noise,
+                        seed,
+                    };
+                    if spec.edges.is_some() {
+                        combos.push(base);
+                    }
+                    for k in spec.k.values() {
+                        points.push(base.with_k(k));
+                    }
+                }
+            }
+        }
+    }
+    (points, combos)
+}
+
+/// Some of a sweep's work items, evaluated: those `select` picks, each with its number in
+/// [`work`]'s order (grid point `i` is item `i`, edge search `j` is item
+/// `total_points + j`).
+#[derive(Debug, Clone)]
+pub struct SweepRun {
+    /// The config file as given.
+    pub config_file: String,
+    /// Its display name.
+    pub name: String,
+    /// Whether the controller is linear.
+    pub linear: bool,
+    /// What was swept.
+    pub spec: SweepSpec,
+    /// Grid points of the whole sweep.
+    pub total_points: usize,
+    /// Edge searches of the whole sweep.
+    pub total_edges: usize,
+    /// The selected grid points, by number.
+    pub points: Vec<(usize, SweepPoint)>,
+    /// The selected edge searches, by number among the edge searches.
+    pub edges: Vec<(usize, SweepEdges)>,
+}
+
+impl SweepRun {
+    /// Work items of the whole sweep.
+    pub fn items(&self) -> usize {
+        self.total_points + self.total_edges
+    }
+}
+
+/// Runs the work items of a sweep of `config_file` that `select` picks (by their number,
+/// see [`SweepRun`]); each item is evaluated as in the unsharded run.
+pub fn run_items(
+    config_file: &Path,
+    spec: &SweepSpec,
+    select: impl Fn(usize) -> bool,
+    progress: bool,
+) -> anyhow::Result<SweepRun> {
     let config = hil_runtime::run_config::RunConfig::load(config_file)?;
     spec.criterion
         .validate()
@@ -446,34 +514,22 @@ pub fn run(config_file: &Path, spec: &SweepSpec, progress: bool) -> anyhow::Resu
     let prepared =
         Prepared::new(config).map_err(|e| anyhow::anyhow!("{}: {}: {}", config_file.display(), e.field, e.message))?;
     let linear = prepared.linear_model().is_some();
-    let mut points = Vec::new();
-    let mut combos = Vec::new();
-    for &seed in &spec.seeds {
-        for &noise in &spec.noise {
-            for m2 in spec.m2.values() {
-                for m1 in spec.m1.values() {
-                    let base = Point {
-                        k_n_per_m: prepared.config.plant.k_n_per_m,
-                        m1_kg: m1,
-                        m2_kg: m2,
-                        scenario: spec.scenario,
-                        noise,
-                        seed,
-                    };
-                    combos.push(base);
-                    for k in spec.k.values() {
-                        points.push(base.with_k(k));
-                    }
-                }
-            }
-        }
-    }
-    let evaluated = par_map(&points, "sweep", progress, |p| evaluate(&prepared, p, spec));
+    let (points, combos) = work(spec, prepared.config.plant.k_n_per_m);
+    let (total_points, total_edges) = (points.len(), combos.len());
+    let points: Vec<(usize, Point)> = points.into_iter().enumerate().filter(|(i, _)| select(*i)).collect();
+    let combos: Vec<(usize, Point)> = combos
+        .into_iter()
+        .enumerate()
+        .filter(|(j, _)| select(total_points + j))
+        .collect();
+    let evaluated = par_map(&points, "sweep", progress, |(i, p)| {
+        evaluate(&prepared, p, spec).map(|e| (*i, e))
+    });
     let points = evaluated.into_iter().collect::<anyhow::Result<Vec<_>>>()?;
     let edges = match &spec.edges {
         None => Vec::new(),
         Some(scan) => {
-            let ranges = par_map(&combos, "edges", progress, |p| {
+            let ranges = par_map(&combos, "edges", progress, |(_, p)| {
                 k_ranges(
                     &prepared,
                     p,
@@ -486,31 +542,215 @@ pub fn run(config_file: &Path, spec: &SweepSpec, progress: bool) -> anyhow::Resu
             combos
                 .iter()
                 .zip(ranges)
-                .map(|(c, r)| SweepEdges {
-                    m1_kg: c.m1_kg,
-                    m2_kg: c.m2_kg,
-                    noise: c.noise,
-                    seed: c.seed,
-                    stable: r.stable,
-                    stable_by: if linear { "eigenvalues" } else { "converging" }.into(),
-                    stable_simulated: r.stable_simulated,
-                    l_settles: r.l_settles,
+                .map(|((j, c), r)| {
+                    (
+                        *j,
+                        SweepEdges {
+                            m1_kg: c.m1_kg,
+                            m2_kg: c.m2_kg,
+                            noise: c.noise,
+                            seed: c.seed,
+                            stable: r.stable,
+                            stable_by: if linear { "eigenvalues" } else { "converging" }.into(),
+                            stable_simulated: r.stable_simulated,
+                            l_settles: r.l_settles,
+                        },
+                    )
                 })
                 .collect()
         }
     };
-    Ok(SweepResult {
+    Ok(SweepRun {
         config_file: config_file.display().to_string(),
         name,
         linear,
         spec: spec.clone(),
+        total_points,
+        total_edges,
         points,
         edges,
     })
 }
 
+/// Runs a sweep of `config_file`.
+pub fn run(config_file: &Path, spec: &SweepSpec, progress: bool) -> anyhow::Result<SweepResult> {
+    let run = run_items(config_file, spec, |_| true, progress)?;
+    Ok(SweepResult {
+        config_file: run.config_file,
+        name: run.name,
+        linear: run.linear,
+        spec: run.spec,
+        points: run.points.into_iter().map(|(_, p)| p).collect(),
+        edges: run.edges.into_iter().map(|(_, e)| e).collect(),
+    })
+}
+
+/// The summary line of an edge search.
+pub fn edge_line(e: &SweepEdges) -> String {
+    format!(
+        "m1 = {}, m2 = {}, noise {}, seed {}: stable k in {} ({}); |L| settles for k in {}",
+        e.m1_kg,
+        e.m2_kg,
+        if e.noise { "on" } else { "off" },
+        e.seed,
+        super::compare::intervals_text(&e.stable),
+        e.stable_by,
+        super::compare::intervals_text(&e.l_settles)
+    )
+}
+
+/// One grid point's output: its JSON (pretty, as in `sweep.json`'s `points`) and its CSV
+/// row, and its verdicts for the summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointPiece {
+    /// Number of the point in grid order.
+    pub index: usize,
+    /// Pretty JSON of the [`SweepPoint`].
+    pub json: String,
+    /// Its `sweep.csv` row.
+    pub csv: String,
+    /// [`SweepPoint::stable`].
+    pub stable: bool,
+    /// [`SweepPoint::l_settles`].
+    pub l_settles: bool,
+}
+
+/// One edge search's output: its JSON (as in `sweep.json`'s `edges`) and summary line.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdgePiece {
+    /// Number of the search among the edge searches.
+    pub index: usize,
+    /// Pretty JSON of the [`SweepEdges`].
+    pub json: String,
+    /// [`edge_line`].
+    pub line: String,
+}
+
+/// A sweep's output files as pieces: `sweep.json` and `sweep.csv` are assembled from them,
+/// for an unsharded run from all its points, for a merge from the points of every shard
+/// (a shard file holds its own pieces), so the two are the same bytes
+/// ([`super::shard`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepPieces {
+    /// The config file as given.
+    pub config_file: String,
+    /// Its display name.
+    pub name: String,
+    /// Whether the controller is linear.
+    pub linear: bool,
+    /// Pretty JSON of the [`SweepSpec`].
+    pub spec_json: String,
+    /// `spec.l_within_s` (for the summary).
+    pub l_within_s: f64,
+    /// Grid points of the whole sweep.
+    pub total_points: usize,
+    /// Edge searches of the whole sweep.
+    pub total_edges: usize,
+    /// The header of `sweep.csv`.
+    pub csv_header: String,
+    /// The points held, in grid order.
+    pub points: Vec<PointPiece>,
+    /// The edge searches held, in order.
+    pub edges: Vec<EdgePiece>,
+}
+
+impl SweepPieces {
+    /// The pieces of the items of `run`.
+    pub fn of(run: &SweepRun) -> anyhow::Result<Self> {
+        let points = run
+            .points
+            .iter()
+            .map(|(index, p)| {
+                Ok(PointPiece {
+                    index: *index,
+                    json: super::shard::pretty::value(p)?,
+                    csv: super::shard::csv_record(&csv_row(p))?,
+                    stable: p.stable,
+                    l_settles: p.l_settles,
+                })
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let edges = run
+            .edges
+            .iter()
+            .map(|(index, e)| {
+                Ok(EdgePiece {
+                    index: *index,
+                    json: super::shard::pretty::value(e)?,
+                    line: edge_line(e),
+                })
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(Self {
+            config_file: run.config_file.clone(),
+            name: run.name.clone(),
+            linear: run.linear,
+            spec_json: super::shard::pretty::value(&run.spec)?,
+            l_within_s: run.spec.l_within_s,
+            total_points: run.total_points,
+            total_edges: run.total_edges,
+            csv_header: super::shard::csv_header::<CsvRow>()?,
+            points,
+            edges,
+        })
+    }
+
+    /// The pieces of a whole (unsharded) sweep.
+    pub fn of_result(result: &SweepResult) -> anyhow::Result<Self> {
+        Self::of(&SweepRun {
+            config_file: result.config_file.clone(),
+            name: result.name.clone(),
+            linear: result.linear,
+            spec: result.spec.clone(),
+            total_points: result.points.len(),
+            total_edges: result.edges.len(),
+            points: result.points.iter().cloned().enumerate().collect(),
+            edges: result.edges.iter().cloned().enumerate().collect(),
+        })
+    }
+
+    fn head_fields(&self) -> anyhow::Result<Vec<(&'static str, String)>> {
+        use super::shard::pretty::value;
+        Ok(vec![
+            ("config_file", value(&self.config_file)?),
+            ("name", value(&self.name)?),
+            ("linear", value(&self.linear)?),
+            ("spec", self.spec_json.clone()),
+        ])
+    }
+
+    /// `sweep.json`.
+    pub fn json(&self) -> anyhow::Result<String> {
+        use super::shard::pretty::{array, object};
+        let points: Vec<&str> = self.points.iter().map(|p| p.json.as_str()).collect();
+        let edges: Vec<&str> = self.edges.iter().map(|e| e.json.as_str()).collect();
+        let mut fields = self.head_fields()?;
+        fields.push(("points", array(&points)));
+        fields.push(("edges", array(&edges)));
+        Ok(object(&fields)? + "\n")
+    }
+
+    /// `sweep.csv`.
+    pub fn csv(&self) -> String {
+        super::shard::csv_text(&self.csv_header, self.points.iter().map(|p| p.csv.as_str()))
+    }
+
+    /// Writes `out/sweep.csv` and `out/sweep.json`; returns their paths.
+    pub fn write(&self, out: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        let csv_path = out.join("sweep.csv");
+        std::fs::write(&csv_path, self.csv()).with_context(|| format!("writing {}", csv_path.display()))?;
+        let json_path = out.join("sweep.json");
+        std::fs::write(&json_path, self.json()?).with_context(|| format!("writing {}", json_path.display()))?;
+        Ok((csv_path, json_path))
+    }
+}
+
 /// One CSV row of a sweep point (flat; empty cells for what does not apply).
-#[derive(Debug, Serialize)]
+#[derive(Debug, Default, Serialize)]
 struct CsvRow<'a> {
     k_n_per_m: f64,
     m1_kg: f64,
@@ -560,43 +800,92 @@ fn reason_name(r: super::criterion::Boundedness) -> &'static str {
 }
 
 /// Writes the points as CSV.
-pub fn write_csv(result: &SweepResult, out: impl std::io::Write) -> anyhow::Result<()> {
-    let mut w = csv::Writer::from_writer(out);
-    for p in &result.points {
-        let m = &p.metrics;
-        let scenario = match p.point.scenario {
-            ScenarioChoice::Config => "config",
-            ScenarioChoice::Impulse => "impulse",
-            ScenarioChoice::Step => "step",
-        };
-        w.serialize(CsvRow {
-            k_n_per_m: p.point.k_n_per_m,
-            m1_kg: p.point.m1_kg,
-            m2_kg: p.point.m2_kg,
-            scenario,
-            noise: p.point.noise,
-            seed: p.point.seed,
-            t_y_status: settling_status(&m.t_y),
-            t_y_s: m.t_y.time_s(),
-            t_l_status: settling_status(&m.t_l),
-            t_l_s: m.t_l.time_s(),
-            y_max_m: m.y_max_m,
-            y_abs_max_m: m.y_abs_max_m,
-            u_abs_max_n: m.u_abs_max_n,
-            effort_abs_n_s: m.effort_abs_n_s,
-            effort_signed_n_s: m.effort_signed_n_s,
-            overshoot_percent: m.overshoot_percent,
-            diverged_at_s: m.diverged_at_s,
-            l_settles: p.l_settles,
-            spectral_radius: p.eigen.map(|e| e.spectral_radius),
-            eigen_stable: p.eigen.map(|e| e.stable),
-            growth_rate_per_s: p.eigen.map(|e| e.growth_rate_per_s),
-            bounded: p.bounded.as_ref().map(|b| b.bounded),
-            bounded_reason: p.bounded.as_ref().map(|b| reason_name(b.reason)),
-            growth_ratio: p.bounded.as_ref().map(|b| b.growth_ratio),
-            stable: p.stable,
-        })?;
-    }
-    w.flush()?;
+pub fn write_csv(result: &SweepResult, mut out: impl std::io::Write) -> anyhow::Result<()> {
+    out.write_all(SweepPieces::of_result(result)?.csv().as_bytes())?;
+    out.flush()?;
     Ok(())
+}
+
+fn csv_row(p: &SweepPoint) -> CsvRow<'static> {
+    let m = &p.metrics;
+    let scenario = match p.point.scenario {
+        ScenarioChoice::Config => "config",
+        ScenarioChoice::Impulse => "impulse",
+        ScenarioChoice::Step => "step",
+    };
+    CsvRow {
+        k_n_per_m: p.point.k_n_per_m,
+        m1_kg: p.point.m1_kg,
+        m2_kg: p.point.m2_kg,
+        scenario,
+        noise: p.point.noise,
+        seed: p.point.seed,
+        t_y_status: settling_status(&m.t_y),
+        t_y_s: m.t_y.time_s(),
+        t_l_status: settling_status(&m.t_l),
+        t_l_s: m.t_l.time_s(),
+        y_max_m: m.y_max_m,
+        y_abs_max_m: m.y_abs_max_m,
+        u_abs_max_n: m.u_abs_max_n,
+        effort_abs_n_s: m.effort_abs_n_s,
+        effort_signed_n_s: m.effort_signed_n_s,
+        overshoot_percent: m.overshoot_percent,
+        diverged_at_s: m.diverged_at_s,
+        l_settles: p.l_settles,
+        spectral_radius: p.eigen.map(|e| e.spectral_radius),
+        eigen_stable: p.eigen.map(|e| e.stable),
+        growth_rate_per_s: p.eigen.map(|e| e.growth_rate_per_s),
+        bounded: p.bounded.as_ref().map(|b| b.bounded),
+        bounded_reason: p.bounded.as_ref().map(|b| reason_name(b.reason)),
+        growth_ratio: p.bounded.as_ref().map(|b| b.growth_ratio),
+        stable: p.stable,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)
+    }
+
+    fn small_sweep() -> SweepResult {
+        let path = config("scenario1_ly.toml");
+        let c = hil_runtime::run_config::RunConfig::load(&path).expect("config");
+        let mut spec = SweepSpec::at_config(&c);
+        spec.k = Axis::List { values: vec![0.2, 1.0] };
+        spec.m2 = Axis::List { values: vec![1.0, 1.2] };
+        spec.edges = Some(EdgeScan {
+            k_low: 2.0,
+            k_high: 4.0,
+            points: 2,
+            ..EdgeScan::default()
+        });
+        let mut result = run(&path, &spec, false).expect("sweep");
+        // Numbers JSON cannot hold (written as null) and CSV writes as NaN, inf.
+        result.points[0].metrics.y_max_m = f64::NAN;
+        result.points[1].metrics.u_abs_max_n = f64::INFINITY;
+        result
+    }
+
+    /// What `testbench sweep` wrote before the output was assembled from pieces.
+    fn csv_by_writer(result: &SweepResult) -> String {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for p in &result.points {
+            w.serialize(csv_row(p)).expect("csv");
+        }
+        String::from_utf8(w.into_inner().expect("csv")).expect("utf-8")
+    }
+
+    #[test]
+    fn pieces_assemble_to_the_files_of_a_whole_sweep() {
+        let result = small_sweep();
+        let whole = SweepPieces::of_result(&result).expect("pieces");
+        assert_eq!(
+            whole.json().expect("json"),
+            serde_json::to_string_pretty(&result).expect("json") + "\n"
+        );
+        assert_eq!(whole.csv(), csv_by_writer(&result));
+    }
 }
