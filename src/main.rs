@@ -159,6 +159,30 @@ enum Command {
     ///
     ///   testbench montecarlo configs/scenario1_comp1.toml configs/scenario1_comp3.toml --k loguniform:0.5:2 --samples 10000
     Montecarlo(testbench::reproduction::cli::MonteCarloArgs),
+    /// Merge the shards of a `sweep --shard I/N` or `montecarlo --shard I/N` job into what
+    /// one unsharded run writes.
+    ///
+    /// A sweep or Monte Carlo run too big for one machine runs as N shards, one per task of a
+    /// job array, all with the same arguments but --shard I/N (1-based: 1/N ... N/N), each
+    /// writing DIR/sweep.shard-I-of-N.json (or montecarlo.shard-I-of-N.json). This command
+    /// takes those files (or DIR itself), checks that they are the N shards of one job, each
+    /// once (the same command, configs, grid or draw and options: a shard of another job, a
+    /// duplicate, a missing shard or a malformed file is refused, naming the file), and writes
+    /// DIR/sweep.csv and DIR/sweep.json (or montecarlo.json and montecarlo.csv) byte for byte
+    /// as the unsharded run writes them; a Monte Carlo run's wall_s is the shards' sum.
+    ///
+    /// SLURM (array task ids 1..N are the shard numbers):
+    ///
+    ///   sbatch --array=1-16 --wrap 'testbench sweep my.toml --k log:0.1:10:401 --shard $SLURM_ARRAY_TASK_ID/16 --out runs/big --quiet'
+    ///   sbatch --dependency=afterok:<array job id> --wrap 'testbench merge runs/big'
+    ///
+    /// Other schedulers: $SGE_TASK_ID (qsub -t 1-16), $PBS_ARRAY_INDEX (qsub -J 1-16),
+    /// $LSB_JOBINDEX (bsub -J "big[1-16]"); 0-based ones (Kubernetes' JOB_COMPLETION_INDEX,
+    /// AWS Batch's AWS_BATCH_JOB_ARRAY_INDEX) add one: --shard $((AWS_BATCH_JOB_ARRAY_INDEX + 1))/16.
+    /// On one machine: for i in 1 2 3; do testbench sweep my.toml --shard $i/3 --out runs/x; done.
+    /// See docs/sweeps.md.
+    #[command(verbatim_doc_comment)]
+    Merge(testbench::reproduction::cli::MergeArgs),
     /// Every experiment of the paper's section V in one command: report, results and figures.
     ///
     /// Writes DIR/report.md (measured beside published, with verdicts), DIR/results.json and
@@ -297,6 +321,7 @@ fn run() -> anyhow::Result<()> {
         } => paper_check(configs, published, out, json, pid_samples),
         Command::Sweep(args) => testbench::reproduction::cli::sweep(args),
         Command::Montecarlo(args) => testbench::reproduction::cli::montecarlo(args),
+        Command::Merge(args) => testbench::reproduction::cli::merge(args),
         Command::Reproduce(args) => testbench::reproduction::cli::reproduce(args),
         Command::Replay(args) => {
             let code = testbench::replay::replay(&args)?;

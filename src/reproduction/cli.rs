@@ -6,6 +6,7 @@ use super::grid::{Axis, ParameterDistribution};
 use super::montecarlo::{self, MonteCarloSpec};
 use super::reproduce::{self, ReproduceOptions};
 use super::runner::ScenarioChoice;
+use super::shard::{self, ConfigIdentity, Identity, Output, Shard, ShardFile};
 use super::sweep::{self, EdgeScan, SweepPieces, SweepSpec};
 use hil_runtime::run_config::RunConfig;
 use std::io::IsTerminal;
@@ -121,6 +122,12 @@ pub struct SweepArgs {
     /// Output folder for sweep.csv and sweep.json (default runs/sweep-<config stem>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Run only shard I of N of the sweep (1-based: the shards of a 3-way split are 1/3, 2/3
+    /// and 3/3; shard I runs the grid points, then edge searches, numbered I-1 modulo N).
+    /// Writes DIR/sweep.shard-I-of-N.json instead of sweep.csv and sweep.json; once all N
+    /// have run, `testbench merge DIR` writes those, byte for byte as one unsharded run.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -161,6 +168,7 @@ fn show_progress(quiet: bool) -> bool {
 
 /// Runs `testbench sweep`.
 pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
+    let shard = parse_shard(args.shard.as_deref())?;
     let config = RunConfig::load(&args.config)?;
     let mut spec = SweepSpec::at_config(&config);
     if let Some(k) = &args.k {
@@ -187,15 +195,50 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     if args.edges {
         spec.edges = Some(parse_scan(&args.edge_scan)?);
     }
-    let started = std::time::Instant::now();
-    let result = sweep::run(&args.config, &spec, show_progress(args.quiet))?;
-    let elapsed = started.elapsed().as_secs_f64();
     let stem = args
         .config
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "config".into());
     let out = args.out.unwrap_or_else(|| PathBuf::from(format!("runs/sweep-{stem}")));
+    let started = std::time::Instant::now();
+    if let Some(shard) = shard {
+        let run = sweep::run_items(&args.config, &spec, |i| shard.holds(i), show_progress(args.quiet))?;
+        let elapsed = started.elapsed().as_secs_f64();
+        let pieces = SweepPieces::of(&run)?;
+        let (n, stable, settles) = pieces.counts();
+        let identity = Identity::new(
+            "sweep",
+            vec![ConfigIdentity::of(&args.config, &config)?],
+            &pieces.head_text()?,
+            run.items(),
+        );
+        let file = ShardFile::new(shard, identity, Output::Sweep(pieces))?;
+        let path = file.write(&out)?;
+        println!(
+            "{} ({}): shard {shard} of sweep job {}",
+            run.name,
+            args.config.display(),
+            file.job
+        );
+        println!(
+            "  {n} of {} points and {} of {} edge searches in {elapsed:.2} s on {} threads: {stable} stable, {settles} with |L| <= band after {} s",
+            run.total_points,
+            run.edges.len(),
+            run.total_edges,
+            rayon::current_num_threads(),
+            spec.l_within_s
+        );
+        println!("  wrote {}", path.display());
+        println!(
+            "  once all {} shards have run: testbench merge {}",
+            shard.count,
+            out.display()
+        );
+        return Ok(());
+    }
+    let result = sweep::run(&args.config, &spec, show_progress(args.quiet))?;
+    let elapsed = started.elapsed().as_secs_f64();
     let (csv_path, json_path) = SweepPieces::of_result(&result)?.write(&out)?;
     let n = result.points.len();
     let stable = result.points.iter().filter(|p| p.stable).count();
@@ -212,6 +255,10 @@ pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     }
     println!("  wrote {} and {}", csv_path.display(), json_path.display());
     Ok(())
+}
+
+fn parse_shard(text: Option<&str>) -> anyhow::Result<Option<Shard>> {
+    text.map(Shard::parse).transpose().map_err(anyhow::Error::msg)
 }
 
 /// `testbench montecarlo`.
@@ -256,6 +303,13 @@ pub struct MonteCarloArgs {
     /// Output folder for montecarlo.json and montecarlo.csv.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Run only shard I of N of the samples (1-based: the shards of a 3-way split are 1/3,
+    /// 2/3 and 3/3; shard I runs the samples numbered I-1 modulo N, for every config). Needs
+    /// --out: writes DIR/montecarlo.shard-I-of-N.json; once all N have run, `testbench merge
+    /// DIR` writes montecarlo.json and montecarlo.csv as one unsharded run (wall_s: the sum
+    /// over the shards).
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -270,6 +324,13 @@ fn percent(e: &montecarlo::Estimate) -> String {
 
 /// Runs `testbench montecarlo`.
 pub fn montecarlo(args: MonteCarloArgs) -> anyhow::Result<()> {
+    let shard = parse_shard(args.shard.as_deref())?;
+    if let (Some(s), None) = (shard, &args.out) {
+        anyhow::bail!(
+            "--shard: needs --out DIR, the folder shard {s} writes {} into (the same for every shard)",
+            s.file_name("montecarlo")
+        );
+    }
     let mut spec = MonteCarloSpec::new(args.samples, args.seed);
     spec.k = ParameterDistribution::parse("--k", &args.k).map_err(anyhow::Error::msg)?;
     spec.m1 = ParameterDistribution::parse("--m1", &args.m1).map_err(anyhow::Error::msg)?;
@@ -293,6 +354,37 @@ pub fn montecarlo(args: MonteCarloArgs) -> anyhow::Result<()> {
     spec.criterion = args.criterion.criterion()?;
     if spec.samples == 0 {
         anyhow::bail!("--samples: expected at least 1");
+    }
+    if let (Some(shard), Some(out)) = (shard, &args.out) {
+        let result = montecarlo::run_samples(&args.configs, &spec, |i| shard.holds(i), show_progress(args.quiet))?;
+        let pieces = montecarlo::MonteCarloPieces::of(&result)?;
+        let title = pieces.title.clone();
+        let configs = args
+            .configs
+            .iter()
+            .map(|path| ConfigIdentity::of(path, &RunConfig::load(path)?))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let identity = Identity::new("montecarlo", configs, &pieces.head_text()?, spec.samples);
+        let file = ShardFile::new(shard, identity, Output::Montecarlo(pieces))?;
+        let path = file.write(out)?;
+        println!("shard {shard} of montecarlo job {}: {title}", file.job);
+        for c in &result.controllers {
+            println!(
+                "  {}: {} of {} samples in {:.3} s wall on {} threads",
+                c.name,
+                c.outcomes.len(),
+                spec.samples,
+                c.wall_s,
+                rayon::current_num_threads()
+            );
+        }
+        println!("  wrote {}", path.display());
+        println!(
+            "  once all {} shards have run: testbench merge {}",
+            shard.count,
+            out.display()
+        );
+        return Ok(());
     }
     let result = montecarlo::run(&args.configs, &spec, show_progress(args.quiet))?;
     println!(
@@ -318,6 +410,87 @@ pub fn montecarlo(args: MonteCarloArgs) -> anyhow::Result<()> {
     }
     if let Some(out) = args.out {
         let (json, csv_path) = montecarlo::MonteCarloPieces::of(&result)?.write(&out)?;
+        println!("  wrote {} and {}", json.display(), csv_path.display());
+    }
+    Ok(())
+}
+
+/// `testbench merge`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct MergeArgs {
+    /// Shard files, or folders holding them (every <command>.shard-I-of-N.json in a folder).
+    #[arg(required = true, value_name = "SHARD")]
+    pub shards: Vec<PathBuf>,
+    /// Output folder for the merged files (default: the shards' folder, if they are all in
+    /// one).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs `testbench merge`.
+pub fn merge(args: MergeArgs) -> anyhow::Result<()> {
+    let paths = shard::shard_paths(&args.shards)?;
+    let shards = shard::collect(&paths)?;
+    let (Some(first_path), Some((_, first_file))) = (paths.first(), shards.files.first()) else {
+        anyhow::bail!("merge: expected shard files or folders holding them");
+    };
+    let job = first_file.job.clone();
+    let out = match args.out {
+        Some(out) => out,
+        None => {
+            let folder = |p: &PathBuf| {
+                p.parent()
+                    .filter(|f| !f.as_os_str().is_empty())
+                    .map(std::path::Path::to_path_buf)
+                    .unwrap_or_else(|| PathBuf::from("."))
+            };
+            let first = folder(first_path);
+            if let Some(other) = paths.iter().map(folder).find(|f| f != &first) {
+                anyhow::bail!(
+                    "--out: the shards are in more than one folder ({} and {}); expected --out DIR for the merged files",
+                    first.display(),
+                    other.display()
+                );
+            }
+            first
+        }
+    };
+    let count = shards.files.len();
+    let mut sweeps = Vec::new();
+    let mut runs = Vec::new();
+    for (path, file) in shards.files {
+        match file.output {
+            Output::Sweep(p) => sweeps.push(p),
+            Output::Montecarlo(p) => runs.push(p),
+        }
+        if !sweeps.is_empty() && !runs.is_empty() {
+            anyhow::bail!("{}: a shard of another command than the others", path.display());
+        }
+    }
+    if !sweeps.is_empty() {
+        let all = SweepPieces::merge(sweeps)?;
+        let (csv_path, json_path) = all.write(&out)?;
+        let (n, stable, settles) = all.counts();
+        println!(
+            "{} ({}): {count} shards of sweep job {job} merged",
+            all.name, all.config_file
+        );
+        println!(
+            "  {n} points: {stable} stable ({}), {settles} with |L| <= band after {} s",
+            if all.linear { "eigenvalues" } else { "converging" },
+            all.l_within_s
+        );
+        for e in &all.edges {
+            println!("  {}", e.line);
+        }
+        println!("  wrote {} and {}", csv_path.display(), json_path.display());
+    } else {
+        let all = montecarlo::MonteCarloPieces::merge(runs)?;
+        let (json, csv_path) = all.write(&out)?;
+        println!("{count} shards of montecarlo job {job} merged");
+        for line in all.summary_lines() {
+            println!("{line}");
+        }
         println!("  wrote {} and {}", json.display(), csv_path.display());
     }
     Ok(())

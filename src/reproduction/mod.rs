@@ -10,10 +10,11 @@
 //! - [`parallel`]: work on all cores (rayon) behind a progress bar (indicatif).
 //! - [`sweep`]: `testbench sweep`, a cartesian grid with verdicts and bisected range edges.
 //! - [`montecarlo`]: `testbench montecarlo`, probabilities with Wilson intervals.
-//! - [`shard`]: their output files assembled from per-item pieces.
+//! - [`shard`]: `--shard I/N` of both and `testbench merge`: a job split over machines and
+//!   merged into exactly the unsharded run's files (docs/sweeps.md).
 //! - [`reproduce`], [`claims`], [`report`], [`plots`]: `testbench reproduce`, the section V
 //!   experiments, the paper's claims decided, report.md and the figures.
-//! - [`cli`]: the arguments and output of the three subcommands.
+//! - [`cli`]: the arguments and output of the subcommands.
 //! - [`compare`]: measured against published (shared with `testbench paper-check`).
 
 pub mod claims;

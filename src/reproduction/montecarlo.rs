@@ -265,13 +265,25 @@ pub fn evaluate(prepared: &Prepared, sample: &Sample, spec: &MonteCarloSpec) -> 
 
 /// Runs the Monte Carlo for every config.
 pub fn run(configs: &[PathBuf], spec: &MonteCarloSpec, progress: bool) -> anyhow::Result<MonteCarloResult> {
+    run_samples(configs, spec, |_| true, progress)
+}
+
+/// Runs the samples `select` picks (by [`Sample::index`]) for every config; every sample is
+/// drawn as in the whole run and evaluated on its own, so its outcome is the whole run's.
+/// The estimates are those of the selected samples.
+pub fn run_samples(
+    configs: &[PathBuf],
+    spec: &MonteCarloSpec,
+    select: impl Fn(usize) -> bool,
+    progress: bool,
+) -> anyhow::Result<MonteCarloResult> {
     spec.criterion
         .validate()
         .map_err(|e| anyhow::anyhow!("stability criterion: {e}"))?;
     if !(spec.t_y_limit_s.is_finite() && spec.u_limit_n.is_finite() && spec.z.is_finite() && spec.z > 0.0) {
         anyhow::bail!("the specification limits and z must be finite (z > 0)");
     }
-    let samples = draw(spec);
+    let samples: Vec<Sample> = draw(spec).into_iter().filter(|s| select(s.index)).collect();
     let mut controllers = Vec::new();
     for path in configs {
         controllers.push(run_one(path, &samples, spec, progress)?);
@@ -497,6 +509,94 @@ impl MonteCarloPieces {
         })
     }
 
+    /// What every shard of a run has in common, as JSON text: the spec and the controllers.
+    pub fn head_text(&self) -> anyhow::Result<String> {
+        use super::shard::pretty::{array, object, value};
+        let controllers = self
+            .controllers
+            .iter()
+            .map(|c| {
+                object(&[
+                    ("config_file", value(&c.config_file)?),
+                    ("name", value(&c.name)?),
+                    ("stability_by", value(&c.stability_by)?),
+                ])
+            })
+            .collect::<serde_json::Result<Vec<_>>>()?;
+        Ok(object(&[
+            ("spec", self.spec_json.clone()),
+            ("samples", value(&self.samples)?),
+            ("z", value(&self.z)?),
+            ("controllers", array(&controllers)),
+        ])?)
+    }
+
+    /// The samples held (those of the first controller; [`Self::check`]: every one holds
+    /// the same).
+    pub fn items(&self) -> Vec<usize> {
+        self.controllers
+            .first()
+            .map(|c| c.outcomes.iter().map(|o| o.index).collect())
+            .unwrap_or_default()
+    }
+
+    /// Checks that the pieces can be those of a run (for a shard file read back).
+    pub fn check(&self, path: &Path) -> anyhow::Result<()> {
+        let p = path.display();
+        let items = self.items();
+        if self.controllers.is_empty() {
+            anyhow::bail!("{p}: malformed shard file: no controllers");
+        }
+        if self
+            .controllers
+            .iter()
+            .any(|c| !c.outcomes.iter().map(|o| o.index).eq(items.iter().copied()))
+        {
+            anyhow::bail!("{p}: malformed shard file: its controllers do not hold the same samples");
+        }
+        if self
+            .controllers
+            .iter()
+            .flat_map(|c| &c.outcomes)
+            .any(|o| !o.csv.ends_with('\n'))
+            || !self.csv_header.ends_with('\n')
+        {
+            anyhow::bail!("{p}: malformed shard file: a CSV row that is not one line");
+        }
+        if !(self.z.is_finite() && self.z > 0.0) {
+            anyhow::bail!(
+                "{p}: malformed shard file: z = {}, expected a finite number > 0",
+                self.z
+            );
+        }
+        Ok(())
+    }
+
+    /// The pieces of every shard of one run, as one: outcomes back in sample order, wall
+    /// times added up. The shards must be those of one job ([`super::shard::collect`]).
+    pub fn merge(parts: Vec<Self>) -> anyhow::Result<Self> {
+        let mut parts = parts.into_iter();
+        let Some(mut all) = parts.next() else {
+            anyhow::bail!("merge: no shards");
+        };
+        for p in parts {
+            if p.controllers.len() != all.controllers.len() {
+                anyhow::bail!("merge: the shards do not hold the same controllers");
+            }
+            for (a, b) in all.controllers.iter_mut().zip(p.controllers) {
+                a.wall_s += b.wall_s;
+                a.outcomes.extend(b.outcomes);
+            }
+        }
+        for c in &mut all.controllers {
+            c.outcomes.sort_by_key(|o| o.index);
+            if !c.outcomes.iter().map(|o| o.index).eq(0..all.samples) {
+                anyhow::bail!("merge: the shards do not hold each of the {} samples once", all.samples);
+            }
+        }
+        Ok(all)
+    }
+
     /// `montecarlo.json`.
     pub fn json(&self) -> anyhow::Result<String> {
         use super::shard::pretty::{array, object, value};
@@ -527,6 +627,33 @@ impl MonteCarloPieces {
         let csv_path = out.join("montecarlo.csv");
         std::fs::write(&csv_path, self.csv()).with_context(|| format!("writing {}", csv_path.display()))?;
         Ok((json, csv_path))
+    }
+
+    /// The summary of a merged run: the title and each controller's estimates.
+    pub fn summary_lines(&self) -> Vec<String> {
+        let percent = |e: &Estimate| format!("{:.2} % [{:.2}, {:.2}]", 100.0 * e.p, 100.0 * e.low, 100.0 * e.high);
+        let mut lines = vec![self.title.clone()];
+        for c in &self.controllers {
+            let e = c.estimates(self.z);
+            lines.push(format!("{} ({})", e.name, e.config_file));
+            lines.push(format!(
+                "  P(unstable)     = {}   ({})",
+                percent(&e.p_unstable),
+                e.stability_by
+            ));
+            lines.push(format!(
+                "  P(t_y > {} s)   = {}",
+                self.t_y_limit_s,
+                percent(&e.p_t_y_exceeds)
+            ));
+            lines.push(format!(
+                "  P(|u| > {} N)    = {}",
+                self.u_limit_n,
+                percent(&e.p_u_exceeds)
+            ));
+            lines.push(format!("  {:.3} s wall in all shards", e.wall_s));
+        }
+        lines
     }
 }
 
@@ -565,7 +692,7 @@ mod tests {
     }
 
     #[test]
-    fn pieces_assemble_to_the_files_of_a_whole_run() {
+    fn pieces_assemble_to_the_files_of_a_whole_run_and_shards_merge_back() {
         let mut spec = MonteCarloSpec::new(5, 3);
         spec.duration_s = Some(20.0);
         let configs = [config("scenario1_comp1.toml"), config("scenario1_comp3.toml")];
@@ -585,5 +712,33 @@ mod tests {
             whole.csv(),
             String::from_utf8(w.into_inner().expect("csv")).expect("utf-8")
         );
+
+        // The shards of a run are the whole run's samples, outcome for outcome.
+        let shard = crate::reproduction::shard::Shard { index: 2, count: 3 };
+        let part = run_samples(&configs, &spec, |i| shard.holds(i), false).expect("shard");
+        let part = MonteCarloPieces::of(&part).expect("pieces");
+        assert_eq!(part.items(), vec![1, 4]);
+        for (a, b) in part.controllers.iter().zip(&whole.controllers) {
+            let held: Vec<_> = b.outcomes.iter().filter(|o| shard.holds(o.index)).cloned().collect();
+            assert_eq!(a.outcomes, held);
+        }
+
+        // Split three ways (wall time all in the first) and merged in any order: the whole.
+        let split = |index: usize| {
+            let s = crate::reproduction::shard::Shard { index, count: 3 };
+            let mut p = whole.clone();
+            for c in &mut p.controllers {
+                c.outcomes.retain(|o| s.holds(o.index));
+                if index != 1 {
+                    c.wall_s = 0.0;
+                }
+            }
+            p
+        };
+        assert_eq!(
+            MonteCarloPieces::merge(vec![split(2), split(3), split(1)]).expect("merge"),
+            whole
+        );
+        assert!(MonteCarloPieces::merge(vec![split(1), split(3)]).is_err());
     }
 }

@@ -722,6 +722,61 @@ impl SweepPieces {
         ])
     }
 
+    /// The head of `sweep.json` (everything but the points and edges) as JSON text: what
+    /// every shard of a sweep has in common.
+    pub fn head_text(&self) -> anyhow::Result<String> {
+        Ok(super::shard::pretty::object(&self.head_fields()?)?)
+    }
+
+    /// The work items held, numbered as in [`SweepRun`].
+    pub fn items(&self) -> Vec<usize> {
+        self.points
+            .iter()
+            .map(|p| p.index)
+            .chain(self.edges.iter().map(|e| self.total_points + e.index))
+            .collect()
+    }
+
+    /// Checks that the pieces can be those of a sweep (for a shard file read back).
+    pub fn check(&self, path: &Path) -> anyhow::Result<()> {
+        let p = path.display();
+        if self.edges.iter().any(|e| e.index >= self.total_edges) {
+            anyhow::bail!(
+                "{p}: malformed shard file: an edge search numbered beyond its {} searches",
+                self.total_edges
+            );
+        }
+        if self.points.iter().any(|x| !x.csv.ends_with('\n')) || !self.csv_header.ends_with('\n') {
+            anyhow::bail!("{p}: malformed shard file: a CSV row that is not one line");
+        }
+        Ok(())
+    }
+
+    /// The pieces of every shard of one sweep, as one (shard order does not matter: items are
+    /// put back in their order). The shards must be those of one job ([`super::shard::collect`]).
+    pub fn merge(parts: Vec<Self>) -> anyhow::Result<Self> {
+        let mut parts = parts.into_iter();
+        let Some(mut all) = parts.next() else {
+            anyhow::bail!("merge: no shards");
+        };
+        for p in parts {
+            all.points.extend(p.points);
+            all.edges.extend(p.edges);
+        }
+        all.points.sort_by_key(|p| p.index);
+        all.edges.sort_by_key(|e| e.index);
+        let complete = all.points.iter().map(|p| p.index).eq(0..all.total_points)
+            && all.edges.iter().map(|e| e.index).eq(0..all.total_edges);
+        if !complete {
+            anyhow::bail!(
+                "merge: the shards do not hold each of the {} points and {} edge searches once",
+                all.total_points,
+                all.total_edges
+            );
+        }
+        Ok(all)
+    }
+
     /// `sweep.json`.
     pub fn json(&self) -> anyhow::Result<String> {
         use super::shard::pretty::{array, object};
@@ -746,6 +801,15 @@ impl SweepPieces {
         let json_path = out.join("sweep.json");
         std::fs::write(&json_path, self.json()?).with_context(|| format!("writing {}", json_path.display()))?;
         Ok((csv_path, json_path))
+    }
+
+    /// Grid points held, stable ones, ones whose |L| settles.
+    pub fn counts(&self) -> (usize, usize, usize) {
+        (
+            self.points.len(),
+            self.points.iter().filter(|p| p.stable).count(),
+            self.points.iter().filter(|p| p.l_settles).count(),
+        )
     }
 }
 
@@ -845,6 +909,7 @@ fn csv_row(p: &SweepPoint) -> CsvRow<'static> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::reproduction::shard::Shard;
 
     fn config(name: &str) -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)
@@ -879,7 +944,7 @@ mod tests {
     }
 
     #[test]
-    fn pieces_assemble_to_the_files_of_a_whole_sweep() {
+    fn pieces_assemble_to_the_files_of_a_whole_sweep_and_shards_merge_back() {
         let result = small_sweep();
         let whole = SweepPieces::of_result(&result).expect("pieces");
         assert_eq!(
@@ -887,5 +952,22 @@ mod tests {
             serde_json::to_string_pretty(&result).expect("json") + "\n"
         );
         assert_eq!(whole.csv(), csv_by_writer(&result));
+        assert_eq!(whole.items(), (0..6).collect::<Vec<_>>());
+
+        // Three shards of it, as `--shard I/3` would hold them, merged in any order.
+        let part = |index: usize| {
+            let s = Shard { index, count: 3 };
+            let mut p = whole.clone();
+            p.points.retain(|x| s.holds(x.index));
+            p.edges.retain(|e| s.holds(whole.total_points + e.index));
+            p
+        };
+        assert_eq!(part(1).items(), vec![0, 3]);
+        assert_eq!(part(2).items(), vec![1, 4]);
+        assert_eq!(part(3).items(), vec![2, 5]);
+        let merged = SweepPieces::merge(vec![part(3), part(1), part(2)]).expect("merge");
+        assert_eq!(merged, whole);
+        assert!(SweepPieces::merge(vec![part(1), part(2)]).is_err());
+        assert!(SweepPieces::merge(vec![part(1), part(1), part(2), part(3)]).is_err());
     }
 }
