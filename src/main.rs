@@ -149,18 +149,20 @@ enum Command {
     ///
     /// Every point's metrics and stability verdict (eigenvalues for linear loops, bounded
     /// states over a long horizon for QRC) and whether |L| <= 0.05 after 15 s; with --edges
-    /// the edges of both k-ranges, bisected. Writes DIR/sweep.csv and DIR/sweep.json.
+    /// the edges of both k-ranges, bisected. Writes DIR/sweep.csv and DIR/sweep.json; with
+    /// --shard I/N only part I of N, for a cluster's job array (see `testbench merge --help`).
     ///
     ///   testbench sweep configs/scenario1_qrc_a_pfi.toml --k log:0.1:10:21 --m1 0.8,1,1.2 --edges
     Sweep(testbench::reproduction::cli::SweepArgs),
     /// Stochastic robustness: P(unstable), P(t_y > 15 s), P(|u| > 1) with Wilson intervals.
     ///
     /// k, m1, m2 are drawn from the given distributions (the same samples for every config).
+    /// With --shard I/N only part I of N of the samples, for a cluster's job array (see
+    /// `testbench merge --help`).
     ///
     ///   testbench montecarlo configs/scenario1_comp1.toml configs/scenario1_comp3.toml --k loguniform:0.5:2 --samples 10000
     Montecarlo(testbench::reproduction::cli::MonteCarloArgs),
-    /// Merge the shards of a `sweep --shard I/N` or `montecarlo --shard I/N` job into what
-    /// one unsharded run writes.
+    /// Merge the shard files of a `sweep --shard I/N` or `montecarlo --shard I/N` job into one run's files.
     ///
     /// A sweep or Monte Carlo run too big for one machine runs as N shards, one per task of a
     /// job array, all with the same arguments but --shard I/N (1-based: 1/N ... N/N), each
