@@ -321,3 +321,22 @@ fn bad_shard_arguments_are_one_line_errors() {
     assert!(refused(&out).contains("--shard: needs --out DIR"));
     assert!(std::fs::read_dir(dir.path()).map(|d| d.count()).unwrap_or(0) == 0);
 }
+
+#[test]
+fn more_shards_than_points_merge_too() {
+    let dir = tmp();
+    let one = dir.path().join("one");
+    ok(&run(
+        &["sweep", &config("scenario1_ly.toml"), "--k", "0.5,1,2", "--quiet"],
+        &one,
+    ));
+    // 3 points in 5 shards: shards 4 and 5 hold none, and must still be there.
+    let shards = dir.path().join("shards");
+    let files = small_sweep_shards(&shards, "0.5,1,2", 5, &[1, 2, 3, 4, 5]);
+    let e = refused(&merge(&[&files[0], &files[1], &files[2], &files[3]]));
+    assert!(e.contains("missing: shard 5/5"), "{e}");
+    ok(&merge(&[&shards]));
+    for file in ["sweep.json", "sweep.csv"] {
+        assert!(read(&one.join(file)) == read(&shards.join(file)), "{file} differs");
+    }
+}
