@@ -161,16 +161,42 @@ enum Command {
     ///
     /// Every point's metrics and stability verdict (eigenvalues for linear loops, bounded
     /// states over a long horizon for QRC) and whether |L| <= 0.05 after 15 s; with --edges
-    /// the edges of both k-ranges, bisected. Writes DIR/sweep.csv and DIR/sweep.json.
+    /// the edges of both k-ranges, bisected. Writes DIR/sweep.csv and DIR/sweep.json; with
+    /// --shard I/N only part I of N, for a cluster's job array (see `testbench merge --help`).
     ///
     ///   testbench sweep configs/scenario1_qrc_a_pfi.toml --k log:0.1:10:21 --m1 0.8,1,1.2 --edges
     Sweep(testbench::reproduction::cli::SweepArgs),
     /// Stochastic robustness: P(unstable), P(t_y > 15 s), P(|u| > 1) with Wilson intervals.
     ///
     /// k, m1, m2 are drawn from the given distributions (the same samples for every config).
+    /// With --shard I/N only part I of N of the samples, for a cluster's job array (see
+    /// `testbench merge --help`).
     ///
     ///   testbench montecarlo configs/scenario1_comp1.toml configs/scenario1_comp3.toml --k loguniform:0.5:2 --samples 10000
     Montecarlo(testbench::reproduction::cli::MonteCarloArgs),
+    /// Merge the shard files of a `sweep --shard I/N` or `montecarlo --shard I/N` job into one run's files.
+    ///
+    /// A sweep or Monte Carlo run too big for one machine runs as N shards, one per task of a
+    /// job array, all with the same arguments but --shard I/N (1-based: 1/N ... N/N), each
+    /// writing DIR/sweep.shard-I-of-N.json (or montecarlo.shard-I-of-N.json). This command
+    /// takes those files (or DIR itself), checks that they are the N shards of one job, each
+    /// once (the same command, configs, grid or draw and options: a shard of another job, a
+    /// duplicate, a missing shard or a malformed file is refused, naming the file), and writes
+    /// DIR/sweep.csv and DIR/sweep.json (or montecarlo.json and montecarlo.csv) byte for byte
+    /// as the unsharded run writes them; a Monte Carlo run's wall_s is the shards' sum.
+    ///
+    /// SLURM (array task ids 1..N are the shard numbers):
+    ///
+    ///   sbatch --array=1-16 --wrap 'testbench sweep my.toml --k log:0.1:10:401 --shard $SLURM_ARRAY_TASK_ID/16 --out runs/big --quiet'
+    ///   sbatch --dependency=afterok:<array job id> --wrap 'testbench merge runs/big'
+    ///
+    /// Other schedulers: $SGE_TASK_ID (qsub -t 1-16), $PBS_ARRAY_INDEX (qsub -J 1-16),
+    /// $LSB_JOBINDEX (bsub -J "big[1-16]"); 0-based ones (Kubernetes' JOB_COMPLETION_INDEX,
+    /// AWS Batch's AWS_BATCH_JOB_ARRAY_INDEX) add one: --shard $((AWS_BATCH_JOB_ARRAY_INDEX + 1))/16.
+    /// On one machine: for i in 1 2 3; do testbench sweep my.toml --shard $i/3 --out runs/x; done.
+    /// See docs/sweeps.md.
+    #[command(verbatim_doc_comment)]
+    Merge(testbench::reproduction::cli::MergeArgs),
     /// Every experiment of the paper's section V in one command: report, results and figures.
     ///
     /// Writes DIR/report.md (measured beside published, with verdicts), DIR/results.json and
@@ -320,6 +346,7 @@ fn run() -> anyhow::Result<()> {
         }
         Command::Sweep(args) => testbench::reproduction::cli::sweep(args),
         Command::Montecarlo(args) => testbench::reproduction::cli::montecarlo(args),
+        Command::Merge(args) => testbench::reproduction::cli::merge(args),
         Command::Reproduce(args) => testbench::reproduction::cli::reproduce(args),
         Command::Replay(args) => {
             let code = testbench::replay::replay(&args)?;

@@ -21,7 +21,7 @@ use super::runner::{Point, Prepared, RunOptions, ScenarioChoice};
 use plant_rt::metrics::Settling;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// What a Monte Carlo run draws and judges.
@@ -265,13 +265,25 @@ pub fn evaluate(prepared: &Prepared, sample: &Sample, spec: &MonteCarloSpec) -> 
 
 /// Runs the Monte Carlo for every config.
 pub fn run(configs: &[PathBuf], spec: &MonteCarloSpec, progress: bool) -> anyhow::Result<MonteCarloResult> {
+    run_samples(configs, spec, |_| true, progress)
+}
+
+/// Runs the samples `select` picks (by [`Sample::index`]) for every config; every sample is
+/// drawn as in the whole run and evaluated on its own, so its outcome is the whole run's.
+/// The estimates are those of the selected samples.
+pub fn run_samples(
+    configs: &[PathBuf],
+    spec: &MonteCarloSpec,
+    select: impl Fn(usize) -> bool,
+    progress: bool,
+) -> anyhow::Result<MonteCarloResult> {
     spec.criterion
         .validate()
         .map_err(|e| anyhow::anyhow!("stability criterion: {e}"))?;
     if !(spec.t_y_limit_s.is_finite() && spec.u_limit_n.is_finite() && spec.z.is_finite() && spec.z > 0.0) {
         anyhow::bail!("the specification limits and z must be finite (z > 0)");
     }
-    let samples = draw(spec);
+    let samples: Vec<Sample> = draw(spec).into_iter().filter(|s| select(s.index)).collect();
     let mut controllers = Vec::new();
     for path in configs {
         controllers.push(run_one(path, &samples, spec, progress)?);
@@ -329,7 +341,7 @@ pub fn estimates(outcomes: &[SampleOutcome], z: f64) -> [Estimate; 3] {
     ]
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Debug, Default, Serialize)]
 struct CsvRow<'a> {
     config_file: &'a str,
     index: usize,
@@ -347,29 +359,302 @@ struct CsvRow<'a> {
 }
 
 /// Writes every sample's outcome, one row per (controller, sample).
-pub fn write_csv(result: &MonteCarloResult, out: impl std::io::Write) -> anyhow::Result<()> {
-    let mut w = csv::Writer::from_writer(out);
-    for c in &result.controllers {
-        for o in &c.outcomes {
-            w.serialize(CsvRow {
-                config_file: &c.config_file,
-                index: o.sample.index,
-                k_n_per_m: o.sample.k_n_per_m,
-                m1_kg: o.sample.m1_kg,
-                m2_kg: o.sample.m2_kg,
-                noise_seed: o.sample.noise_seed,
-                spectral_radius: o.spectral_radius,
-                unstable: o.unstable,
-                t_y_status: o.t_y.as_ref().map(super::sweep::settling_status),
-                t_y_s: o.t_y.and_then(|t| t.time_s()),
-                u_abs_max_n: o.u_abs_max_n,
-                t_y_exceeds: o.t_y_exceeds,
-                u_exceeds: o.u_exceeds,
-            })?;
+pub fn write_csv(result: &MonteCarloResult, mut out: impl std::io::Write) -> anyhow::Result<()> {
+    out.write_all(MonteCarloPieces::of(result)?.csv().as_bytes())?;
+    out.flush()?;
+    Ok(())
+}
+
+fn csv_row<'a>(config_file: &'a str, o: &SampleOutcome) -> CsvRow<'a> {
+    CsvRow {
+        config_file,
+        index: o.sample.index,
+        k_n_per_m: o.sample.k_n_per_m,
+        m1_kg: o.sample.m1_kg,
+        m2_kg: o.sample.m2_kg,
+        noise_seed: o.sample.noise_seed,
+        spectral_radius: o.spectral_radius,
+        unstable: o.unstable,
+        t_y_status: o.t_y.as_ref().map(super::sweep::settling_status),
+        t_y_s: o.t_y.and_then(|t| t.time_s()),
+        u_abs_max_n: o.u_abs_max_n,
+        t_y_exceeds: o.t_y_exceeds,
+        u_exceeds: o.u_exceeds,
+    }
+}
+
+/// One sample's outcome for one controller: its verdicts (counted into the estimates) and
+/// its `montecarlo.csv` row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutcomePiece {
+    /// [`Sample::index`].
+    pub index: usize,
+    /// [`SampleOutcome::unstable`].
+    pub unstable: bool,
+    /// [`SampleOutcome::t_y_exceeds`].
+    pub t_y_exceeds: bool,
+    /// [`SampleOutcome::u_exceeds`].
+    pub u_exceeds: bool,
+    /// The CSV row.
+    pub csv: String,
+}
+
+/// One controller's pieces.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerPieces {
+    /// The config file.
+    pub config_file: String,
+    /// Its display name.
+    pub name: String,
+    /// How instability was judged.
+    pub stability_by: String,
+    /// Wall time of the samples held, s (a merge adds the shards' up).
+    pub wall_s: f64,
+    /// The samples held, in order.
+    pub outcomes: Vec<OutcomePiece>,
+}
+
+impl ControllerPieces {
+    /// The estimates over the samples held (as [`estimates`] computes them).
+    pub fn estimates(&self, z: f64) -> ControllerEstimates {
+        let n = self.outcomes.len();
+        let count = |f: fn(&OutcomePiece) -> bool| self.outcomes.iter().filter(|o| f(o)).count();
+        ControllerEstimates {
+            config_file: self.config_file.clone(),
+            name: self.name.clone(),
+            stability_by: self.stability_by.clone(),
+            p_unstable: wilson(count(|o| o.unstable), n, z),
+            p_t_y_exceeds: wilson(count(|o| o.t_y_exceeds), n, z),
+            p_u_exceeds: wilson(count(|o| o.u_exceeds), n, z),
+            wall_s: self.wall_s,
+            outcomes: Vec::new(),
         }
     }
-    w.flush()?;
-    Ok(())
+}
+
+/// A Monte Carlo run's output files as pieces: `montecarlo.json` and `montecarlo.csv` are
+/// assembled from them, for an unsharded run from all its samples, for a merge from every
+/// shard's (a shard file holds its own pieces), so the two are the same bytes (but for the
+/// wall times, which a merge adds up; [`super::shard`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonteCarloPieces {
+    /// Pretty JSON of the [`MonteCarloSpec`].
+    pub spec_json: String,
+    /// Samples of the whole run.
+    pub samples: usize,
+    /// The spec's z (the estimates are computed from the counts).
+    pub z: f64,
+    /// The spec's t_y limit, s (for the summary).
+    pub t_y_limit_s: f64,
+    /// The spec's u limit, N (for the summary).
+    pub u_limit_n: f64,
+    /// The summary's first line.
+    pub title: String,
+    /// The header of `montecarlo.csv`.
+    pub csv_header: String,
+    /// One per config, in order.
+    pub controllers: Vec<ControllerPieces>,
+}
+
+impl MonteCarloPieces {
+    /// The pieces of a run (of all samples or some: [`run_samples`]).
+    pub fn of(result: &MonteCarloResult) -> anyhow::Result<Self> {
+        let spec = &result.spec;
+        let controllers = result
+            .controllers
+            .iter()
+            .map(|c| {
+                let outcomes = c
+                    .outcomes
+                    .iter()
+                    .map(|o| {
+                        Ok(OutcomePiece {
+                            index: o.sample.index,
+                            unstable: o.unstable,
+                            t_y_exceeds: o.t_y_exceeds,
+                            u_exceeds: o.u_exceeds,
+                            csv: super::shard::csv_record(&csv_row(&c.config_file, o))?,
+                        })
+                    })
+                    .collect::<anyhow::Result<Vec<_>>>()?;
+                Ok(ControllerPieces {
+                    config_file: c.config_file.clone(),
+                    name: c.name.clone(),
+                    stability_by: c.stability_by.clone(),
+                    wall_s: c.wall_s,
+                    outcomes,
+                })
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        Ok(Self {
+            spec_json: super::shard::pretty::value(spec)?,
+            samples: spec.samples,
+            z: spec.z,
+            t_y_limit_s: spec.t_y_limit_s,
+            u_limit_n: spec.u_limit_n,
+            title: format!(
+                "{} samples: k {}, m1 {}, m2 {} (seed {}); 95 % Wilson intervals at z = {}",
+                spec.samples,
+                spec.k.describe(),
+                spec.m1.describe(),
+                spec.m2.describe(),
+                spec.seed,
+                spec.z
+            ),
+            csv_header: super::shard::csv_header::<CsvRow>()?,
+            controllers,
+        })
+    }
+
+    /// What every shard of a run has in common, as JSON text: the spec and the controllers.
+    pub fn head_text(&self) -> anyhow::Result<String> {
+        use super::shard::pretty::{array, object, value};
+        let controllers = self
+            .controllers
+            .iter()
+            .map(|c| {
+                object(&[
+                    ("config_file", value(&c.config_file)?),
+                    ("name", value(&c.name)?),
+                    ("stability_by", value(&c.stability_by)?),
+                ])
+            })
+            .collect::<serde_json::Result<Vec<_>>>()?;
+        Ok(object(&[
+            ("spec", self.spec_json.clone()),
+            ("samples", value(&self.samples)?),
+            ("z", value(&self.z)?),
+            ("controllers", array(&controllers)),
+        ])?)
+    }
+
+    /// The samples held (those of the first controller; [`Self::check`]: every one holds
+    /// the same).
+    pub fn items(&self) -> Vec<usize> {
+        self.controllers
+            .first()
+            .map(|c| c.outcomes.iter().map(|o| o.index).collect())
+            .unwrap_or_default()
+    }
+
+    /// Checks that the pieces can be those of a run (for a shard file read back).
+    pub fn check(&self, path: &Path) -> anyhow::Result<()> {
+        let p = path.display();
+        let items = self.items();
+        if self.controllers.is_empty() {
+            anyhow::bail!("{p}: malformed shard file: no controllers");
+        }
+        if self
+            .controllers
+            .iter()
+            .any(|c| !c.outcomes.iter().map(|o| o.index).eq(items.iter().copied()))
+        {
+            anyhow::bail!("{p}: malformed shard file: its controllers do not hold the same samples");
+        }
+        if self
+            .controllers
+            .iter()
+            .flat_map(|c| &c.outcomes)
+            .any(|o| !o.csv.ends_with('\n'))
+            || !self.csv_header.ends_with('\n')
+        {
+            anyhow::bail!("{p}: malformed shard file: a CSV row that is not one line");
+        }
+        if !(self.z.is_finite() && self.z > 0.0) {
+            anyhow::bail!(
+                "{p}: malformed shard file: z = {}, expected a finite number > 0",
+                self.z
+            );
+        }
+        Ok(())
+    }
+
+    /// The pieces of every shard of one run, as one: outcomes back in sample order, wall
+    /// times added up. The shards must be those of one job ([`super::shard::collect`]).
+    pub fn merge(parts: Vec<Self>) -> anyhow::Result<Self> {
+        let mut parts = parts.into_iter();
+        let Some(mut all) = parts.next() else {
+            anyhow::bail!("merge: no shards");
+        };
+        for p in parts {
+            if p.controllers.len() != all.controllers.len() {
+                anyhow::bail!("merge: the shards do not hold the same controllers");
+            }
+            for (a, b) in all.controllers.iter_mut().zip(p.controllers) {
+                a.wall_s += b.wall_s;
+                a.outcomes.extend(b.outcomes);
+            }
+        }
+        for c in &mut all.controllers {
+            c.outcomes.sort_by_key(|o| o.index);
+            if !c.outcomes.iter().map(|o| o.index).eq(0..all.samples) {
+                anyhow::bail!("merge: the shards do not hold each of the {} samples once", all.samples);
+            }
+        }
+        Ok(all)
+    }
+
+    /// `montecarlo.json`.
+    pub fn json(&self) -> anyhow::Result<String> {
+        use super::shard::pretty::{array, object, value};
+        let controllers = self
+            .controllers
+            .iter()
+            .map(|c| value(&c.estimates(self.z)))
+            .collect::<serde_json::Result<Vec<_>>>()?;
+        Ok(object(&[("spec", self.spec_json.clone()), ("controllers", array(&controllers))])? + "\n")
+    }
+
+    /// `montecarlo.csv`.
+    pub fn csv(&self) -> String {
+        super::shard::csv_text(
+            &self.csv_header,
+            self.controllers
+                .iter()
+                .flat_map(|c| c.outcomes.iter().map(|o| o.csv.as_str())),
+        )
+    }
+
+    /// Writes `out/montecarlo.json` and `out/montecarlo.csv`; returns their paths.
+    pub fn write(&self, out: &Path) -> anyhow::Result<(PathBuf, PathBuf)> {
+        use anyhow::Context;
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        let json = out.join("montecarlo.json");
+        std::fs::write(&json, self.json()?).with_context(|| format!("writing {}", json.display()))?;
+        let csv_path = out.join("montecarlo.csv");
+        std::fs::write(&csv_path, self.csv()).with_context(|| format!("writing {}", csv_path.display()))?;
+        Ok((json, csv_path))
+    }
+
+    /// The summary of a merged run: the title and each controller's estimates.
+    pub fn summary_lines(&self) -> Vec<String> {
+        let percent = |e: &Estimate| format!("{:.2} % [{:.2}, {:.2}]", 100.0 * e.p, 100.0 * e.low, 100.0 * e.high);
+        let mut lines = vec![self.title.clone()];
+        for c in &self.controllers {
+            let e = c.estimates(self.z);
+            lines.push(format!("{} ({})", e.name, e.config_file));
+            lines.push(format!(
+                "  P(unstable)     = {}   ({})",
+                percent(&e.p_unstable),
+                e.stability_by
+            ));
+            lines.push(format!(
+                "  P(t_y > {} s)   = {}",
+                self.t_y_limit_s,
+                percent(&e.p_t_y_exceeds)
+            ));
+            lines.push(format!(
+                "  P(|u| > {} N)    = {}",
+                self.u_limit_n,
+                percent(&e.p_u_exceeds)
+            ));
+            lines.push(format!("  {:.3} s wall in all shards", e.wall_s));
+        }
+        lines
+    }
 }
 
 #[cfg(test)]
@@ -400,5 +685,60 @@ mod tests {
                 .iter()
                 .all(|s| (0.5..2.0).contains(&s.k_n_per_m) && s.m1_kg == 1.0)
         );
+    }
+
+    fn config(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)
+    }
+
+    #[test]
+    fn pieces_assemble_to_the_files_of_a_whole_run_and_shards_merge_back() {
+        let mut spec = MonteCarloSpec::new(5, 3);
+        spec.duration_s = Some(20.0);
+        let configs = [config("scenario1_comp1.toml"), config("scenario1_comp3.toml")];
+        let result = run(&configs, &spec, false).expect("run");
+        let whole = MonteCarloPieces::of(&result).expect("pieces");
+        assert_eq!(
+            whole.json().expect("json"),
+            serde_json::to_string_pretty(&result).expect("json") + "\n"
+        );
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for c in &result.controllers {
+            for o in &c.outcomes {
+                w.serialize(csv_row(&c.config_file, o)).expect("csv");
+            }
+        }
+        assert_eq!(
+            whole.csv(),
+            String::from_utf8(w.into_inner().expect("csv")).expect("utf-8")
+        );
+
+        // The shards of a run are the whole run's samples, outcome for outcome.
+        let shard = crate::reproduction::shard::Shard { index: 2, count: 3 };
+        let part = run_samples(&configs, &spec, |i| shard.holds(i), false).expect("shard");
+        let part = MonteCarloPieces::of(&part).expect("pieces");
+        assert_eq!(part.items(), vec![1, 4]);
+        for (a, b) in part.controllers.iter().zip(&whole.controllers) {
+            let held: Vec<_> = b.outcomes.iter().filter(|o| shard.holds(o.index)).cloned().collect();
+            assert_eq!(a.outcomes, held);
+        }
+
+        // Split three ways (wall time all in the first) and merged in any order: the whole.
+        let split = |index: usize| {
+            let s = crate::reproduction::shard::Shard { index, count: 3 };
+            let mut p = whole.clone();
+            for c in &mut p.controllers {
+                c.outcomes.retain(|o| s.holds(o.index));
+                if index != 1 {
+                    c.wall_s = 0.0;
+                }
+            }
+            p
+        };
+        assert_eq!(
+            MonteCarloPieces::merge(vec![split(2), split(3), split(1)]).expect("merge"),
+            whole
+        );
+        assert!(MonteCarloPieces::merge(vec![split(1), split(3)]).is_err());
     }
 }
