@@ -379,7 +379,14 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
     if let Some(s) = seed {
         config.run.seed = s;
     }
-    let lp = ClosedLoop::new(&config).map_err(|e| anyhow::anyhow!("{}: {}: {}", path.display(), e.field, e.message))?;
+    // An FMU plant is unpacked into the output folder (or under $TMPDIR without one).
+    let unpack_into = out
+        .clone()
+        .unwrap_or_else(hil_runtime::plant_model::default_unpack_folder);
+    let lp = config
+        .rig_in(&unpack_into)
+        .and_then(|rig| ClosedLoop::with_rig(&config, rig))
+        .map_err(|e| anyhow::anyhow!("{}: {}: {}", path.display(), e.field, e.message))?;
     let mut recorder = match &rrd {
         Some(file) => {
             let mut info = monitor::RunInfo::new(monitor::Source::InProcess);
@@ -438,6 +445,7 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
         r.finish().with_context(|| format!("writing {}", file.display()))?;
     }
     let elapsed = started.elapsed();
+    let plant_fault = outcome.plant_fault.clone();
     let m = &outcome.metrics;
     println!("{} ({})", config.display_name(), path.display());
     println!(
@@ -474,6 +482,9 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
     }
     if let Some(file) = &rrd {
         println!("  wrote {} (open with: rerun {})", file.display(), file.display());
+    }
+    if let Some(fault) = plant_fault {
+        anyhow::bail!("{}: the plant failed: {fault}", path.display());
     }
     Ok(())
 }

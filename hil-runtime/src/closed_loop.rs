@@ -42,6 +42,9 @@ pub struct RunOutcome {
     pub plant_steps: u64,
     /// Commands that were not finite and were replaced by the last finite one.
     pub non_finite_commands: u64,
+    /// Why the plant itself failed and ended the run early (an FMU's `doStep` error).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plant_fault: Option<String>,
 }
 
 /// Rig and controller of one run.
@@ -117,6 +120,7 @@ impl ClosedLoop {
             controller_steps: self.rig.sample(),
             plant_steps: self.rig.plant_steps(),
             non_finite_commands: non_finite,
+            plant_fault: self.rig.fault().map(str::to_string),
         }
     }
 }

@@ -677,8 +677,10 @@ impl RunSummary {
             command: details.command(),
             config_file,
             mode: SummaryMode::InProcess,
-            ok: true,
-            ended: if outcome.metrics.diverged_at_s.is_some() {
+            ok: outcome.plant_fault.is_none(),
+            ended: if outcome.plant_fault.is_some() {
+                Ended::PlantFailed
+            } else if outcome.metrics.diverged_at_s.is_some() {
                 Ended::Diverged
             } else {
                 Ended::Completed
@@ -777,6 +779,7 @@ mod tests {
             controller_steps: 60_000,
             plant_steps: 600_000,
             non_finite_commands: 2,
+            plant_fault: None,
         }
     }
 

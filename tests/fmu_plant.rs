@@ -1,0 +1,308 @@
+//! FMU plants (docs/fmu.md): the benchmark plant exported as an FMI 3.0 FMU and loaded back
+//! runs bit for bit like the native plant in process, in lockstep and in real time; bad FMUs
+//! and bad mappings are refused with one line naming the field; an FMU that fails mid-run
+//! ends it as `plant_failed`.
+
+#[path = "support/processes.rs"]
+mod processes;
+
+use hil_runtime::closed_loop::{ClosedLoop, Sample};
+use hil_runtime::run_config::RunConfig;
+use processes::{instance, json, no_leftovers, repo, scratch};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+/// The benchmark plant's FMU, written into `dir` by the exporter `testbench export-fmu` uses.
+fn exported_fmu(dir: &Path) -> PathBuf {
+    let exe = std::env::current_exe().expect("test exe");
+    let library = benchmark_fmu::export::library_beside(&exe).expect("libbenchmark_fmu.so is built");
+    let out = dir.join("acc_benchmark.fmu");
+    benchmark_fmu::export::write_fmu(&out, &library).expect("writes the FMU");
+    out
+}
+
+/// configs/fmu/acc_benchmark_comp1.toml resolved on its own, with `fmu_file = fmu`, each
+/// `(from, to)` replaced and `append` added; written to `dir/<name>.toml`.
+fn fmu_config(dir: &Path, name: &str, fmu: &Path, replace: &[(&str, &str)], append: &str) -> PathBuf {
+    let base = repo("configs/fmu/acc_benchmark_comp1.toml");
+    let mut text = config_file::standalone_text(&base).expect("resolves");
+    let line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("fmu_file"))
+        .expect("an fmu_file line")
+        .to_string();
+    text = text.replace(&line, &format!("fmu_file = {:?}", fmu.display().to_string()));
+    for (a, b) in replace {
+        assert!(text.contains(a), "{a} in the FMU config");
+        text = text.replace(a, b);
+    }
+    text.push_str(append);
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).expect("write config");
+    p
+}
+
+fn samples(config: &RunConfig) -> (Vec<Sample>, hil_runtime::closed_loop::RunOutcome) {
+    let mut out = Vec::new();
+    let outcome = ClosedLoop::new(config).expect("builds").run(|s| out.push(*s));
+    (out, outcome)
+}
+
+#[test]
+fn the_exported_fmu_loaded_back_runs_bit_for_bit_like_the_native_plant() {
+    let dir = scratch("fmu-roundtrip");
+    let fmu = exported_fmu(&dir);
+    // Scenario 1 with Comp1 (ideal actuator), then with the paper's 40 rad/s actuator lag.
+    let native = RunConfig::load(&repo("configs/scenario1_comp1.toml")).expect("loads");
+    let cases: [(&str, &str, Option<f64>); 2] = [("ideal", "", None), ("lag", "lag_bandwidth = 40.0\n", Some(40.0))];
+    for (name, extra, lag) in cases {
+        let path = fmu_config(
+            &dir,
+            name,
+            &fmu,
+            &[("[plant.start_values]\n", &format!("[plant.start_values]\n{extra}"))],
+            "",
+        );
+        let mut via_fmu = RunConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        via_fmu.run.duration_s = 20.0;
+        let mut reference = native.clone();
+        reference.run.duration_s = 20.0;
+        reference
+            .plant
+            .benchmark_mut()
+            .expect("benchmark")
+            .actuator
+            .lag_bandwidth_rad_s = lag;
+        let (a, oa) = samples(&via_fmu);
+        let (b, ob) = samples(&reference);
+        assert_eq!(a.len(), 20_000, "{name}");
+        let first = a.iter().zip(&b).position(|(x, y)| x != y);
+        assert!(first.is_none(), "{name}: first differing sample {first:?}");
+        assert_eq!(oa.metrics, ob.metrics, "{name}");
+        assert_eq!(oa.plant_steps, ob.plant_steps, "{name}");
+        assert_eq!(oa.plant_fault, None);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_fmu_plant_runs_in_lockstep_equal_to_simulate_and_in_real_time_at_1_khz() {
+    let dir = scratch("fmu-processes");
+    let fmu = exported_fmu(&dir);
+    let cfg = fmu_config(&dir, "comp1", &fmu, &[], "");
+    let text = std::fs::read_to_string(&cfg).expect("config") + "";
+    let short = dir.join("short.toml");
+    std::fs::write(&short, text.replacen("duration_s = 60.0", "duration_s = 5.0", 1)).expect("write");
+    let sim = dir.join("sim");
+    processes::simulate(&short, &sim);
+    let expected = std::fs::read(sim.join("timeseries.csv")).expect("csv");
+    let s = json(&sim.join("summary.json"));
+    assert_eq!(s["ended"], "completed");
+    for mode in ["lockstep", "realtime"] {
+        let inst = instance("fmu", mode);
+        let out = dir.join(mode);
+        let st = processes::testbench_run(&short, &inst, &out)
+            .args(["--mode", mode, "--no-monitor"])
+            .status()
+            .expect("testbench run");
+        assert!(st.success(), "{mode}: {st}");
+        let s = json(&out.join("summary.json"));
+        assert_eq!(s["steps"], 5_000, "{mode}");
+        assert_eq!(s["ended"], "completed", "{mode}");
+        let got = std::fs::read(out.join("timeseries.csv")).expect("csv");
+        if mode == "lockstep" {
+            assert!(got == expected, "lockstep through the FMU differs from simulate");
+            assert_eq!(s["misses"]["total"], 0);
+        } else {
+            // real time: misses are the host's (held by the miss policy), the run is judged
+            // by the same metrics; a miss-free run equals simulate bit for bit.
+            let misses = s["misses"]["total"].as_u64().expect("misses");
+            if misses == 0 {
+                assert!(
+                    got == expected,
+                    "a miss-free real-time run through the FMU differs from simulate"
+                );
+            }
+        }
+        no_leftovers(&inst);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The FMU archive `from` rewritten into `to`: every entry through `edit` (name, bytes) ->
+/// `None` to drop it.
+fn rewrite_fmu(from: &Path, to: &Path, edit: impl Fn(&str, Vec<u8>) -> Option<Vec<u8>>) {
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(from).expect("open")).expect("zip");
+    let mut w = zip::ZipWriter::new(std::fs::File::create(to).expect("create"));
+    for i in 0..archive.len() {
+        let mut entry = archive.by_index(i).expect("entry");
+        let name = entry.name().to_string();
+        let mut bytes = Vec::new();
+        entry.read_to_end(&mut bytes).expect("read");
+        if let Some(bytes) = edit(&name, bytes) {
+            w.start_file(name, zip::write::SimpleFileOptions::default())
+                .expect("start");
+            w.write_all(&bytes).expect("write");
+        }
+    }
+    w.finish().expect("finish");
+}
+
+fn refused(path: &Path) -> String {
+    match RunConfig::load(path) {
+        Ok(_) => panic!("{} was accepted", path.display()),
+        Err(e) => {
+            let e = e.to_string();
+            assert!(!e.contains('\n'), "not one line: {e}");
+            assert!(e.starts_with(&path.display().to_string()), "names the file: {e}");
+            e
+        }
+    }
+}
+
+#[test]
+fn bad_fmus_and_bad_mappings_are_refused_with_one_line_naming_the_field() {
+    let dir = scratch("fmu-bad");
+    let fmu = exported_fmu(&dir);
+    let xml_edit = |f: &'static dyn Fn(String) -> String| {
+        move |name: &str, bytes: Vec<u8>| {
+            Some(if name == "modelDescription.xml" {
+                f(String::from_utf8(bytes).expect("utf-8")).into_bytes()
+            } else {
+                bytes
+            })
+        }
+    };
+    let not_zip = dir.join("not_zip.fmu");
+    std::fs::write(&not_zip, b"this is not a zip archive").expect("write");
+    let no_description = dir.join("no_description.fmu");
+    rewrite_fmu(&fmu, &no_description, |n, b| (n != "modelDescription.xml").then_some(b));
+    let bad_xml = dir.join("bad_xml.fmu");
+    rewrite_fmu(
+        &fmu,
+        &bad_xml,
+        xml_edit(&|x| x.replace("<ModelVariables>", "<ModelVariables><Float64")),
+    );
+    let no_binary = dir.join("no_binary.fmu");
+    rewrite_fmu(&fmu, &no_binary, |n, b| (!n.starts_with("binaries/")).then_some(b));
+    let me_only = dir.join("me_only.fmu");
+    rewrite_fmu(
+        &fmu,
+        &me_only,
+        xml_edit(&|x| {
+            let start = x.find("<CoSimulation").expect("CoSimulation");
+            let end = start + x[start..].find("/>").expect("end") + 2;
+            format!(
+                "{}<ModelExchange modelIdentifier=\"benchmark_fmu\"/>{}",
+                &x[..start],
+                &x[end..]
+            )
+        }),
+    );
+    let missing_file = dir.join("absent.fmu");
+    let cases: Vec<(PathBuf, Vec<(&str, &str)>, &str, &str)> = vec![
+        (not_zip, vec![], "plant.fmu_file", "expected a zip archive"),
+        (no_description, vec![], "plant.fmu_file", "no modelDescription.xml"),
+        (bad_xml, vec![], "plant.fmu_file", "modelDescription.xml"),
+        (
+            no_binary,
+            vec![],
+            "plant.fmu_file",
+            "binaries/x86_64-linux/benchmark_fmu.so",
+        ),
+        (me_only, vec![], "plant.fmu_file", "co-simulation"),
+        (missing_file, vec![], "plant.fmu_file", "cannot open"),
+        (
+            fmu.clone(),
+            vec![("y = \"x2\"", "y = \"x3\"")],
+            "plant.outputs.y",
+            "no variable \"x3\"",
+        ),
+        (
+            fmu.clone(),
+            vec![("input = \"u\"", "input = \"x1\"")],
+            "plant.input",
+            "causality input",
+        ),
+        (
+            fmu.clone(),
+            vec![("y = \"x2\"", "y = \"u\"")],
+            "plant.outputs.y",
+            "causality output",
+        ),
+        (
+            fmu.clone(),
+            vec![("m1 = 1.0", "mass = 1.0")],
+            "plant.start_values.mass",
+            "no variable \"mass\"",
+        ),
+        (
+            fmu.clone(),
+            vec![("impulse_parameter = \"impulse_m2\"\n", "")],
+            "plant.impulse_parameter",
+            "impulse of 1 N.s",
+        ),
+        (
+            fmu.clone(),
+            vec![("kind = \"fmu\"", "kind = \"fmi\"")],
+            "plant.kind",
+            "unknown variant",
+        ),
+        (
+            fmu.clone(),
+            vec![("input = \"u\"", "input = \"u\"\nm1_kg = 2.0")],
+            "plant",
+            "unknown field `m1_kg`",
+        ),
+    ];
+    for (i, (file, replace, field, expected)) in cases.iter().enumerate() {
+        let cfg = fmu_config(&dir, &format!("case{i}"), file, replace, "");
+        let e = refused(&cfg);
+        assert!(e.contains(field) && e.contains(expected), "case {i}: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_fmu_whose_do_step_fails_ends_the_run_as_plant_failed() {
+    let dir = scratch("fmu-fails");
+    let fmu = exported_fmu(&dir);
+    // An internal step that does not divide the 1 ms communication step: the FMU's doStep
+    // returns fmi3Error at the first step.
+    let cfg = fmu_config(&dir, "bad_step", &fmu, &[("step = 0.001", "step = 0.0007")], "");
+    let config = RunConfig::load(&cfg).expect("loads: the FMU accepts the parameter");
+    let (recorded, outcome) = samples(&config);
+    assert_eq!(recorded.len(), 1, "the run stops at the first failed step");
+    let fault = outcome.plant_fault.expect("a plant fault");
+    assert!(fault.contains("fmi3DoStep") && fault.contains("t = 0 s"), "{fault}");
+    // `testbench simulate` says so, writes the summary, and fails.
+    let out = dir.join("sim");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("simulate")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("the plant failed") && err.contains("fmi3DoStep"), "{err}");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["ended"], "plant_failed");
+    assert_eq!(s["ok"], false);
+    // and so does a lockstep run over the processes (plant-rt ends plant_failed, exit 3)
+    let inst = instance("fmu", "fails");
+    let run = dir.join("run");
+    let _ = processes::testbench_run(&cfg, &inst, &run)
+        .args(["--mode", "lockstep", "--no-monitor"])
+        .status()
+        .expect("testbench run");
+    let plant = json(&run.join("plant.json"));
+    assert_eq!(plant["ended"], "plant_failed");
+    assert!(
+        plant["plant_fault"].as_str().is_some_and(|f| f.contains("fmi3DoStep")),
+        "{plant}"
+    );
+    no_leftovers(&inst);
+    let _ = std::fs::remove_dir_all(&dir);
+}
