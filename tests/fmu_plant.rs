@@ -5,12 +5,16 @@
 
 #[path = "support/processes.rs"]
 mod processes;
+#[path = "support/python.rs"]
+mod python;
 
 use hil_runtime::closed_loop::{ClosedLoop, Sample};
 use hil_runtime::run_config::RunConfig;
 use processes::{instance, json, no_leftovers, repo, scratch};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
 
 /// The benchmark plant's FMU, written into `dir` by the exporter `testbench export-fmu` uses.
 fn exported_fmu(dir: &Path) -> PathBuf {
@@ -302,6 +306,214 @@ fn an_fmu_whose_do_step_fails_ends_the_run_as_plant_failed() {
     assert!(
         plant["plant_fault"].as_str().is_some_and(|f| f.contains("fmi3DoStep")),
         "{plant}"
+    );
+    no_leftovers(&inst);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn fmpy_validates_the_exported_fmu_and_its_trajectory_matches_the_native_plant_to_1e_9() {
+    use plant_rt::{ActuatorConfig, Plant, TwoMassSpring};
+    let dir = scratch("fmu-fmpy");
+    let fmu = exported_fmu(&dir);
+    // A recorded command sequence, 10 s at 1 ms, past the 1 N saturation.
+    let n = 10_000;
+    let u: Vec<f64> = (0..=n)
+        .map(|i| {
+            let t = i as f64 * 1e-3;
+            1.5 * (2.1 * t).sin() + 0.8 * (7.3 * t + 0.4).sin() + 0.3 * (31.0 * t).cos()
+        })
+        .collect();
+    let commands = dir.join("commands.csv");
+    let mut text = String::from("time_s,u_n\n");
+    for (i, v) in u.iter().enumerate() {
+        text.push_str(&format!("{},{v:?}\n", i as f64 * 1e-3));
+    }
+    std::fs::write(&commands, text).expect("write");
+    let outputs = dir.join("fmpy.csv");
+    let py = python::python_with("pyenv-fmu", python::FMU_REQUIREMENTS);
+    let o = Command::new(&py)
+        .arg(repo("tests/support/fmpy_check.py"))
+        .args([&fmu, &commands, &outputs])
+        .output()
+        .expect("python runs");
+    assert!(o.status.success(), "FMPy: {}", String::from_utf8_lossy(&o.stderr));
+    // The native plant under the same commands.
+    let actuator = ActuatorConfig {
+        lag_bandwidth_rad_s: Some(40.0),
+        saturation_n: Some(1.0),
+    };
+    let params = TwoMassSpring {
+        m1_kg: 1.0,
+        m2_kg: 1.0,
+        k_n_per_m: 1.0,
+    };
+    let mut plant = Plant::new(params, actuator, 1e-3).expect("plant");
+    plant.apply_impulse_on_m2(1.0);
+    let mut native = Vec::with_capacity(n + 1);
+    let row = |p: &Plant| {
+        let x = p.state();
+        [x[0], x[1], x[2], x[3], p.applied_force_n()]
+    };
+    native.push(row(&plant));
+    for v in &u[..n] {
+        plant.step(*v);
+        native.push(row(&plant));
+    }
+    let text = std::fs::read_to_string(&outputs).expect("FMPy's outputs");
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().expect("a number")).collect())
+        .collect();
+    assert!(rows.len() >= n, "FMPy wrote {} rows", rows.len());
+    let mut worst = 0.0f64;
+    for (j, r) in rows.iter().enumerate().take(n + 1) {
+        assert!((r[0] - j as f64 * 1e-3).abs() < 1e-9, "row {j} at t = {}", r[0]);
+        for (a, b) in r[1..].iter().zip(&native[j]) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    assert!(
+        worst <= 1e-9,
+        "FMPy's trajectory differs from the native plant by {worst:e}"
+    );
+    eprintln!("FMPy vs native plant over {n} steps: largest difference {worst:e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The DC motor FMU of tests/support/dc_motor_fmu.py, built with pythonfmu into `dir`, and
+/// the interpreter it runs on.
+fn dc_motor_fmu(dir: &Path) -> (PathBuf, PathBuf) {
+    let py = python::python_with("pyenv-fmu", python::FMU_REQUIREMENTS);
+    let o = Command::new(&py)
+        .args(["-m", "pythonfmu", "build", "-f"])
+        .arg(repo("tests/support/dc_motor_fmu.py"))
+        .arg("-d")
+        .arg(dir)
+        .output()
+        .expect("pythonfmu runs");
+    assert!(
+        o.status.success(),
+        "pythonfmu build: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    (dir.join("DcMotor.fmu"), py)
+}
+
+/// configs/fmu/dc_motor_pid.toml with the FMU and the interpreter of this test, `append`ed
+/// start values, and `duration_s`.
+fn motor_config(dir: &Path, name: &str, fmu: &Path, py: &Path, start_values: &str, duration_s: f64) -> PathBuf {
+    let base = repo("configs/fmu/dc_motor_pid.toml");
+    let mut text = config_file::standalone_text(&base).expect("resolves");
+    let mut lines: Vec<String> = Vec::new();
+    for l in text.lines() {
+        let t = l.trim_start();
+        lines.push(if t.starts_with("fmu_file") {
+            format!("fmu_file = {:?}", fmu.display().to_string())
+        } else if t.starts_with("python") {
+            format!("python = {:?}", py.display().to_string())
+        } else if t.starts_with("duration_s") {
+            format!("duration_s = {duration_s:?}")
+        } else {
+            l.to_string()
+        });
+    }
+    text = lines.join("\n") + "\n";
+    if !start_values.is_empty() {
+        text.push_str(&format!("\n[plant.start_values]\n{start_values}\n"));
+    }
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).expect("write config");
+    p
+}
+
+#[test]
+fn a_pythonfmu_plant_closes_a_pid_loop_in_process_in_lockstep_and_in_real_time_at_1_khz() {
+    let dir = scratch("fmu-python");
+    let (fmu, py) = dc_motor_fmu(&dir);
+    let cfg = motor_config(&dir, "motor", &fmu, &py, "", 5.0);
+    let sim = dir.join("sim");
+    processes::simulate(&cfg, &sim);
+    let s = json(&sim.join("summary.json"));
+    assert_eq!(s["ended"], "completed");
+    // the PID settles the 1 rad step within 0.02 rad, with a small overshoot
+    assert_eq!(s["metrics"]["t_y"]["status"], "settled", "{}", s["metrics"]);
+    assert!(
+        s["metrics"]["t_y"]["time_s"].as_f64().is_some_and(|t| t < 5.0),
+        "{}",
+        s["metrics"]
+    );
+    let y_max = s["metrics"]["y_max_m"].as_f64().expect("y_max");
+    assert!((1.0..1.1).contains(&y_max), "y_max {y_max}");
+    let expected = std::fs::read(sim.join("timeseries.csv")).expect("csv");
+    for mode in ["lockstep", "realtime"] {
+        let inst = instance("fmupy", mode);
+        let out = dir.join(mode);
+        let st = processes::testbench_run(&cfg, &inst, &out)
+            .args(["--mode", mode, "--no-monitor"])
+            .status()
+            .expect("testbench run");
+        assert!(st.success(), "{mode}: {st}");
+        let s = json(&out.join("summary.json"));
+        assert_eq!(s["ended"], "completed", "{mode}");
+        assert_eq!(s["steps"], 5_000, "{mode}");
+        let got = std::fs::read(out.join("timeseries.csv")).expect("csv");
+        if mode == "lockstep" {
+            assert!(got == expected, "lockstep through the Python FMU differs from simulate");
+        } else {
+            eprintln!("real time, pythonfmu plant: {} misses of 5000", s["misses"]["total"]);
+        }
+        no_leftovers(&inst);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_misbehaving_pythonfmu_plant_is_detected_recorded_and_never_hangs() {
+    let dir = scratch("fmu-python-bad");
+    let (fmu, py) = dc_motor_fmu(&dir);
+    // an exception in doStep, then NaN outputs: the run ends as plant_failed, saying why
+    for (name, start, says) in [
+        ("raises", "fail_at_s = 0.5", "fmi2DoStep"),
+        ("nan", "nan_at_s = 0.5", "\"angle\" is not a number"),
+    ] {
+        let cfg = motor_config(&dir, name, &fmu, &py, start, 2.0);
+        let out = dir.join(name);
+        let o = Command::new(env!("CARGO_BIN_EXE_testbench"))
+            .arg("simulate")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        assert!(!o.status.success(), "{name}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("the plant failed") && err.contains(says), "{name}: {err}");
+        let s = json(&out.join("summary.json"));
+        assert_eq!(s["ended"], "plant_failed", "{name}");
+        let steps = s["steps"].as_u64().expect("steps");
+        assert!((500..=502).contains(&steps), "{name}: stopped at step {steps}");
+    }
+    // a doStep slower than the 1 ms period: the plant falls behind the clock, the steps it
+    // cannot serve on time are misses under the policy, and the run still ends
+    let cfg = motor_config(&dir, "slow", &fmu, &py, "sleep_s = 0.003", 1.0);
+    let inst = instance("fmupy", "slow");
+    let out = dir.join("slow");
+    let started = Instant::now();
+    let mut child = processes::testbench_run(&cfg, &inst, &out)
+        .args(["--no-monitor"])
+        .spawn()
+        .expect("testbench run");
+    let st = processes::wait(&mut child, "testbench run (slow FMU)", Duration::from_secs(60));
+    assert!(st.success(), "{st}");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["steps"], 1_000);
+    let misses = s["misses"]["total"].as_u64().expect("misses");
+    assert!(misses >= 500, "a 3 ms doStep at 1 kHz: {misses} misses");
+    eprintln!(
+        "slow doStep (3 ms at 1 kHz): {misses} misses of 1000, {:.1} s",
+        started.elapsed().as_secs_f64()
     );
     no_leftovers(&inst);
     let _ = std::fs::remove_dir_all(&dir);

@@ -344,7 +344,16 @@ impl Rig for FmuRig {
                 force_end_n: force_end,
                 step_s: h,
             });
-            if self.values.iter().any(|v| v.is_nan() || v.abs() > limit) {
+            if let Some(i) = self.values.iter().position(|v| v.is_nan()) {
+                // Not a plant state the loop can judge: refused like any sample that is not
+                // a number, and the run ends (a NaN sensor reading would reach the controller).
+                self.fault = Some(format!(
+                    "t = {ts} s: the FMU's output {:?} is not a number",
+                    self.map.names[i]
+                ));
+                return;
+            }
+            if self.values.iter().any(|v| v.abs() > limit) {
                 self.metrics.diverged(ts);
                 self.diverged = true;
                 break;

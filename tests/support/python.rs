@@ -43,6 +43,9 @@ pub fn python() -> PathBuf {
 /// for rerun-sdk.
 pub const FUZZY_REQUIREMENTS: &str = include_str!("requirements-fuzzy.txt");
 
+/// FMPy and pythonfmu of the FMU plant tests, in a venv of their own (`target/pyenv-fmu`).
+pub const FMU_REQUIREMENTS: &str = include_str!("requirements-fmu.txt");
+
 /// Python of the venv `target/<name>` with the pinned `requirements`, created or updated
 /// first if needed (the same locking and stamp as [`python`]).
 pub fn python_with(name: &str, requirements: &str) -> PathBuf {
