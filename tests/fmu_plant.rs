@@ -204,7 +204,9 @@ fn bad_fmus_and_bad_mappings_are_refused_with_one_line_naming_the_field() {
         }),
     );
     let missing_file = dir.join("absent.fmu");
-    let cases: Vec<(PathBuf, Vec<(&str, &str)>, &str, &str)> = vec![
+    // (FMU, replacements in the config, field named, what the message says)
+    type Case<'a> = (PathBuf, Vec<(&'a str, &'a str)>, &'a str, &'a str);
+    let cases: Vec<Case> = vec![
         (not_zip, vec![], "plant.fmu_file", "expected a zip archive"),
         (no_description, vec![], "plant.fmu_file", "no modelDescription.xml"),
         (bad_xml, vec![], "plant.fmu_file", "modelDescription.xml"),
