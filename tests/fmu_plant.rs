@@ -520,3 +520,32 @@ fn a_misbehaving_pythonfmu_plant_is_detected_recorded_and_never_hangs() {
     no_leftovers(&inst);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_fmi3_fmu_that_writes_units_on_its_variables_loads() {
+    // Modelica tools write `unit` (and `quantity`, `displayUnit`, `nominal`) on each Float64;
+    // fmi-schema 0.8 does not know these attributes: the loader removes them before parsing.
+    let dir = scratch("fmu-units");
+    let fmu = exported_fmu(&dir);
+    let with_units = dir.join("with_units.fmu");
+    rewrite_fmu(&fmu, &with_units, |name, bytes| {
+        Some(if name == "modelDescription.xml" {
+            String::from_utf8(bytes)
+                .expect("utf-8")
+                .replace(
+                    "name=\"x2\"",
+                    "name=\"x2\" unit=\"m\" quantity=\"Length\" displayUnit=\"mm\" nominal=\"1\"",
+                )
+                .into_bytes()
+        } else {
+            bytes
+        })
+    });
+    let cfg = fmu_config(&dir, "units", &with_units, &[], "");
+    let mut config = RunConfig::load(&cfg).unwrap_or_else(|e| panic!("{e}"));
+    config.run.duration_s = 1.0;
+    let (recorded, outcome) = samples(&config);
+    assert_eq!(recorded.len(), 1_000);
+    assert_eq!(outcome.plant_fault, None);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -221,7 +221,7 @@ impl Unpacked {
                 (d, Import::V2(import))
             }
             FmiVersion::V3 => {
-                let import = Fmi3Import::new(dir, &xml).map_err(|e| bad_xml(&e))?;
+                let import = Fmi3Import::new(dir, &without_variable_units(&xml)).map_err(|e| bad_xml(&e))?;
                 let md = import.model_description();
                 let variables = md
                     .model_variables
@@ -320,6 +320,86 @@ impl Unpacked {
             }
         })
     }
+}
+
+/// Attributes of FMI 3.0 real variables that fmi-schema 0.8 does not know (and refuses):
+/// units and scaling, which the loop does not use (docs/fmu.md, "What the fmi crate lacks").
+const UNKNOWN_REAL_ATTRIBUTES: [&str; 6] = [
+    "quantity",
+    "unit",
+    "displayUnit",
+    "relativeQuantity",
+    "unbounded",
+    "nominal",
+];
+
+/// `xml` with [`UNKNOWN_REAL_ATTRIBUTES`] removed from every `<Float64`/`<Float32` element
+/// (variables and type definitions alike), everything else byte for byte.
+pub fn without_variable_units(xml: &str) -> String {
+    let mut out = String::with_capacity(xml.len());
+    let mut rest = xml;
+    loop {
+        let next = ["<Float64", "<Float32"]
+            .iter()
+            .filter_map(|t| rest.find(t).map(|i| i + t.len()))
+            .min();
+        let Some(start) = next else {
+            out.push_str(rest);
+            return out;
+        };
+        out.push_str(&rest[..start]);
+        rest = &rest[start..];
+        // the element's attributes end at the first '>' outside a quoted value
+        let mut quote = None;
+        let end = rest
+            .char_indices()
+            .find(|&(_, c)| match quote {
+                Some(q) if c == q => {
+                    quote = None;
+                    false
+                }
+                Some(_) => false,
+                None if c == '"' || c == '\'' => {
+                    quote = Some(c);
+                    false
+                }
+                None => c == '>',
+            })
+            .map_or(rest.len(), |(i, _)| i);
+        out.push_str(&strip_attributes(&rest[..end]));
+        rest = &rest[end..];
+    }
+}
+
+/// The attribute text of one element without [`UNKNOWN_REAL_ATTRIBUTES`].
+fn strip_attributes(attrs: &str) -> String {
+    let mut out = String::with_capacity(attrs.len());
+    let mut rest = attrs;
+    while !rest.is_empty() {
+        let ws = rest.len() - rest.trim_start().len();
+        let (space, tail) = rest.split_at(ws);
+        let Some(eq) = tail.find('=') else {
+            out.push_str(rest);
+            break;
+        };
+        let name = tail[..eq].trim();
+        let after = tail[eq + 1..].trim_start();
+        let Some(q) = after.chars().next().filter(|c| *c == '"' || *c == '\'') else {
+            out.push_str(rest);
+            break;
+        };
+        let Some(close) = after[1..].find(q) else {
+            out.push_str(rest);
+            break;
+        };
+        let consumed = tail.len() - after.len() + close + 2;
+        if !UNKNOWN_REAL_ATTRIBUTES.contains(&name) {
+            out.push_str(space);
+            out.push_str(&tail[..consumed]);
+        }
+        rest = &tail[consumed..];
+    }
+    out
 }
 
 fn co_simulation_id_v2(i: &Fmi2Import) -> Result<String, FmuError> {
@@ -460,4 +540,20 @@ impl Instance {
 /// The FMI version string of a description, for messages.
 pub fn version_name(d: &Description) -> &'static str {
     d.version_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unit_attributes_of_real_variables_are_removed_and_nothing_else() {
+        let xml = r#"<ModelVariables><Float64 name="x" valueReference="1" unit="m" causality="output" displayUnit='mm' nominal="1e-3"/><Int32 name="n" unit="1"/><Float32 name="a>b" quantity="Q" start="2"></Float32></ModelVariables>"#;
+        let got = without_variable_units(xml);
+        assert_eq!(
+            got,
+            r#"<ModelVariables><Float64 name="x" valueReference="1" causality="output"/><Int32 name="n" unit="1"/><Float32 name="a>b" start="2"></Float32></ModelVariables>"#
+        );
+        assert_eq!(without_variable_units("<a/>"), "<a/>");
+    }
 }
