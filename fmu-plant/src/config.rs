@@ -36,7 +36,7 @@ pub struct FmuOutputs {
     /// The measured output `y` the controller sees (plus the noise of the `x2` channel), m.
     pub y: String,
     /// The full measured state `[x1, x2, x1_dot, x2_dot]` for full-state feedback (each plus
-    /// its channel's noise); without it the reading's state is zero.
+    /// its channel's noise); without it the state is `[0, y, 0, 0]` (`y` in the `x2` slot).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub state: Option<[String; 4]>,
     /// The spring length `L` of the paper's metrics; without it `L` is zero.

@@ -246,6 +246,9 @@ impl FmuRig {
         self.sample as f64 * self.controller_period_s
     }
 
+    /// The true state: the mapped `state`, or, without one, `y` in the `x2` slot (the
+    /// benchmark's `y` is `x2`) and zeros, so that the time series and the recording carry the
+    /// true `y` of any FMU.
     fn state(&self) -> [f64; 4] {
         match self.map.state {
             Some(i) => [
@@ -254,7 +257,7 @@ impl FmuRig {
                 self.values[i[2]],
                 self.values[i[3]],
             ],
-            None => [0.0; 4],
+            None => [0.0, self.values[self.map.y], 0.0, 0.0],
         }
     }
 
@@ -293,7 +296,7 @@ impl Rig for FmuRig {
             state_measured: if self.map.state.is_some() {
                 [x[0] + e[0], x[1] + e[1], x[2] + e[2], x[3] + e[3]]
             } else {
-                [0.0; 4]
+                [0.0, x[1] + e[1], 0.0, 0.0]
             },
             reference_m: self.scenario.reference_m(t),
         }
