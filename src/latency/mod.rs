@@ -358,47 +358,65 @@ pub fn latency(args: &LatencyArgs) -> anyhow::Result<u8> {
         MonitorChoice::On => &[true],
         MonitorChoice::Both => &[false, true],
     };
+    // A segment that fails (a process that did not start, a run that broke off) ends the
+    // measurement, but the rounds measured before it are still reported and written.
+    let mut failure = None;
     for r in 1..=s.rounds {
-        let floor = floor::measure(&floor_spec)?;
-        report::print_progress(r, &s, "floor", &floor.latency);
-        let pp = ping_pong::measure(
-            &pong_exe,
-            &ping_pong::PingPongSpec {
-                instance: format!("{tag}_pp{r}"),
-                period_ns: ns(s.period_s),
-                deadline_ns: ns(s.deadline_s),
-                spin_margin_ns: ns(s.spin_margin_s),
-                seconds: s.segment_s,
-                wait: s.wait,
-                fifo_priority: s.fifo_priority,
-                cpus: s.cpus,
-            },
-        )?;
-        report::print_progress(r, &s, "bare ping-pong round trip", &pp.round_trip);
-        let mut loops = Vec::new();
-        for &monitor in monitors {
-            let name = if monitor { "loop-monitor" } else { "loop" };
-            let instance = args
-                .instance
-                .clone()
-                .unwrap_or_else(|| format!("{tag}_{name}{r}").replace('-', "_"));
-            let seg = run_loop(
-                &s,
-                args,
-                &cfg,
-                &out.join(format!("round{r}")).join(name),
-                instance,
-                monitor,
+        let round = || -> anyhow::Result<Round> {
+            let floor = floor::measure(&floor_spec)?;
+            report::print_progress(r, &s, "floor", &floor.latency);
+            let pp = ping_pong::measure(
+                &pong_exe,
+                &ping_pong::PingPongSpec {
+                    instance: format!("{tag}_pp{r}"),
+                    period_ns: ns(s.period_s),
+                    deadline_ns: ns(s.deadline_s),
+                    spin_margin_ns: ns(s.spin_margin_s),
+                    seconds: s.segment_s,
+                    wait: s.wait,
+                    fifo_priority: s.fifo_priority,
+                    cpus: s.cpus,
+                },
             )?;
-            report::print_progress(r, &s, &format!("{name} round trip"), &seg.timing.round_trip);
-            loops.push(seg);
+            report::print_progress(r, &s, "bare ping-pong round trip", &pp.round_trip);
+            let mut loops = Vec::new();
+            for &monitor in monitors {
+                let name = if monitor { "loop-monitor" } else { "loop" };
+                let instance = args
+                    .instance
+                    .clone()
+                    .unwrap_or_else(|| format!("{tag}_{name}{r}").replace('-', "_"));
+                let seg = run_loop(
+                    &s,
+                    args,
+                    &cfg,
+                    &out.join(format!("round{r}")).join(name),
+                    instance,
+                    monitor,
+                )?;
+                report::print_progress(r, &s, &format!("{name} round trip"), &seg.timing.round_trip);
+                loops.push(seg);
+            }
+            Ok(Round {
+                floor,
+                ping_pong: pp,
+                loops,
+            })
+        };
+        match round() {
+            Ok(done) => rounds.push(done),
+            Err(e) => {
+                failure = Some(e.context(format!("round {r} of {}", s.rounds)));
+                break;
+            }
         }
-        rounds.push(Round {
-            floor,
-            ping_pong: pp,
-            loops,
-        });
     }
+    if rounds.is_empty()
+        && let Some(e) = failure
+    {
+        return Err(e);
+    }
+    let rep_rounds = rounds.len();
     let rep = report::Report::new(s, rounds, check.as_ref());
     rep.print();
     let json = out.join("latency.json");
@@ -406,5 +424,12 @@ pub fn latency(args: &LatencyArgs) -> anyhow::Result<u8> {
     let svg = out.join("latency.svg");
     report::histogram_svg(&rep, &svg)?;
     println!("wrote {}, {}", json.display(), svg.display());
+    if let Some(e) = failure {
+        return Err(e.context(format!(
+            "the measurement stopped; {} holds the {} complete round(s)",
+            json.display(),
+            rep_rounds
+        )));
+    }
     Ok(if rep.checks.iter().all(|c| c.ok) { 0 } else { 3 })
 }
