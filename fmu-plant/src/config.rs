@@ -46,13 +46,10 @@ pub struct FmuOutputs {
     /// command held is the force.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub force: Option<String>,
-    /// More outputs to record under their own names (the monitor's `plant/outputs/<name>`).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub record: Vec<String>,
 }
 
 impl FmuOutputs {
-    /// Every mapped output, each once, in a fixed order: y, state, L, force, record.
+    /// Every mapped output, each once, in a fixed order: y, state, L, force.
     pub fn all(&self) -> Vec<&str> {
         let mut names: Vec<&str> = vec![self.y.as_str()];
         if let Some(s) = &self.state {
@@ -60,7 +57,6 @@ impl FmuOutputs {
         }
         names.extend(self.spring_length.as_deref());
         names.extend(self.force.as_deref());
-        names.extend(self.record.iter().map(String::as_str));
         let mut seen = Vec::with_capacity(names.len());
         for n in names {
             if !seen.contains(&n) {

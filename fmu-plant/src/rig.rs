@@ -87,10 +87,8 @@ fn field_of(cfg: &FmuPlantConfig, name: &str) -> String {
         "plant.outputs.state".into()
     } else if o.spring_length.as_deref() == Some(name) {
         "plant.outputs.spring_length".into()
-    } else if o.force.as_deref() == Some(name) {
-        "plant.outputs.force".into()
     } else {
-        "plant.outputs.record".into()
+        "plant.outputs.force".into()
     }
 }
 
@@ -222,8 +220,7 @@ impl FmuRig {
         self.unpacked.description()
     }
 
-    /// Every mapped output's name and its value at the current sample (y, state, L, force,
-    /// then `record`), for the recording.
+    /// Every mapped output's name and its value at the current sample (y, state, L, force).
     pub fn outputs(&self) -> impl Iterator<Item = (&str, f64)> {
         self.map
             .names
