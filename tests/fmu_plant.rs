@@ -94,7 +94,7 @@ fn an_fmu_plant_runs_in_lockstep_equal_to_simulate_and_in_real_time_at_1_khz() {
     let dir = scratch("fmu-processes");
     let fmu = exported_fmu(&dir);
     let cfg = fmu_config(&dir, "comp1", &fmu, &[], "");
-    let text = std::fs::read_to_string(&cfg).expect("config") + "";
+    let text = std::fs::read_to_string(&cfg).expect("config");
     let short = dir.join("short.toml");
     std::fs::write(&short, text.replacen("duration_s = 60.0", "duration_s = 5.0", 1)).expect("write");
     let sim = dir.join("sim");

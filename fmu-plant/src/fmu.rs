@@ -271,14 +271,6 @@ impl Unpacked {
         &self.description
     }
 
-    /// The folder the FMU was unpacked into.
-    pub fn folder(&self) -> &Path {
-        match &self.import {
-            Import::V2(i) => i.archive_path(),
-            Import::V3(i) => i.archive_path(),
-        }
-    }
-
     /// The FMU's platform binary for this machine, relative to [`Self::folder`]; refused
     /// naming the file when the archive lacks it.
     pub fn binary(&self) -> Result<std::path::PathBuf, FmuError> {
@@ -425,15 +417,6 @@ fn not_co_simulation() -> FmuError {
     )
 }
 
-impl Description {
-    fn version_string(&self) -> &'static str {
-        match self.version {
-            FmiVersion::V2 => "2.0",
-            FmiVersion::V3 => "3.0",
-        }
-    }
-}
-
 /// A co-simulation instance (held boxed by the rig: the bindings' function tables are large).
 #[allow(clippy::large_enum_variant)]
 pub enum Instance {
@@ -535,11 +518,6 @@ impl Instance {
             }
         }
     }
-}
-
-/// The FMI version string of a description, for messages.
-pub fn version_name(d: &Description) -> &'static str {
-    d.version_string()
 }
 
 #[cfg(test)]

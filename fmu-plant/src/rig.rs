@@ -215,20 +215,6 @@ impl FmuRig {
         })
     }
 
-    /// The modelDescription's parts the plant uses.
-    pub fn description(&self) -> &Description {
-        self.unpacked.description()
-    }
-
-    /// Every mapped output's name and its value at the current sample (y, state, L, force).
-    pub fn outputs(&self) -> impl Iterator<Item = (&str, f64)> {
-        self.map
-            .names
-            .iter()
-            .map(String::as_str)
-            .zip(self.values.iter().copied())
-    }
-
     /// Index of the current controller sample.
     pub fn sample(&self) -> u64 {
         self.sample

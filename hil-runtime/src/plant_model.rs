@@ -250,14 +250,6 @@ impl AnyRig {
             AnyRig::Fmu(_) => None,
         }
     }
-
-    /// The FMU rig, if this is one.
-    pub fn fmu(&self) -> Option<&FmuRig> {
-        match self {
-            AnyRig::Benchmark(_) => None,
-            AnyRig::Fmu(r) => Some(r),
-        }
-    }
 }
 
 impl Rig for AnyRig {
