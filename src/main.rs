@@ -375,6 +375,7 @@ fn run() -> anyhow::Result<()> {
 }
 
 fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<PathBuf>) -> anyhow::Result<()> {
+    use plant_rt::rig::Rig as _;
     let mut config = RunConfig::load(&path)?;
     if let Some(s) = seed {
         config.run.seed = s;
@@ -401,8 +402,14 @@ fn simulate(path: PathBuf, out: Option<PathBuf>, seed: Option<u64>, rrd: Option<
             info.controller_period_s = Some(config.run.controller_period_s);
             info.rule_names = lp.controller().rule_names();
             info.name = Some(config.display_name());
-            let rec = monitor::Recorder::create(file, &info, monitor::RecorderOptions::default())
+            let rig = lp.rig();
+            info.plant_outputs = !rig.output_names().is_empty();
+            let mut rec = monitor::Recorder::create(file, &info, monitor::RecorderOptions::default())
                 .with_context(|| format!("creating {}", file.display()))?;
+            if info.plant_outputs {
+                rec.plant_info(&wire_contract::PlantInfo::new(rig.plant_name(), rig.output_names(), 0))
+                    .with_context(|| format!("writing {}", file.display()))?;
+            }
             Some(rec)
         }
         None => None,
@@ -517,6 +524,10 @@ fn record_step(
     if let Err(e) = record_in_process(r, &step.sample, &step.reading.state_measured)
         .and_then(|()| r.telemetry(&telemetry))
         .and_then(|()| r.timing(&timing))
+        .and_then(|()| match step.outputs {
+            [] => Ok(()),
+            values => r.plant_outputs(&wire_contract::PlantOutputs::new(sequence, step.sample.time_s, values)),
+        })
     {
         *record_error = Some(e);
     }

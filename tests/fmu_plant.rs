@@ -7,6 +7,8 @@
 mod processes;
 #[path = "support/python.rs"]
 mod python;
+#[path = "support/recording.rs"]
+mod recording;
 
 use hil_runtime::closed_loop::{ClosedLoop, Sample};
 use hil_runtime::run_config::RunConfig;
@@ -235,6 +237,18 @@ fn bad_fmus_and_bad_mappings_are_refused_with_one_line_naming_the_field() {
             vec![("y = \"x2\"", "y = \"u\"")],
             "plant.outputs.y",
             "causality output",
+        ),
+        (
+            fmu.clone(),
+            vec![("force = \"force\"", "force = \"force\"\nrecord = [\"x1\", \"u\"]")],
+            "plant.outputs.record",
+            "\"u\" has causality input",
+        ),
+        (
+            fmu.clone(),
+            vec![("force = \"force\"", "force = \"force\"\nrecord = [\"x9\"]")],
+            "plant.outputs.record",
+            "no variable \"x9\"",
         ),
         (
             fmu.clone(),
@@ -468,6 +482,125 @@ fn a_pythonfmu_plant_closes_a_pid_loop_in_process_in_lockstep_and_in_real_time_a
         }
         no_leftovers(&inst);
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Rows of one plant output in a recording, values only, with the steps they are at.
+fn output_rows(rec: &recording::Recording, name: &str) -> (Vec<i64>, Vec<f64>) {
+    let rows = rec.rows(&format!("/plant/outputs/{name}"));
+    let values = rows
+        .values
+        .iter()
+        .map(|r| {
+            assert_eq!(r.len(), 1, "{name}: one value per row");
+            r[0]
+        })
+        .collect();
+    (rows.step.clone(), values)
+}
+
+#[test]
+fn an_fmus_outputs_are_recorded_under_their_own_names_in_lockstep_and_by_simulate() {
+    let dir = scratch("fmu-outputs");
+    let (fmu, py) = dc_motor_fmu(&dir);
+    let cfg = motor_config(&dir, "motor", &fmu, &py, "", 2.0);
+    let steps = 2000;
+    // In process: simulate --rrd.
+    let sim = dir.join("sim");
+    let sim_rrd = dir.join("sim.rrd");
+    let st = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("simulate")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&sim)
+        .arg("--rrd")
+        .arg(&sim_rrd)
+        .status()
+        .expect("testbench simulate");
+    assert!(st.success(), "simulate: {st}");
+    // Over iceoryx2 in lockstep, recorded by the monitor process.
+    let inst = instance("fmuout", "lockstep");
+    let out = dir.join("lockstep");
+    let st = processes::testbench_run(&cfg, &inst, &out)
+        .args(["--mode", "lockstep"])
+        .status()
+        .expect("testbench run");
+    assert!(st.success(), "lockstep: {st}");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["processes"]["monitor"]["ok"], true, "{}", s["processes"]);
+    no_leftovers(&inst);
+
+    let monitor = recording::Recording::read(&out.join("recording.rrd"), true);
+    let in_process = recording::Recording::read(&sim_rrd, true);
+    for rec in [&monitor, &in_process] {
+        assert!(rec.views.iter().any(|v| v == "plant outputs"), "views {:?}", rec.views);
+        let outputs: Vec<&str> = rec
+            .scalars
+            .keys()
+            .filter_map(|k| k.strip_prefix("/plant/outputs/"))
+            .collect();
+        // Every output of the FMU (modelDescription order), under its own name and legend.
+        assert_eq!(outputs, ["angle", "current", "speed"], "BTreeMap order");
+        for name in outputs {
+            assert_eq!(
+                rec.statics[&format!("/plant/outputs/{name}")]["SeriesLines:names"],
+                name
+            );
+        }
+    }
+    // The monitor has the end-of-run sample too (steps + 1 rows, like ground truth).
+    let (at, angle) = output_rows(&monitor, "angle");
+    assert_eq!(at, (0..=steps).collect::<Vec<i64>>());
+    let truth_y = monitor.dense_series("/plant/y", steps as u64 + 1);
+    assert_eq!(angle.len(), truth_y.values.len());
+    for (k, (a, y)) in angle.iter().zip(&truth_y.values).enumerate() {
+        assert!(recording::same(*a, *y), "angle at step {k}");
+    }
+    // Lockstep equals simulate, output by output, bit for bit.
+    for name in ["angle", "speed", "current"] {
+        let (_, a) = output_rows(&monitor, name);
+        let (sim_at, b) = output_rows(&in_process, name);
+        assert_eq!(sim_at, (0..steps).collect::<Vec<i64>>(), "{name}");
+        let first = (0..steps as usize).find(|&k| !recording::same(a[k], b[k]));
+        assert!(
+            first.is_none(),
+            "{name}: lockstep and simulate differ first at step {first:?}"
+        );
+    }
+    // The values are the motor's: the speed integrates to the angle (trapezoid, 1 ms steps),
+    // and the PID drives a current.
+    let (_, speed) = output_rows(&monitor, "speed");
+    let (_, current) = output_rows(&monitor, "current");
+    let integrated: f64 = speed.windows(2).map(|w| 0.5 * (w[0] + w[1]) * 1e-3).sum();
+    let moved = angle[steps as usize] - angle[0];
+    assert!(moved > 0.5, "the motor turned: {moved} rad");
+    assert!(
+        (integrated - moved).abs() < 0.01 * moved,
+        "speed integrates to {integrated} rad, angle moved {moved} rad"
+    );
+    assert!(current.iter().any(|c| c.abs() > 1e-3), "a current flowed");
+
+    // `outputs.record` chooses: the current only, and the mapped angle in any case.
+    let chosen = motor_config(&dir, "chosen", &fmu, &py, "", 0.5);
+    let text = std::fs::read_to_string(&chosen).expect("config");
+    let text = text.replacen("y = \"angle\"", "y = \"angle\"\nrecord = [\"current\"]", 1);
+    std::fs::write(&chosen, text).expect("write");
+    let rrd = dir.join("chosen.rrd");
+    let st = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("simulate")
+        .arg(&chosen)
+        .arg("--rrd")
+        .arg(&rrd)
+        .status()
+        .expect("testbench simulate");
+    assert!(st.success(), "simulate: {st}");
+    let rec = recording::Recording::read(&rrd, false);
+    let outputs: Vec<&str> = rec
+        .scalars
+        .keys()
+        .filter_map(|k| k.strip_prefix("/plant/outputs/"))
+        .collect();
+    assert_eq!(outputs, ["angle", "current"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

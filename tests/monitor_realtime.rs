@@ -221,6 +221,9 @@ fn lockstep_run_recording_equals_the_plant_time_series_and_has_every_stream() {
     let rec = Recording::read(&run.join("recording.rrd"), true);
     let csv = Csv::read(&run.join("timeseries.csv"));
     check_plant_series(&rec, &csv, steps);
+    // The native plant has no named outputs: no plant_outputs entities, no panel for them.
+    assert!(!rec.scalars.keys().any(|k| k.starts_with("/plant/outputs")));
+    assert!(!rec.views.iter().any(|v| v == "plant outputs"), "{:?}", rec.views);
     // No misses: the controller's commands are the plant's.
     let u_cmd = rec.dense_series("/actuator/u_cmd", steps);
     for (k, want) in csv.column("u_command_n").iter().enumerate() {

@@ -148,6 +148,35 @@ class ControllerInfo(_Payload):
     ]
 
 
+MAX_PLANT_OUTPUTS = 32
+
+
+class PlantInfo(_Payload):
+    """Plant to recorder, once at start: its name and the names of its outputs (3184 bytes)."""
+
+    TYPE_NAME = "acc_hil_v1_PlantInfo"
+    _fields_ = [
+        ("contract_version", U32),
+        ("output_count", U32),
+        ("published_monotonic_ns", U64),
+        ("plant_name", U8 * NAME_BYTES),
+        ("output_names", (U8 * NAME_BYTES) * MAX_PLANT_OUTPUTS),
+    ]
+
+
+class PlantOutputs(_Payload):
+    """Plant to recorder, with every ground-truth sample: the named outputs' values (280 bytes)."""
+
+    TYPE_NAME = "acc_hil_v1_PlantOutputs"
+    _fields_ = [
+        ("contract_version", U32),
+        ("output_count", U32),
+        ("sequence", U64),
+        ("sim_time_s", F64),
+        ("values", F64 * MAX_PLANT_OUTPUTS),
+    ]
+
+
 def _padded(text: str, size: int) -> bytes:
     """`text` UTF-8 encoded and cut to `size` bytes on a character boundary."""
     return text.encode()[:size].decode(errors="ignore").encode()
@@ -165,7 +194,29 @@ def controller_info(name: str, rule_names, monotonic_ns: int) -> ControllerInfo:
     return info
 
 
-PAYLOADS = [SensorSample, ActuatorSample, ControllerTelemetry, GroundTruth, StepTiming, Event, ControllerInfo]
+def plant_info(name: str, output_names, monotonic_ns: int) -> PlantInfo:
+    """The PlantInfo of a plant called `name` with these outputs (at most 32 kept)."""
+    outputs = list(output_names)[:MAX_PLANT_OUTPUTS]
+    info = PlantInfo(CONTRACT_VERSION, len(outputs), monotonic_ns)
+    raw = _padded(name, NAME_BYTES)
+    ctypes.memmove(info.plant_name, raw, len(raw))
+    for slot, output in zip(info.output_names, outputs):
+        raw = _padded(output, NAME_BYTES)
+        ctypes.memmove(slot, raw, len(raw))
+    return info
+
+
+PAYLOADS = [
+    SensorSample,
+    ActuatorSample,
+    ControllerTelemetry,
+    GroundTruth,
+    StepTiming,
+    Event,
+    ControllerInfo,
+    PlantInfo,
+    PlantOutputs,
+]
 
 # StepTiming.answer codes; every code but ON_TIME is a miss.
 ON_TIME, LATE, MISSING, WRONG_SEQUENCE, NOT_FINITE, OUT_OF_RANGE, BAD_VERSION = range(7)
@@ -193,6 +244,8 @@ STREAMS = {  # stream -> payload type (None: an event service)
     "timing": StepTiming,
     "events": Event,
     "controller_info": ControllerInfo,
+    "plant_info": PlantInfo,
+    "plant_outputs": PlantOutputs,
     "sensor_ready": None,
     "actuator_ready": None,
 }
@@ -206,7 +259,7 @@ QOS = {
     "subscriber_max_borrowed_samples": 2,
     "enable_safe_overflow": True,
 }
-CONTROLLER_INFO_HISTORY = 1  # controller_info keeps its sample for late subscribers
+CONTROLLER_INFO_HISTORY = 1  # controller_info and plant_info keep their sample for late subscribers
 LOOP_SUBSCRIBER_BUFFER = 16  # the controller on `sensor`, the plant on `actuator`
 EVENT_MAX_NOTIFIERS = EVENT_MAX_LISTENERS = 4
 
@@ -269,7 +322,7 @@ def open_stream(node, instance: str, stream: str):
             .max_publishers(QOS["max_publishers"])
             .max_subscribers(QOS["max_subscribers"])
             .max_nodes(QOS["max_nodes"])
-            .history_size(CONTROLLER_INFO_HISTORY if stream == "controller_info" else QOS["history_size"])
+            .history_size(CONTROLLER_INFO_HISTORY if stream in ("controller_info", "plant_info") else QOS["history_size"])
             .subscriber_max_buffer_size(QOS["subscriber_max_buffer_size"])
             .subscriber_max_borrowed_samples(QOS["subscriber_max_borrowed_samples"])
             .enable_safe_overflow(QOS["enable_safe_overflow"])

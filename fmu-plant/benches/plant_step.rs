@@ -117,6 +117,7 @@ fn main() {
         state: Some(["x1".into(), "x2".into(), "v1".into(), "v2".into()]),
         spring_length: Some("spring_length".into()),
         force: Some("force".into()),
+        record: None,
     };
     let cfg = fmu_config(fmu, "u", outputs, &[("lag_bandwidth", 40.0), ("step", 1e-3)], None);
     let mut exported = FmuRig::new(&run, &cfg, scenario, &noise, metrics, &dir).expect("FMU rig");
@@ -142,6 +143,7 @@ fn main() {
                 state: None,
                 spring_length: None,
                 force: None,
+                record: None,
             };
             let cfg = fmu_config(dir.join("DcMotor.fmu"), "voltage", outputs, &[], Some(py));
             let mut motor = FmuRig::new(&run, &cfg, scenario, &noise, metrics, &dir).expect("Python FMU rig");

@@ -46,6 +46,11 @@ pub struct FmuOutputs {
     /// command held is the force.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub force: Option<String>,
+    /// The outputs recorded under their own names (`plant/outputs/<name>` in the recording,
+    /// the `plant_outputs` stream on the wire): by default every real output of the FMU. The
+    /// mapped ones above are read (and recorded) in any case. At most 32 in all.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record: Option<Vec<String>>,
 }
 
 impl FmuOutputs {

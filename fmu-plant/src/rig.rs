@@ -16,8 +16,10 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq)]
 struct Mapping {
     input: u32,
-    /// Value references of every mapped output, each once ([`crate::FmuOutputs::all`]).
+    /// Value references of the outputs read after every step, each once: those recorded by
+    /// name (`outputs.record`, by default every real output), then the mapped ones.
     outputs: Vec<u32>,
+    /// Their names, in the same order.
     names: Vec<String>,
     y: usize,
     state: Option<[usize; 4]>,
@@ -33,12 +35,40 @@ const SETTABLE: &[Causality] = &[Causality::Parameter, Causality::Input, Causali
 impl Mapping {
     fn resolve(d: &Description, cfg: &FmuPlantConfig, scenario: Scenario) -> Result<Self, FmuError> {
         let input = d.real("plant.input", &cfg.input, &[Causality::Input])?;
-        let all = cfg.outputs.all();
-        let mut outputs = Vec::with_capacity(all.len());
-        for name in &all {
-            outputs.push(d.real(&field_of(cfg, name), name, OUTPUTS)?);
+        // Read after every step: the outputs recorded by name (by default every real output
+        // of the FMU, in modelDescription order), then the mapped ones not among them.
+        let mut names: Vec<String> = match &cfg.outputs.record {
+            Some(list) => {
+                for name in list {
+                    d.real("plant.outputs.record", name, OUTPUTS)?;
+                }
+                let mut unique: Vec<String> = Vec::with_capacity(list.len());
+                for name in list {
+                    if !unique.contains(name) {
+                        unique.push(name.clone());
+                    }
+                }
+                unique
+            }
+            None => d
+                .variables
+                .iter()
+                .filter(|v| v.is_real && v.causality == Causality::Output)
+                .map(|v| v.name.clone())
+                .collect(),
+        };
+        let mapped = cfg.outputs.all();
+        for name in &mapped {
+            d.real(&field_of(cfg, name), name, OUTPUTS)?;
+            if !names.iter().any(|n| n == name) {
+                names.push(name.to_string());
+            }
         }
-        let at = |name: &str| all.iter().position(|n| *n == name).unwrap_or(0);
+        let mut outputs = Vec::with_capacity(names.len());
+        for name in &names {
+            outputs.push(d.real("plant.outputs.record", name, OUTPUTS)?);
+        }
+        let at = |name: &str| names.iter().position(|n| n == name).unwrap_or(0);
         let state = cfg
             .outputs
             .state
@@ -68,11 +98,11 @@ impl Mapping {
         Ok(Self {
             input,
             outputs,
-            names: all.iter().map(|s| s.to_string()).collect(),
             y: at(&cfg.outputs.y),
             state,
             spring_length: cfg.outputs.spring_length.as_deref().map(at),
             force: cfg.outputs.force.as_deref().map(at),
+            names,
             start_values,
             impulse,
         })
@@ -94,11 +124,11 @@ fn field_of(cfg: &FmuPlantConfig, name: &str) -> String {
 
 /// Opens the FMU of `cfg` and checks the config against its modelDescription (variables,
 /// causalities, co-simulation, the platform binary) without instantiating it: what the
-/// launcher validates before it starts any process.
-pub fn check(cfg: &FmuPlantConfig, scenario: Scenario, unpack_into: &Path) -> Result<Description, FmuError> {
+/// launcher validates before it starts any process. Returns the names of the outputs the rig
+/// will read and publish ([`Rig::output_names`]).
+pub fn check(cfg: &FmuPlantConfig, scenario: Scenario, unpack_into: &Path) -> Result<Vec<String>, FmuError> {
     let unpacked = Unpacked::open(&cfg.fmu_file, unpack_into)?;
-    check_unpacked(&unpacked, cfg, scenario)?;
-    Ok(unpacked.description().clone())
+    Ok(check_unpacked(&unpacked, cfg, scenario)?.names)
 }
 
 fn check_unpacked(u: &Unpacked, cfg: &FmuPlantConfig, scenario: Scenario) -> Result<Mapping, FmuError> {
@@ -362,6 +392,18 @@ impl Rig for FmuRig {
 
     fn fault(&self) -> Option<&str> {
         self.fault.as_deref()
+    }
+
+    fn plant_name(&self) -> &str {
+        &self.unpacked.description().model_name
+    }
+
+    fn output_names(&self) -> &[String] {
+        &self.map.names
+    }
+
+    fn outputs(&self) -> &[f64] {
+        &self.values
     }
 }
 

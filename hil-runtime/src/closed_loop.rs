@@ -29,6 +29,8 @@ pub struct StepView<'a> {
     pub controller: &'a Controller,
     /// Wall time of the controller's step, ns.
     pub execution_ns: u64,
+    /// The plant's named outputs at the sample ([`Rig::outputs`]; none for the native plant).
+    pub outputs: &'a [f64],
 }
 
 /// What a run produced.
@@ -112,6 +114,7 @@ impl ClosedLoop {
                 reading: &reading,
                 controller: &self.controller,
                 execution_ns,
+                outputs: self.rig.outputs(),
             });
             self.rig.advance(u);
         }

@@ -9,6 +9,7 @@ use plant_rt::rig::{Rig, RigError, TrueState};
 use plant_rt::{MetricsConfig, NoiseConfig, PlantConfig, RunSection, Scenario, SensorReading, SimulatedRig};
 use serde::{Deserialize, Serialize, Serializer};
 use std::path::{Path, PathBuf};
+use wire_contract::MAX_PLANT_OUTPUTS;
 
 /// `[plant]` of a run config.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -87,10 +88,12 @@ impl PlantModel {
         metrics: MetricsConfig,
         unpack_into: &Path,
     ) -> Result<AnyRig, RigError> {
-        Ok(match self {
+        let rig = match self {
             PlantModel::Benchmark(p) => AnyRig::Benchmark(SimulatedRig::new(run, p, scenario, noise, metrics)?),
             PlantModel::Fmu(f) => AnyRig::Fmu(Box::new(FmuRig::new(run, f, scenario, noise, metrics, unpack_into)?)),
-        })
+        };
+        check_output_count(rig.output_names().len())?;
+        Ok(rig)
     }
 
     /// Checks what can be checked without running anything: the benchmark plant builds; an
@@ -106,10 +109,25 @@ impl PlantModel {
             PlantModel::Benchmark(p) => SimulatedRig::new(run, p, scenario, noise, metrics).map(|_| ()),
             PlantModel::Fmu(f) => {
                 plant_rt::MeasurementNoise::new(noise, run.plant_step_s, run.seed)?;
-                fmu_plant::check(f, scenario, &default_unpack_folder()).map(|_| ())
+                let names = fmu_plant::check(f, scenario, &default_unpack_folder())?;
+                check_output_count(names.len())
             }
         }
     }
+}
+
+/// A plant's named outputs travel in one `plant_outputs` sample per step: at most
+/// [`MAX_PLANT_OUTPUTS`] of them.
+fn check_output_count(count: usize) -> Result<(), RigError> {
+    if count > MAX_PLANT_OUTPUTS {
+        return Err(RigError::new(
+            "plant.outputs.record",
+            format!(
+                "the plant has {count} outputs to record, more than the {MAX_PLANT_OUTPUTS} a plant_outputs sample carries: expected a list of at most {MAX_PLANT_OUTPUTS} output names"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Where an FMU is unpacked when no run folder is given: `$TMPDIR/acc-hil-fmu`.
@@ -302,5 +320,41 @@ impl Rig for AnyRig {
             AnyRig::Benchmark(_) => None,
             AnyRig::Fmu(r) => r.fault(),
         }
+    }
+    fn plant_name(&self) -> &str {
+        match self {
+            AnyRig::Benchmark(r) => r.plant_name(),
+            AnyRig::Fmu(r) => r.plant_name(),
+        }
+    }
+    fn output_names(&self) -> &[String] {
+        match self {
+            AnyRig::Benchmark(r) => r.output_names(),
+            AnyRig::Fmu(r) => r.output_names(),
+        }
+    }
+    #[inline]
+    fn outputs(&self) -> &[f64] {
+        match self {
+            AnyRig::Benchmark(r) => r.outputs(),
+            AnyRig::Fmu(r) => r.outputs(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn more_outputs_than_a_plant_outputs_sample_carries_are_refused_naming_the_field() {
+        assert!(check_output_count(MAX_PLANT_OUTPUTS).is_ok());
+        let e = check_output_count(MAX_PLANT_OUTPUTS + 1).expect_err("33 outputs");
+        assert_eq!(e.field, "plant.outputs.record");
+        assert!(
+            e.message.contains("33 outputs") && e.message.contains("at most 32"),
+            "{}",
+            e.message
+        );
     }
 }

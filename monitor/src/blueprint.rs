@@ -16,12 +16,16 @@ pub const PANEL_TITLES: [&str; 5] = [
     "timing",
 ];
 
+/// Title of the panel of a plant's named outputs, below the others (FMU plants only).
+pub const PLANT_OUTPUTS_TITLE: &str = "plant outputs";
+
 /// The blueprint: y and reference, L, u commanded and applied, Q_L and rule activity,
 /// timing (one panel each, stacked), beside the run info and the events log; the time panel
 /// on `sim_time`, following the newest data, collapsed to its play bar (as the selection
-/// panel), so the plots get the room.
-pub fn default_blueprint() -> Blueprint {
-    let views: Vec<ContainerLike> = vec![
+/// panel), so the plots get the room. With `plant_outputs`, a sixth panel holds the plant's
+/// named outputs (`plant/outputs/**`).
+pub fn default_blueprint(plant_outputs: bool) -> Blueprint {
+    let mut views: Vec<ContainerLike> = vec![
         TimeSeriesView::new(PANEL_TITLES[0])
             .with_contents([paths::Y.path, paths::Y_MEASURED.path, paths::REFERENCE.path])
             .into(),
@@ -44,6 +48,13 @@ pub fn default_blueprint() -> Blueprint {
             ])
             .into(),
     ];
+    if plant_outputs {
+        views.push(
+            TimeSeriesView::new(PLANT_OUTPUTS_TITLE)
+                .with_contents([format!("{}/**", paths::PLANT_OUTPUTS_PREFIX)])
+                .into(),
+        );
+    }
     let side: Vec<ContainerLike> = vec![
         TextDocumentView::new("run").with_contents([paths::RUN_INFO]).into(),
         TextLogView::new("events")

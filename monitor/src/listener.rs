@@ -19,8 +19,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use wire_contract::ports::{self, Ipc, PeerStatus, STREAM_QOS};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, SENSOR_FLAG_END_OF_RUN,
-    SensorSample, StepTiming, Stream, WirePayload, event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, PlantInfo, PlantOutputs,
+    SENSOR_FLAG_END_OF_RUN, SensorSample, StepTiming, Stream, WirePayload, event_kind,
 };
 
 /// How the monitor runs.
@@ -162,6 +162,11 @@ pub fn run_info_from_config(path: &Path, source: Source) -> Result<RunInfo, Stri
     #[derive(serde::Deserialize)]
     struct Lenient {
         run: Option<LenientRun>,
+        plant: Option<LenientPlant>,
+    }
+    #[derive(serde::Deserialize)]
+    struct LenientPlant {
+        kind: Option<String>,
     }
     #[derive(serde::Deserialize)]
     struct LenientRun {
@@ -184,6 +189,8 @@ pub fn run_info_from_config(path: &Path, source: Source) -> Result<RunInfo, Stri
         info.seed = run.seed;
         info.controller_period_s = run.controller_period_s;
     }
+    // An FMU plant publishes its outputs by name: the layout gets their panel.
+    info.plant_outputs = lenient.plant.and_then(|p| p.kind).as_deref() == Some("fmu");
     info.config_file = Some(doc.file().to_string());
     info.config_text = Some(doc.text().map_err(|e| e.to_string())?);
     info.config_files = named_files(path, &doc);
@@ -255,6 +262,8 @@ struct Subs {
     events: Subscriber<Ipc, Event, ()>,
     ground_truth: Subscriber<Ipc, GroundTruth, ()>,
     controller_info: Subscriber<Ipc, ControllerInfo, ()>,
+    plant_info: Subscriber<Ipc, PlantInfo, ()>,
+    plant_outputs: Subscriber<Ipc, PlantOutputs, ()>,
 }
 
 /// Counters of one poll loop.
@@ -326,6 +335,8 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
     let s_events = ports::open_stream::<Event>(&node, instance, Stream::Events)?;
     let s_truth = ports::open_stream::<GroundTruth>(&node, instance, Stream::GroundTruth)?;
     let s_info = ports::open_stream::<ControllerInfo>(&node, instance, Stream::ControllerInfo)?;
+    let s_plant_info = ports::open_stream::<PlantInfo>(&node, instance, Stream::PlantInfo)?;
+    let s_outputs = ports::open_stream::<PlantOutputs>(&node, instance, Stream::PlantOutputs)?;
 
     // The recording exists before the first sample can arrive.
     let mut rec = Recorder::create(&opts.out, &info, opts.recorder).map_err(rec_err)?;
@@ -344,6 +355,13 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
             Stream::ControllerInfo,
             ports::CONTROLLER_INFO_HISTORY,
         )?,
+        plant_info: ports::subscriber(
+            &s_plant_info,
+            instance,
+            Stream::PlantInfo,
+            ports::CONTROLLER_INFO_HISTORY,
+        )?,
+        plant_outputs: ports::subscriber(&s_outputs, instance, Stream::PlantOutputs, buffer)?,
         ground_truth: ports::subscriber(&s_truth, instance, Stream::GroundTruth, buffer)?,
     };
     rec.monitor_note(
@@ -491,6 +509,7 @@ struct Gaps {
     sensor: SeqTracker,
     truth: SeqTracker,
     timing: SeqTracker,
+    outputs: SeqTracker,
 }
 
 /// What one poll of every stream found.
@@ -532,6 +551,13 @@ fn poll_streams(
         rec.ground_truth(g)
     })?;
     track(&mut p.fullest, &mut p.fullest_stream, n, "ground_truth");
+    // Before the outputs: the names of their entities.
+    drain(&subs.plant_info, counters, |i| rec.plant_info(i))?;
+    let n = drain(&subs.plant_outputs, counters, |o| {
+        p.new_drops += gaps.outputs.see(o.sequence);
+        rec.plant_outputs(o)
+    })?;
+    track(&mut p.fullest, &mut p.fullest_stream, n, "plant_outputs");
     let n = drain(&subs.actuator, counters, |a| rec.actuator(a))?;
     track(&mut p.fullest, &mut p.fullest_stream, n, "actuator");
     let n = drain(&subs.telemetry, counters, |t| rec.telemetry(t))?;

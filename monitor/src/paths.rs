@@ -26,6 +26,37 @@ pub const MONITOR_LOG: &str = "monitor/log";
 /// rule of that base in telemetry order, the rule names as its legend (see [`rule_groups`]).
 pub const RULES_PREFIX: &str = "controller/rules";
 
+/// Prefix of a plant's named outputs (an FMU's output variables, the `plant_outputs` stream):
+/// one entity per output, `plant/outputs/<name>`, its name as the legend.
+pub const PLANT_OUTPUTS_PREFIX: &str = "plant/outputs";
+
+/// The fallback name of plant output `index` (0-based) before or without its `plant_info`:
+/// `output_01`, `output_02`, ...
+pub fn fallback_output_name(index: usize) -> String {
+    format!("output_{:02}", index + 1)
+}
+
+/// The entity path of plant output `index` called `name` (made safe as one path part; a
+/// name that is empty once cleaned gets the fallback).
+pub fn plant_output_path(name: &str, index: usize) -> String {
+    let part: String = name
+        .trim()
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if part.is_empty() {
+        format!("{PLANT_OUTPUTS_PREFIX}/{}", fallback_output_name(index))
+    } else {
+        format!("{PLANT_OUTPUTS_PREFIX}/{part}")
+    }
+}
+
 /// One scalar series: entity path, legend name and colour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Series {
@@ -213,6 +244,17 @@ mod tests {
         assert_eq!(rule_path_part("/a b//c/", 0), "a_b/c");
         assert_eq!(rule_path_part("  ", 4), "rule_05");
         assert_eq!(fallback_rule_name(11), "rule_12");
+    }
+
+    #[test]
+    fn plant_outputs_are_one_entity_each_named_for_the_output() {
+        assert_eq!(plant_output_path("omega", 0), "plant/outputs/omega");
+        assert_eq!(
+            plant_output_path("motor.speed [rad/s]", 1),
+            "plant/outputs/motor_speed__rad_s_"
+        );
+        assert_eq!(plant_output_path("a/b", 2), "plant/outputs/a_b");
+        assert_eq!(plant_output_path(" ", 3), "plant/outputs/output_04");
     }
 
     #[test]

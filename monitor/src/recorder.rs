@@ -19,8 +19,8 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, EventKind, GroundTruth, MAX_RULES,
-    SensorSample, StepTiming, event_kind,
+    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, EventKind, GroundTruth,
+    MAX_PLANT_OUTPUTS, MAX_RULES, PlantInfo, PlantOutputs, SensorSample, StepTiming, event_kind,
 };
 
 /// Rerun application id of every testbench recording: recordings of the same application
@@ -66,6 +66,8 @@ pub struct RunInfo {
     pub rule_names: Vec<String>,
     /// Display name of the recording (e.g. the config's `run.name`).
     pub name: Option<String>,
+    /// The plant has named outputs (an FMU plant): the layout gets a panel for them.
+    pub plant_outputs: bool,
 }
 
 impl RunInfo {
@@ -81,6 +83,7 @@ impl RunInfo {
             controller_period_s: None,
             rule_names: Vec::new(),
             name: None,
+            plant_outputs: false,
         }
     }
 }
@@ -142,6 +145,8 @@ pub struct RecorderStats {
     pub telemetry: u64,
     /// Timing samples recorded.
     pub timing: u64,
+    /// Plant-output samples recorded (plants with named outputs only).
+    pub plant_outputs: u64,
     /// Events recorded.
     pub events: u64,
     /// Deadline-miss events recorded.
@@ -261,6 +266,10 @@ pub struct Recorder {
     actuator: StreamBuf,
     telemetry: StreamBuf,
     timing: StreamBuf,
+    /// The plant's named outputs: one column per output, built by the first sample or info.
+    outputs: StreamBuf,
+    /// Their names from `plant_info` (empty before it; missing ones are `output_NN`).
+    output_names: Vec<String>,
     events: EventBuf,
     monitor_log: EventBuf,
     rule_names: Vec<String>,
@@ -343,7 +352,8 @@ impl Recorder {
         if !rerun::decide_logging_enabled(true) {
             return Err(RecorderError::Disabled);
         }
-        let mut builder = RecordingStreamBuilder::new(APPLICATION_ID).with_blueprint(default_blueprint());
+        let mut builder =
+            RecordingStreamBuilder::new(APPLICATION_ID).with_blueprint(default_blueprint(info.plant_outputs));
         if let Some(name) = &info.name {
             builder = builder.recording_name(name.clone());
         }
@@ -379,6 +389,8 @@ impl Recorder {
             actuator: StreamBuf::new(dense(&[paths::U_CMD]), rows),
             telemetry: StreamBuf::new(telemetry_cols, rows),
             timing: StreamBuf::new(timing_cols, rows),
+            outputs: StreamBuf::new(Vec::new(), rows),
+            output_names: Vec::new(),
             events: EventBuf::new(),
             monitor_log: EventBuf::new(),
             rule_names: info.rule_names.clone(),
@@ -653,6 +665,71 @@ impl Recorder {
         Ok(())
     }
 
+    /// The plant told what it is ([`PlantInfo`], on the wire at its start): its output names
+    /// label the `plant/outputs/*` entities from now on. Outputs already recorded under other
+    /// names (their samples came first) go on under the new ones after the open window.
+    pub fn plant_info(&mut self, info: &PlantInfo) -> Result<(), RecorderError> {
+        let names = info.output_names();
+        if names == self.output_names {
+            return Ok(());
+        }
+        self.output_names = names;
+        let count = self.outputs.columns.len();
+        if count > 0 {
+            self.send_stream(StreamId::Outputs)?;
+            self.announce_outputs(count)?;
+        }
+        Ok(())
+    }
+
+    /// Records the plant's named outputs of one step, each on its own entity.
+    #[inline]
+    pub fn plant_outputs(&mut self, o: &PlantOutputs) -> Result<(), RecorderError> {
+        let values = o.valid();
+        if values.len() != self.outputs.columns.len() {
+            // First sample, or a plant that changed its count (never, for one run's plant):
+            // close the window, then one column per output.
+            self.send_stream(StreamId::Outputs)?;
+            self.announce_outputs(values.len())?;
+        }
+        let at = At {
+            step: o.sequence,
+            sim_ns: secs_to_ns(o.sim_time_s),
+            wall_ns: self.wall_ns_of(o.sequence),
+        };
+        let b = &mut self.outputs;
+        b.times.push(at);
+        for (c, v) in b.columns.iter_mut().zip(values) {
+            c.values.push(*v);
+        }
+        self.stats.plant_outputs += 1;
+        self.after_push(StreamId::Outputs)
+    }
+
+    /// `count` output columns named from the plant info (`output_NN` where it names none),
+    /// each styled with its name. Rare (once per run), so it may allocate.
+    fn announce_outputs(&mut self, count: usize) -> Result<(), RecorderError> {
+        let rows = self.options.batch_rows;
+        self.outputs.columns.clear();
+        for i in 0..count.min(MAX_PLANT_OUTPUTS) {
+            let name = self
+                .output_names
+                .get(i)
+                .filter(|n| !n.trim().is_empty())
+                .cloned()
+                .unwrap_or_else(|| paths::fallback_output_name(i));
+            let mut path = paths::plant_output_path(&name, i);
+            // Two names that clean to one path part stay two entities.
+            if self.outputs.columns.iter().any(|c| c.path == path) {
+                path = format!("{path}_{}", i + 1);
+            }
+            let rgb = paths::RULE_COLORS[i % paths::RULE_COLORS.len()];
+            self.log_series_style(&path, &[name.as_str()], &[rgb])?;
+            self.outputs.columns.push(Column::new(path, 1, rows));
+        }
+        Ok(())
+    }
+
     /// Records a timing sample.
     #[inline]
     pub fn timing(&mut self, t: &StepTiming) -> Result<(), RecorderError> {
@@ -725,6 +802,7 @@ impl Recorder {
             StreamId::Actuator => &mut self.actuator,
             StreamId::Telemetry => &mut self.telemetry,
             StreamId::Timing => &mut self.timing,
+            StreamId::Outputs => &mut self.outputs,
         }
     }
 
@@ -900,15 +978,17 @@ enum StreamId {
     Actuator,
     Telemetry,
     Timing,
+    Outputs,
 }
 
 impl StreamId {
-    const ALL: [StreamId; 5] = [
+    const ALL: [StreamId; 6] = [
         StreamId::Sensor,
         StreamId::Truth,
         StreamId::Actuator,
         StreamId::Telemetry,
         StreamId::Timing,
+        StreamId::Outputs,
     ];
 }
 

@@ -12,7 +12,7 @@ use recording::{Recording, same};
 use std::time::Duration;
 use wire_contract::{
     ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, EventKind, GroundTruth, MAX_RULES,
-    SensorSample, StepTiming,
+    PlantInfo, PlantOutputs, SensorSample, StepTiming,
 };
 
 /// A deterministic, irregular value for step `k` and channel `c` (an LCG: no structure that
@@ -380,4 +380,56 @@ fn read_back_in_rust(path: &std::path::Path, misses: u64) {
     std::fs::write(&cut, b"not a recording at all").expect("write");
     assert!(monitor::readback::read(&cut).is_err(), "not an .rrd: an error");
     let _ = std::fs::remove_file(&cut);
+}
+
+#[test]
+fn plant_outputs_are_one_entity_each_under_their_names_also_when_values_come_first() {
+    let dir = python::target_dir().join("test-output").join("monitor_plant_outputs");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("outputs.rrd");
+    let _ = std::fs::remove_file(&path);
+    let mut info = RunInfo::new(Source::Ipc {
+        instance: "outputs".into(),
+    });
+    info.controller_period_s = Some(0.001);
+    info.plant_outputs = true;
+    let opts = RecorderOptions {
+        batch_rows: 7,
+        ..RecorderOptions::default()
+    };
+    let mut rec = Recorder::create(&path, &info, opts).expect("create");
+    let names = ["angle".to_string(), "motor.speed".into(), "current".into()];
+    for k in 0..100u64 {
+        // The names come at step 30 (a monitor that joined late and got the values first):
+        // the 30 rows before them are recorded under the fallback names.
+        if k == 30 {
+            rec.plant_info(&PlantInfo::new("DcMotor", &names, 1)).expect("info");
+        }
+        let values = [value(k, 0), value(k, 1), value(k, 2)];
+        rec.plant_outputs(&PlantOutputs::new(k, k as f64 * 1e-3, &values))
+            .expect("outputs");
+    }
+    let stats = rec.finish().expect("finish");
+    assert_eq!(stats.plant_outputs, 100);
+    let rb = monitor::readback::read(&path).expect("reads");
+    for (c, (before, after)) in [
+        ("output_01", "angle"),
+        ("output_02", "motor_speed"),
+        ("output_03", "current"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let early = rb.scalar_by_step(&format!("plant/outputs/{before}"));
+        let late = rb.scalar_by_step(&format!("plant/outputs/{after}"));
+        assert_eq!(early.keys().copied().collect::<Vec<_>>(), (0..30).collect::<Vec<u64>>());
+        assert_eq!(
+            late.keys().copied().collect::<Vec<_>>(),
+            (30..100).collect::<Vec<u64>>()
+        );
+        for (k, v) in early.iter().chain(late.iter()) {
+            assert!(same(*v, value(*k, c as u64)), "{after} at step {k}");
+        }
+    }
+    let _ = std::fs::remove_file(&path);
 }

@@ -99,6 +99,19 @@ pub trait Rig {
     fn fault(&self) -> Option<&str> {
         None
     }
+    /// What the plant is, for the recording: an FMU's model name.
+    fn plant_name(&self) -> &str {
+        "acc_benchmark"
+    }
+    /// Names of the plant's own outputs beyond [`TrueState`] (an FMU's output variables), in
+    /// the order of [`Rig::outputs`]. The native plant has none: its true state is all there is.
+    fn output_names(&self) -> &[String] {
+        &[]
+    }
+    /// True values (no noise) of [`Rig::output_names`] at the current sample.
+    fn outputs(&self) -> &[f64] {
+        &[]
+    }
 }
 
 /// Plant, noise, scenario and metrics of one run.

@@ -64,15 +64,16 @@ pub const STREAM_QOS: StreamQos = StreamQos {
     safe_overflow: true,
 };
 
-/// Samples a late subscriber of [`Stream::ControllerInfo`] receives on connect: the one
-/// the controller published at start (every other stream has no history).
+/// Samples a late subscriber of [`Stream::ControllerInfo`] (and of [`Stream::PlantInfo`])
+/// receives on connect: the one the peer published at start (every other stream has no
+/// history).
 pub const CONTROLLER_INFO_HISTORY: usize = 1;
 
-/// The history of a stream's service: [`CONTROLLER_INFO_HISTORY`] for the controller info,
-/// [`StreamQos::history_size`] for every other stream.
+/// The history of a stream's service: [`CONTROLLER_INFO_HISTORY`] for the controller and
+/// plant info, [`StreamQos::history_size`] for every other stream.
 pub fn history_size(stream: Stream) -> usize {
     match stream {
-        Stream::ControllerInfo => CONTROLLER_INFO_HISTORY,
+        Stream::ControllerInfo | Stream::PlantInfo => CONTROLLER_INFO_HISTORY,
         _ => STREAM_QOS.history_size,
     }
 }

@@ -30,6 +30,8 @@ wire_payload!(
     StepTiming => "acc_hil_v1_StepTiming",
     Event => "acc_hil_v1_Event",
     ControllerInfo => "acc_hil_v1_ControllerInfo",
+    PlantInfo => "acc_hil_v1_PlantInfo",
+    PlantOutputs => "acc_hil_v1_PlantOutputs",
 );
 
 /// Maximum number of fuzzy rules whose firing strengths a telemetry sample carries.
@@ -37,8 +39,11 @@ pub const MAX_RULES: usize = 32;
 /// Bytes of UTF-8 text in an [`Event`] (NUL-padded).
 pub const EVENT_TEXT_BYTES: usize = 112;
 
-/// Bytes of a name in [`ControllerInfo`] (UTF-8, NUL-padded).
+/// Bytes of a name in [`ControllerInfo`] and [`PlantInfo`] (UTF-8, NUL-padded).
 pub const NAME_BYTES: usize = 96;
+
+/// Maximum number of named plant outputs a [`PlantOutputs`] sample carries.
+pub const MAX_PLANT_OUTPUTS: usize = 32;
 
 /// `text` as UTF-8 in a NUL-padded buffer of `N` bytes, cut on a character boundary.
 pub fn padded_text<const N: usize>(text: &str) -> [u8; N] {
@@ -453,6 +458,97 @@ impl ControllerInfo {
     }
 }
 
+/// Plant to recorder, once at start (before its first sensor sample): what the plant is and
+/// the names of the outputs its [`PlantOutputs`] samples carry (an FMU's output variables).
+/// Optional: a plant without outputs of its own beyond [`GroundTruth`] (the native benchmark
+/// plant) publishes none. Like [`ControllerInfo`], the service keeps the last sample for
+/// subscribers that join later (history 1).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_PlantInfo")]
+pub struct PlantInfo {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// Number of valid entries in `output_names` (at most [`MAX_PLANT_OUTPUTS`]).
+    pub output_count: u32,
+    /// CLOCK_MONOTONIC when the plant published this sample, ns.
+    pub published_monotonic_ns: u64,
+    /// What the plant is (`acc_benchmark`, an FMU's `modelName`), UTF-8, NUL-padded.
+    pub plant_name: [u8; NAME_BYTES],
+    /// `output_names[i]` names `PlantOutputs.values[i]`, UTF-8, NUL-padded.
+    pub output_names: [[u8; NAME_BYTES]; MAX_PLANT_OUTPUTS],
+}
+
+impl PlantInfo {
+    /// The info of a plant called `plant_name` with these outputs (names beyond
+    /// [`MAX_PLANT_OUTPUTS`] are dropped, long names cut to [`NAME_BYTES`]).
+    pub fn new(plant_name: &str, output_names: &[String], published_monotonic_ns: u64) -> Self {
+        let mut names = [[0u8; NAME_BYTES]; MAX_PLANT_OUTPUTS];
+        for (slot, name) in names.iter_mut().zip(output_names) {
+            *slot = padded_text(name);
+        }
+        Self {
+            contract_version: crate::CONTRACT_VERSION,
+            output_count: output_names.len().min(MAX_PLANT_OUTPUTS) as u32,
+            published_monotonic_ns,
+            plant_name: padded_text(plant_name),
+            output_names: names,
+        }
+    }
+
+    /// The plant's name.
+    pub fn plant_name(&self) -> String {
+        text_of(&self.plant_name)
+    }
+
+    /// The output names, `output_count` of them (a count beyond [`MAX_PLANT_OUTPUTS`] is
+    /// cut to it).
+    pub fn output_names(&self) -> Vec<String> {
+        let n = (self.output_count as usize).min(MAX_PLANT_OUTPUTS);
+        self.output_names[..n].iter().map(|b| text_of(b)).collect()
+    }
+}
+
+/// Plant to recorder, with every ground-truth sample of a plant that has named outputs: their
+/// true values (no noise) at the step, in [`PlantInfo`] order.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_PlantOutputs")]
+pub struct PlantOutputs {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// Number of valid entries in `values` (at most [`MAX_PLANT_OUTPUTS`]).
+    pub output_count: u32,
+    /// The sensor sample published with these values.
+    pub sequence: u64,
+    /// Simulated time, s.
+    pub sim_time_s: f64,
+    /// `values[i]` is the output `PlantInfo.output_names[i]`, in its own unit; NaN beyond
+    /// `output_count`.
+    pub values: [f64; MAX_PLANT_OUTPUTS],
+}
+
+impl PlantOutputs {
+    /// The outputs `values` (at most [`MAX_PLANT_OUTPUTS`] kept) of step `sequence`.
+    pub fn new(sequence: u64, sim_time_s: f64, values: &[f64]) -> Self {
+        let n = values.len().min(MAX_PLANT_OUTPUTS);
+        let mut v = [f64::NAN; MAX_PLANT_OUTPUTS];
+        v[..n].copy_from_slice(&values[..n]);
+        Self {
+            contract_version: crate::CONTRACT_VERSION,
+            output_count: n as u32,
+            sequence,
+            sim_time_s,
+            values: v,
+        }
+    }
+
+    /// The valid values (a count beyond [`MAX_PLANT_OUTPUTS`] is cut to it).
+    pub fn valid(&self) -> &[f64] {
+        &self.values[..(self.output_count as usize).min(MAX_PLANT_OUTPUTS)]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -473,6 +569,8 @@ mod tests {
             (StepTiming::TYPE_NAME, iceoryx_name::<StepTiming>()),
             (Event::TYPE_NAME, iceoryx_name::<Event>()),
             (ControllerInfo::TYPE_NAME, iceoryx_name::<ControllerInfo>()),
+            (PlantInfo::TYPE_NAME, iceoryx_name::<PlantInfo>()),
+            (PlantOutputs::TYPE_NAME, iceoryx_name::<PlantOutputs>()),
         ] {
             assert_eq!(declared, derived);
             assert!(declared.starts_with(&prefix), "{declared}");

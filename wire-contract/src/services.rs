@@ -17,6 +17,10 @@ pub enum Stream {
     Events,
     /// [`crate::ControllerInfo`], controller to anyone, kept for late subscribers.
     ControllerInfo,
+    /// [`crate::PlantInfo`], plant to anyone, kept for late subscribers (optional).
+    PlantInfo,
+    /// [`crate::PlantOutputs`], plant to monitor (optional: plants with named outputs).
+    PlantOutputs,
     /// Event service: the plant notifies after publishing a sensor sample.
     SensorReady,
     /// Event service: the controller notifies after publishing an actuator sample.
@@ -25,7 +29,7 @@ pub enum Stream {
 
 impl Stream {
     /// Every stream.
-    pub const ALL: [Stream; 9] = [
+    pub const ALL: [Stream; 11] = [
         Stream::Sensor,
         Stream::Actuator,
         Stream::Telemetry,
@@ -33,6 +37,8 @@ impl Stream {
         Stream::Timing,
         Stream::Events,
         Stream::ControllerInfo,
+        Stream::PlantInfo,
+        Stream::PlantOutputs,
         Stream::SensorReady,
         Stream::ActuatorReady,
     ];
@@ -47,6 +53,8 @@ impl Stream {
             Stream::Timing => "timing",
             Stream::Events => "events",
             Stream::ControllerInfo => "controller_info",
+            Stream::PlantInfo => "plant_info",
+            Stream::PlantOutputs => "plant_outputs",
             Stream::SensorReady => "sensor_ready",
             Stream::ActuatorReady => "actuator_ready",
         }

@@ -122,6 +122,20 @@ fn the_document_states_every_field_where_the_code_has_it() {
             controller_name: [u8; NAME_BYTES],
             rule_names: [[u8; NAME_BYTES]; MAX_RULES],
         }),
+        layout!(PlantInfo {
+            contract_version: u32,
+            output_count: u32,
+            published_monotonic_ns: u64,
+            plant_name: [u8; NAME_BYTES],
+            output_names: [[u8; NAME_BYTES]; MAX_PLANT_OUTPUTS],
+        }),
+        layout!(PlantOutputs {
+            contract_version: u32,
+            output_count: u32,
+            sequence: u64,
+            sim_time_s: f64,
+            values: [f64; MAX_PLANT_OUTPUTS],
+        }),
     ];
     assert_eq!(
         doc.len(),

@@ -36,7 +36,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use wire_contract::ports::{NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
 use wire_contract::validate::{ActuatorVerdict, check_actuator};
-use wire_contract::{Answer, CONTRACT_VERSION, Event, EventKind, SENSOR_FLAG_END_OF_RUN, StepTiming};
+use wire_contract::{Answer, CONTRACT_VERSION, Event, EventKind, PlantInfo, SENSOR_FLAG_END_OF_RUN, StepTiming};
 
 /// Options of one plant run that do not come from the config file.
 #[derive(Debug, Clone)]
@@ -82,6 +82,9 @@ const STARTUP_SETTLE_NS: u64 = 50_000_000;
 /// A controller node alive this long without an actuator publisher was refused (or is
 /// stuck): said once, while the plant goes on waiting.
 const REFUSED_PEER_AFTER_NS: u64 = 1_000_000_000;
+/// Steps between two hand-overs of the kept `plant_info` sample to recorders that subscribed
+/// since (`update_connections`), as controller-rt does for `controller_info`.
+const INFO_CONNECT_EVERY: u64 = 64;
 
 /// The text of a miss event.
 fn miss_text(code: Answer) -> &'static str {
@@ -172,10 +175,17 @@ impl<C: Clock> Loop<'_, C> {
         published
     }
 
-    /// Publishes the ground truth of a step: for recorders, off the sensor-to-actuator path
-    /// (after the answer is in, or its deadline passed).
-    fn publish_truth(&mut self, t: &TrueState) {
+    /// Publishes the ground truth of a step, and the plant's named outputs beside it: for
+    /// recorders, off the sensor-to-actuator path (after the answer is in, or its deadline
+    /// passed).
+    fn publish_truth(&mut self, t: &TrueState, outputs: &[f64]) {
         if self.ports.publish_truth(t) {
+            self.publish_errors += 1;
+        }
+        if self.ports.publish_outputs(t.step, t.time_s, outputs) {
+            self.publish_errors += 1;
+        }
+        if t.step % INFO_CONNECT_EVERY == 1 && self.ports.connect_plant_info() {
             self.publish_errors += 1;
         }
     }
@@ -328,7 +338,7 @@ impl<C: Clock> Loop<'_, C> {
         let published_ns = self.publish_sensor(&reading, 0);
         let until = self.clock.answer_deadline_ns(tick, published_ns);
         let answer = self.await_answer(n, published_ns, until);
-        self.publish_truth(&truth);
+        self.publish_truth(&truth, rig.outputs());
         self.ports.loan_next_sensor();
         if !answer.code.is_miss() {
             let news = self.peer.answered(published_ns + answer.round_trip_ns, &self.clock);
@@ -516,7 +526,15 @@ fn run_on<R: Rig, C: Clock>(
     let total = rig.total_samples();
     let node = wire_contract::ports::create_node(instance, NODE_PLANT)?;
     let iox_config = node.config().clone();
-    let (p, watched) = ports::open_ports(&node, instance, cfg)?;
+    let named_outputs = !rig.output_names().is_empty();
+    let (mut p, watched) = ports::open_ports(&node, instance, cfg, named_outputs)?;
+    // Before any sample, kept for recorders that subscribe later (history 1).
+    let info = PlantInfo::new(
+        rig.plant_name(),
+        rig.output_names(),
+        wire_contract::clock::monotonic_ns(),
+    );
+    let info_failed = p.publish_plant_info(&info);
     await_peers(&watched, &iox_config, cfg, opts, stop)?;
 
     // Connect to the controller's publisher now (the first receive maps its data segment),
@@ -538,7 +556,7 @@ fn run_on<R: Rig, C: Clock>(
         refused: 0,
         stale: 0,
         receive_errors: 0,
-        publish_errors: 0,
+        publish_errors: u64::from(info_failed),
         notify_calls: 0,
         overruns: 0,
         events: Vec::with_capacity(MAX_EVENT_RECORDS),
@@ -560,7 +578,7 @@ fn run_on<R: Rig, C: Clock>(
     last.step = end.next;
     let mut last_truth = rig.true_state();
     last_truth.step = end.next;
-    lp.publish_truth(&last_truth);
+    lp.publish_truth(&last_truth, rig.outputs());
     lp.publish_sensor(&last, SENSOR_FLAG_END_OF_RUN);
     lp.event(EventKind::RunEnded, end.next, end_ns, 0.0, "plant-rt ended the run");
     let realtime = rt.mode == LoopMode::Realtime;

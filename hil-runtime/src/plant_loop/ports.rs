@@ -8,10 +8,13 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use plant_rt::SensorReading;
 use plant_rt::rig::TrueState;
 use wire_contract::ports::{self, Ipc, PortError};
-use wire_contract::{ActuatorSample, CONTRACT_VERSION, Event, GroundTruth, SensorSample, StepTiming, Stream};
+use wire_contract::{
+    ActuatorSample, CONTRACT_VERSION, Event, GroundTruth, PlantInfo, PlantOutputs, SensorSample, StepTiming, Stream,
+};
 
 /// A loaned, not yet written sensor sample.
 type SensorSlot = iceoryx2::sample_mut_uninit::SampleMutUninit<Ipc, std::mem::MaybeUninit<SensorSample>, ()>;
@@ -26,6 +29,14 @@ pub(super) struct Ports {
     pub actuator: Subscriber<Ipc, ActuatorSample, ()>,
     pub sensor_ready: Notifier<Ipc>,
     pub actuator_ready: Option<Listener<Ipc>>,
+    /// `plant_info` and `plant_outputs`, for a plant with named outputs (an FMU).
+    pub outputs: Option<OutputPorts>,
+}
+
+/// The publishers of a plant's named outputs.
+pub(super) struct OutputPorts {
+    pub info: Publisher<Ipc, PlantInfo, ()>,
+    pub values: Publisher<Ipc, PlantOutputs, ()>,
 }
 
 impl Ports {
@@ -80,6 +91,37 @@ impl Ports {
         }
     }
 
+    /// Publishes the plant's info (once, at start; kept for late subscribers); returns
+    /// whether it failed. Nothing without named outputs.
+    pub fn publish_plant_info(&mut self, info: &PlantInfo) -> bool {
+        match &self.outputs {
+            Some(o) => match o.info.loan_uninit() {
+                Ok(s) => s.write_payload(*info).send().is_err(),
+                Err(_) => true,
+            },
+            None => false,
+        }
+    }
+
+    /// Hands the kept plant info to recorders that subscribed since; returns whether it failed.
+    pub fn connect_plant_info(&mut self) -> bool {
+        self.outputs
+            .as_ref()
+            .is_some_and(|o| o.info.update_connections().is_err())
+    }
+
+    /// Publishes the named outputs of step `step` beside its ground truth; returns whether it
+    /// failed. Nothing without named outputs.
+    pub fn publish_outputs(&mut self, step: u64, time_s: f64, values: &[f64]) -> bool {
+        match &self.outputs {
+            Some(o) => match o.values.loan_uninit() {
+                Ok(s) => s.write_payload(PlantOutputs::new(step, time_s, values)).send().is_err(),
+                Err(_) => true,
+            },
+            None => false,
+        }
+    }
+
     /// Publishes a step's timing; returns whether it failed.
     pub fn publish_timing(&mut self, t: &StepTiming) -> bool {
         match self.timing.loan_uninit() {
@@ -108,6 +150,7 @@ pub(super) fn open_ports(
     node: &iceoryx2::node::Node<Ipc>,
     instance: &str,
     cfg: &PlantProcessConfig,
+    named_outputs: bool,
 ) -> Result<(Ports, Watched), PortError> {
     let period = cfg.run.controller_period_s;
     let ev_deadline = Some(cfg.realtime.event_service_deadline(period));
@@ -129,6 +172,16 @@ pub(super) fn open_ports(
         actuator_ready: match cfg.realtime.wait {
             WaitStrategy::Event => Some(ports::listener(&actuator_ready, instance, Stream::ActuatorReady)?),
             WaitStrategy::BusyPoll => None,
+        },
+        outputs: if named_outputs {
+            let info = ports::open_stream::<PlantInfo>(node, instance, Stream::PlantInfo)?;
+            let values = ports::open_stream::<PlantOutputs>(node, instance, Stream::PlantOutputs)?;
+            Some(OutputPorts {
+                info: ports::publisher(&info, instance, Stream::PlantInfo)?,
+                values: ports::publisher(&values, instance, Stream::PlantOutputs)?,
+            })
+        } else {
+            None
         },
     };
     Ok((p, Watched { actuator, truth }))
