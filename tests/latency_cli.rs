@@ -185,3 +185,50 @@ fn bad_rates_deadlines_and_check_files_get_one_line_naming_the_field() {
     let o = latency(&["no/such/config.toml"]);
     assert!(text(&o).contains("no/such/config.toml"), "{}", text(&o));
 }
+
+#[test]
+fn a_round_that_fails_ends_the_measurement_but_the_rounds_before_it_are_written() {
+    let _s = serial();
+    let dir = scratch("latency-partial");
+    let out = dir.join("run");
+    let child = Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .arg("latency")
+        .args([
+            "configs/realtime/scenario1_comp1_10s.toml",
+            "--duration",
+            "1.5",
+            "--rounds",
+            "3",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ])
+        .current_dir(repo(""))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("testbench latency");
+    // Once round 1's loop has written its summary, break the loop config every later loop
+    // segment reads: round 2 measures its floor and ping-pong (0.5 s each), then its loop
+    // fails to start.
+    let done = out.join("round1").join("loop").join("summary.json");
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !done.exists() {
+        assert!(std::time::Instant::now() < until, "round 1 never ended");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::fs::write(out.join("loop.toml"), "[run]\nduration_s = \"ten\"\n").expect("break loop.toml");
+    let o = child.wait_with_output().expect("latency ends");
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("round 2 of 3"), "{t}");
+    assert!(t.contains("holds the 1 complete round(s)"), "{t}");
+    assert!(t.contains("run.duration_s"), "the cause is named: {t}");
+    let rep = json(&out.join("latency.json"));
+    let rounds = rep["rounds"].as_array().expect("rounds");
+    assert_eq!(rounds.len(), 1, "only the complete round");
+    assert_eq!(rounds[0]["loops"][0]["ended"], "completed");
+    assert_eq!(rounds[0]["floor"]["latency"]["count"], 500);
+    let svg = std::fs::read_to_string(out.join("latency.svg")).expect("latency.svg");
+    assert!(svg.starts_with("<svg"));
+    assert!(!out.join("round2").join("loop").join("summary.json").exists());
+}
