@@ -157,6 +157,22 @@ enum Command {
         /// Where to write the .fmu file.
         out: PathBuf,
     },
+    /// Describe an FMU before using it as the plant: FMI version, co-simulation, the binary
+    /// for this platform, every variable by causality, and whether it can be a plant here.
+    ///
+    /// With --config, print a [plant] section to start from instead: the first real input
+    /// and output mapped, the other roles and the parameters as comments (docs/fmu.md).
+    ///
+    ///   testbench fmu-info plants/DcMotor.fmu
+    ///   testbench fmu-info plants/DcMotor.fmu --config > configs/fmu/my_plant.toml
+    #[command(verbatim_doc_comment)]
+    FmuInfo {
+        /// The .fmu file.
+        fmu: PathBuf,
+        /// Print a [plant] config skeleton for it instead of the report.
+        #[arg(long)]
+        config: bool,
+    },
     /// Sweep a controller over a grid of k, m1, m2 (noise on/off, seeds), on all cores.
     ///
     /// Every point's metrics and stability verdict (eigenvalues for linear loops, bounded
@@ -342,6 +358,16 @@ fn run() -> anyhow::Result<()> {
                 out.display(),
                 benchmark_fmu::export::MODEL_IDENTIFIER
             );
+            Ok(())
+        }
+        Command::FmuInfo { fmu, config } => {
+            let i = fmu_plant::inspect::inspect(&fmu, &hil_runtime::plant_model::default_unpack_folder())
+                .map_err(|e| anyhow::anyhow!("{}", e.message))?;
+            if config {
+                print!("{}", i.config_skeleton(&fmu));
+            } else {
+                print!("{}", i.report(&fmu));
+            }
             Ok(())
         }
         Command::Sweep(args) => testbench::reproduction::cli::sweep(args),

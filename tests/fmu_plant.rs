@@ -604,6 +604,79 @@ fn an_fmus_outputs_are_recorded_under_their_own_names_in_lockstep_and_by_simulat
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+fn testbench(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_testbench"))
+        .args(args)
+        .output()
+        .expect("testbench runs")
+}
+
+#[test]
+fn fmu_info_describes_an_fmu_and_its_config_skeleton_runs_once_completed() {
+    let dir = scratch("fmu-info");
+    let (fmu, py) = dc_motor_fmu(&dir);
+    let o = testbench(&["fmu-info".as_ref(), fmu.as_os_str()]);
+    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{report}");
+    for needle in [
+        "\"DcMotor\", FMI 2.0",
+        "co-simulation  yes",
+        "binaries/linux64/DcMotor.so (present)",
+        "1 inputs",
+        "3 outputs",
+        "voltage",
+        "current",
+        "inertia",
+        "usable as a plant: yes",
+    ] {
+        assert!(report.contains(needle), "`{needle}` in\n{report}");
+    }
+    // The skeleton, its interpreter set, as the [plant] of configs/fmu/dc_motor_pid.toml: runs.
+    let o = testbench(&["fmu-info".as_ref(), fmu.as_os_str(), "--config".as_ref()]);
+    assert!(o.status.success());
+    let skeleton = String::from_utf8_lossy(&o.stdout).replace(
+        "python = \"python3\"",
+        &format!("python = {:?}", py.display().to_string()),
+    );
+    assert!(
+        skeleton.contains("input = \"voltage\"") && skeleton.contains("y = \"angle\""),
+        "{skeleton}"
+    );
+    let base = config_file::standalone_text(&repo("configs/fmu/dc_motor_pid.toml")).expect("resolves");
+    let (before, rest) = base.split_once("[plant]").expect("a [plant]");
+    // up to the next section that is not part of [plant]
+    let end = rest
+        .match_indices("\n[")
+        .find(|(i, _)| !rest[i + 1..].starts_with("[plant."))
+        .map_or(rest.len(), |(i, _)| i + 1);
+    let after = &rest[end..];
+    let cfg = dir.join("from_skeleton.toml");
+    let text = format!("{before}{skeleton}\n{after}").replacen("duration_s = 5.0", "duration_s = 0.5", 1);
+    std::fs::write(&cfg, text).expect("write");
+    let sim = dir.join("sim");
+    processes::simulate(&cfg, &sim);
+    assert_eq!(json(&sim.join("summary.json"))["ended"], "completed");
+    // Without its binary, the FMU is described and said unusable; not an archive: one line.
+    let stripped = dir.join("no_binary.fmu");
+    rewrite_fmu(&fmu, &stripped, |n, b| (!n.starts_with("binaries/")).then_some(b));
+    let o = testbench(&["fmu-info".as_ref(), stripped.as_os_str()]);
+    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "{report}");
+    assert!(report.contains("binary         missing:"), "{report}");
+    assert!(report.contains("usable as a plant: no"), "{report}");
+    let junk = dir.join("junk.fmu");
+    std::fs::write(&junk, "not an archive").expect("write");
+    let o = testbench(&["fmu-info".as_ref(), junk.as_os_str()]);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("junk.fmu") && err.contains("expected a zip archive"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn a_misbehaving_pythonfmu_plant_is_detected_recorded_and_never_hangs() {
     let dir = scratch("fmu-python-bad");

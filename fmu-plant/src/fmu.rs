@@ -37,7 +37,8 @@ pub enum Causality {
 }
 
 impl Causality {
-    fn name(self) -> &'static str {
+    /// The modelDescription's spelling.
+    pub fn name(self) -> &'static str {
         match self {
             Causality::Parameter => "parameter",
             Causality::CalculatedParameter => "calculatedParameter",

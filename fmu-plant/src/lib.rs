@@ -7,7 +7,9 @@
 //!   co-simulation instance (FMI 2.0 or 3.0) behind one small interface.
 //! - [`rig`]: [`FmuRig`], the FMU behind `plant_rt::Rig` with the benchmark's noise, scenario
 //!   and metrics, so it runs in `simulate`, lockstep and real time like the native plant.
-//! - [`python`]: what an FMU written in Python (pythonfmu) needs from the process.
+//! - [`python`]: what an FMU written in Python (pythonfmu) needs from the process;
+//! - [`inspect`]: an FMU's interfaces, binary and variables, and a `[plant]` skeleton for it
+//!   (`testbench fmu-info`).
 //!
 //! Built on the `fmi` crate (rust-fmi): modelDescription parsing and the C API bindings.
 //! docs/fmu.md says how to bring a plant, and what the crate lacks.
@@ -15,6 +17,7 @@
 
 pub mod config;
 pub mod fmu;
+pub mod inspect;
 pub mod python;
 pub mod rig;
 
