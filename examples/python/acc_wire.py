@@ -182,15 +182,20 @@ def _padded(text: str, size: int) -> bytes:
     return text.encode()[:size].decode(errors="ignore").encode()
 
 
+def _fill_names(name_slot, slots, name: str, names) -> None:
+    """`name` into `name_slot` and each of `names` into a slot of `slots`, NUL-padded."""
+    raw = _padded(name, NAME_BYTES)
+    ctypes.memmove(name_slot, raw, len(raw))
+    for slot, item in zip(slots, names):
+        raw = _padded(item, NAME_BYTES)
+        ctypes.memmove(slot, raw, len(raw))
+
+
 def controller_info(name: str, rule_names, monotonic_ns: int) -> ControllerInfo:
     """The ControllerInfo of a controller called `name` with these rules (at most 32 kept)."""
     rules = list(rule_names)[:MAX_RULES]
     info = ControllerInfo(CONTRACT_VERSION, len(rules), monotonic_ns)
-    raw = _padded(name, NAME_BYTES)
-    ctypes.memmove(info.controller_name, raw, len(raw))
-    for slot, rule in zip(info.rule_names, rules):
-        raw = _padded(rule, NAME_BYTES)
-        ctypes.memmove(slot, raw, len(raw))
+    _fill_names(info.controller_name, info.rule_names, name, rules)
     return info
 
 
@@ -198,11 +203,7 @@ def plant_info(name: str, output_names, monotonic_ns: int) -> PlantInfo:
     """The PlantInfo of a plant called `name` with these outputs (at most 32 kept)."""
     outputs = list(output_names)[:MAX_PLANT_OUTPUTS]
     info = PlantInfo(CONTRACT_VERSION, len(outputs), monotonic_ns)
-    raw = _padded(name, NAME_BYTES)
-    ctypes.memmove(info.plant_name, raw, len(raw))
-    for slot, output in zip(info.output_names, outputs):
-        raw = _padded(output, NAME_BYTES)
-        ctypes.memmove(slot, raw, len(raw))
+    _fill_names(info.plant_name, info.output_names, name, outputs)
     return info
 
 

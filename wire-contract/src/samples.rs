@@ -62,6 +62,22 @@ pub fn text_of(buf: &[u8]) -> String {
     String::from_utf8_lossy(&buf[..end]).into_owned()
 }
 
+/// Up to `N` names in NUL-padded slots, and how many were kept (the rest are dropped, long
+/// names cut to [`NAME_BYTES`]).
+fn padded_names<const N: usize>(names: &[String]) -> (u32, [[u8; NAME_BYTES]; N]) {
+    let mut slots = [[0u8; NAME_BYTES]; N];
+    for (slot, name) in slots.iter_mut().zip(names) {
+        *slot = padded_text(name);
+    }
+    (names.len().min(N) as u32, slots)
+}
+
+/// The first `count` names of NUL-padded slots (a count beyond the slots is cut to them).
+fn names_of(slots: &[[u8; NAME_BYTES]], count: u32) -> Vec<String> {
+    let n = (count as usize).min(slots.len());
+    slots[..n].iter().map(|b| text_of(b)).collect()
+}
+
 /// `SensorSample.flags`: this is the last sample of the run; no answer is expected.
 pub const SENSOR_FLAG_END_OF_RUN: u32 = 1;
 
@@ -433,16 +449,13 @@ impl ControllerInfo {
     /// The info of a controller called `controller_name` with these rules (names beyond
     /// [`MAX_RULES`] are dropped, long names cut to [`NAME_BYTES`]).
     pub fn new(controller_name: &str, rule_names: &[String], published_monotonic_ns: u64) -> Self {
-        let mut names = [[0u8; NAME_BYTES]; MAX_RULES];
-        for (slot, name) in names.iter_mut().zip(rule_names) {
-            *slot = padded_text(name);
-        }
+        let (rule_count, rule_names) = padded_names(rule_names);
         Self {
             contract_version: crate::CONTRACT_VERSION,
-            rule_count: rule_names.len().min(MAX_RULES) as u32,
+            rule_count,
             published_monotonic_ns,
             controller_name: padded_text(controller_name),
-            rule_names: names,
+            rule_names,
         }
     }
 
@@ -453,8 +466,7 @@ impl ControllerInfo {
 
     /// The rule names, `rule_count` of them (a count beyond [`MAX_RULES`] is cut to it).
     pub fn rule_names(&self) -> Vec<String> {
-        let n = (self.rule_count as usize).min(MAX_RULES);
-        self.rule_names[..n].iter().map(|b| text_of(b)).collect()
+        names_of(&self.rule_names, self.rule_count)
     }
 }
 
@@ -483,16 +495,13 @@ impl PlantInfo {
     /// The info of a plant called `plant_name` with these outputs (names beyond
     /// [`MAX_PLANT_OUTPUTS`] are dropped, long names cut to [`NAME_BYTES`]).
     pub fn new(plant_name: &str, output_names: &[String], published_monotonic_ns: u64) -> Self {
-        let mut names = [[0u8; NAME_BYTES]; MAX_PLANT_OUTPUTS];
-        for (slot, name) in names.iter_mut().zip(output_names) {
-            *slot = padded_text(name);
-        }
+        let (output_count, output_names) = padded_names(output_names);
         Self {
             contract_version: crate::CONTRACT_VERSION,
-            output_count: output_names.len().min(MAX_PLANT_OUTPUTS) as u32,
+            output_count,
             published_monotonic_ns,
             plant_name: padded_text(plant_name),
-            output_names: names,
+            output_names,
         }
     }
 
@@ -504,8 +513,7 @@ impl PlantInfo {
     /// The output names, `output_count` of them (a count beyond [`MAX_PLANT_OUTPUTS`] is
     /// cut to it).
     pub fn output_names(&self) -> Vec<String> {
-        let n = (self.output_count as usize).min(MAX_PLANT_OUTPUTS);
-        self.output_names[..n].iter().map(|b| text_of(b)).collect()
+        names_of(&self.output_names, self.output_count)
     }
 }
 
