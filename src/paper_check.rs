@@ -14,6 +14,7 @@ use controller_rt::ControllerConfig;
 use controller_rt::config::{PidConfig, PlantState};
 use hil_runtime::closed_loop::ClosedLoop;
 use hil_runtime::run_config::RunConfig;
+use plant_rt::PlantConfig;
 use plant_rt::metrics::{Metrics, Settling};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -380,11 +381,30 @@ pub struct PidSearch {
 
 /// Random search over PID gains: magnitudes log-uniform in [1e-3, 1e3] with random signs,
 /// derivative filter time constant log-uniform in [1e-3, 1] s, seeded.
-pub fn pid_search(base: &RunConfig, samples: usize, seed: u64, with_actuator_lag: bool) -> PidSearch {
+/// `plant` is `base`'s benchmark plant; its actuator is replaced (a 40 rad/s lag or none, no
+/// The benchmark plant of a reference config (`file` names it in the error).
+fn benchmark_of(config: &RunConfig, file: &str) -> anyhow::Result<PlantConfig> {
+    config
+        .plant
+        .require_benchmark("the paper check")
+        .copied()
+        .map_err(|e| anyhow::anyhow!("{file}: {}: {}", e.field, e.message))
+}
+
+/// saturation).
+pub fn pid_search(
+    base: &RunConfig,
+    plant: &PlantConfig,
+    samples: usize,
+    seed: u64,
+    with_actuator_lag: bool,
+) -> PidSearch {
     let mut config = base.clone();
+    let mut plant = *plant;
+    plant.actuator.lag_bandwidth_rad_s = with_actuator_lag.then_some(40.0);
+    plant.actuator.saturation_n = None;
     if let Some(p) = config.plant.benchmark_mut() {
-        p.actuator.lag_bandwidth_rad_s = with_actuator_lag.then_some(40.0);
-        p.actuator.saturation_n = None;
+        *p = plant;
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let exponent = Uniform::new(-3.0f64, 3.0).ok();
@@ -430,7 +450,7 @@ pub fn pid_search(base: &RunConfig, samples: usize, seed: u64, with_actuator_lag
         let Some(model) = controller.linear_model() else {
             continue;
         };
-        if let Some(r) = stability::spectral_radius(&config, &model, config.plant.benchmark_or_nan().parameters()) {
+        if let Some(r) = stability::spectral_radius(&config, &model, &plant) {
             if r < 1.0 {
                 stabilizing += 1;
             }
@@ -474,13 +494,15 @@ pub fn run(config_dir: &Path, pid_samples: usize) -> anyhow::Result<PaperCheck> 
     let comp1_candidates = transfer_function_candidates(&RunConfig::load(&path("scenario1_comp1_printed.toml"))?)?;
     let lqr_candidates = state_gain_candidates(&RunConfig::load(&path("scenario1_lqr_printed.toml"))?)?;
     let pid_base = RunConfig::load(&path("scenario1_pid.toml"))?;
+    let pid_plant = benchmark_of(&pid_base, "scenario1_pid.toml")?;
     let pid = vec![
-        pid_search(&pid_base, pid_samples, 1, false),
-        pid_search(&pid_base, pid_samples, 2, true),
+        pid_search(&pid_base, &pid_plant, pid_samples, 1, false),
+        pid_search(&pid_base, &pid_plant, pid_samples, 2, true),
     ];
     let comp3 = RunConfig::load(&path("scenario1_comp3.toml"))?;
     let marginal = stability::edge_sensitivity(
         &comp3,
+        &benchmark_of(&comp3, "scenario1_comp3.toml")?,
         Parameter::M1,
         5.0,
         40.0,

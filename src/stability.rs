@@ -8,7 +8,7 @@
 use controller_rt::{Controller, LinearModel, Measurement};
 use hil_runtime::run_config::RunConfig;
 use nalgebra::{Complex, DMatrix};
-use plant_rt::{Plant, TwoMassSpring};
+use plant_rt::{Plant, PlantConfig, TwoMassSpring};
 use serde::Serialize;
 
 /// A plant parameter that a range is computed over.
@@ -88,14 +88,10 @@ pub fn closed_loop_matrix(plant: &Plant, model: &LinearModel, period_s: f64) -> 
     acl
 }
 
-/// Spectral radius of the closed loop with plant parameters `params`.
-pub fn spectral_radius(config: &RunConfig, model: &LinearModel, params: TwoMassSpring) -> Option<f64> {
-    let plant = Plant::new(
-        params,
-        config.plant.benchmark_or_nan().actuator,
-        config.run.controller_period_s,
-    )
-    .ok()?;
+/// Spectral radius of the closed loop of `config`'s controller with the benchmark plant
+/// `plant` (its parameters and actuator).
+pub fn spectral_radius(config: &RunConfig, model: &LinearModel, plant: &PlantConfig) -> Option<f64> {
+    let plant = Plant::new(plant.parameters(), plant.actuator, config.run.controller_period_s).ok()?;
     lti::spectrum::spectral_radius(&closed_loop_matrix(&plant, model, config.run.controller_period_s)).ok()
 }
 
@@ -311,7 +307,7 @@ pub fn stable_intervals(stable: impl Fn(f64) -> bool + Sync, lo: f64, hi: f64, p
 
 /// The continuous-time loop of a transfer-function compensator (no sampling): the plant with
 /// its actuator lag in feedback with `T(s)` as configured; `None` for other controllers.
-pub fn continuous_closed_loop_matrix(config: &RunConfig, params: TwoMassSpring) -> Option<DMatrix<f64>> {
+pub fn continuous_closed_loop_matrix(config: &RunConfig, plant: &PlantConfig) -> Option<DMatrix<f64>> {
     let controller_rt::ControllerConfig::TransferFunction(tc) = &config.controller else {
         return None;
     };
@@ -320,12 +316,7 @@ pub fn continuous_closed_loop_matrix(config: &RunConfig, params: TwoMassSpring) 
     let sign = tc.sign.factor();
     k.c *= sign;
     k.d *= sign;
-    let plant = Plant::new(
-        params,
-        config.plant.benchmark_or_nan().actuator,
-        config.run.controller_period_s,
-    )
-    .ok()?;
+    let plant = Plant::new(plant.parameters(), plant.actuator, config.run.controller_period_s).ok()?;
     let (a, b) = plant.continuous();
     let n = a.nrows();
     let mut c = DMatrix::zeros(1, n);
@@ -343,15 +334,15 @@ pub fn continuous_closed_loop_matrix(config: &RunConfig, params: TwoMassSpring) 
 
 /// The growth rate of the slowest mode, 1/s: the spectral abscissa of the continuous loop, or
 /// `ln(radius) / T` of the loop sampled at `period_s` (the controller rediscretized at it).
-pub fn slowest_mode_rate(config: &RunConfig, params: TwoMassSpring, period_s: Option<f64>) -> Option<f64> {
+pub fn slowest_mode_rate(config: &RunConfig, plant: &PlantConfig, period_s: Option<f64>) -> Option<f64> {
     match period_s {
-        None => lti::spectrum::spectral_abscissa(&continuous_closed_loop_matrix(config, params)?).ok(),
+        None => lti::spectrum::spectral_abscissa(&continuous_closed_loop_matrix(config, plant)?).ok(),
         Some(t) => {
             let mut c = config.clone();
             c.run.controller_period_s = t;
             c.run.plant_step_s = t;
             let model = Controller::from_config(&c.controller, t).ok()?.linear_model()?;
-            spectral_radius(&c, &model, params).map(|r| r.ln() / t)
+            spectral_radius(&c, &model, plant).map(|r| r.ln() / t)
         }
     }
 }
@@ -375,15 +366,17 @@ pub struct EdgeSensitivity {
 /// rate over `band` (values of the parameter).
 pub fn edge_sensitivity(
     config: &RunConfig,
+    plant: &PlantConfig,
     parameter: Parameter,
     inside: f64,
     outside: f64,
     periods_s: &[f64],
     band: &[f64],
 ) -> Option<EdgeSensitivity> {
-    let base = config.plant.benchmark_or_nan().parameters();
+    let base = plant.parameters();
+    let at = |v: f64| plant.with_parameters(parameter.apply(base, v));
     let edge = |period: Option<f64>| -> Option<f64> {
-        let rate = |v: f64| slowest_mode_rate(config, parameter.apply(base, v), period);
+        let rate = |v: f64| slowest_mode_rate(config, &at(v), period);
         let (mut i, mut o) = (inside, outside);
         if !(rate(i)? < 0.0 && rate(o)? >= 0.0) {
             return None;
@@ -407,7 +400,7 @@ pub fn edge_sensitivity(
             .filter_map(|&v| {
                 Some((
                     v,
-                    slowest_mode_rate(config, parameter.apply(base, v), Some(config.run.controller_period_s))?,
+                    slowest_mode_rate(config, &at(v), Some(config.run.controller_period_s))?,
                 ))
             })
             .collect(),
@@ -464,7 +457,7 @@ pub fn scan_bounds(p: Parameter) -> [f64; 2] {
 
 /// Analyses a config's linear loop.
 pub fn analyse(config: &RunConfig) -> Result<StabilityReport, String> {
-    config
+    let bench = config
         .plant
         .require_benchmark("the eigenvalue analysis")
         .map_err(|e| e.to_string())?;
@@ -473,13 +466,8 @@ pub fn analyse(config: &RunConfig) -> Result<StabilityReport, String> {
     let model = controller
         .linear_model()
         .ok_or("not a linear controller: its stability is judged from simulation (testbench sweep)")?;
-    let base = config.plant.benchmark_or_nan().parameters();
-    let plant = Plant::new(
-        base,
-        config.plant.benchmark_or_nan().actuator,
-        config.run.controller_period_s,
-    )
-    .map_err(|e| e.to_string())?;
+    let base = bench.parameters();
+    let plant = Plant::new(base, bench.actuator, config.run.controller_period_s).map_err(|e| e.to_string())?;
     let acl = closed_loop_matrix(&plant, &model, config.run.controller_period_s);
     let eig = lti::spectrum::eigenvalues(&acl).map_err(|e| e.to_string())?;
     let t = config.run.controller_period_s;
@@ -496,7 +484,7 @@ pub fn analyse(config: &RunConfig) -> Result<StabilityReport, String> {
         .iter()
         .map(|&p| {
             let scan = scan_bounds(p);
-            let radius = |v: f64| spectral_radius(config, &model, p.apply(base, v));
+            let radius = |v: f64| spectral_radius(config, &model, &bench.with_parameters(p.apply(base, v)));
             let intervals = find_intervals(
                 |v| eigen_probe(radius(v), t),
                 |v| radius(v).is_some_and(|r| r < 1.0),

@@ -280,6 +280,22 @@ fn bad_fmus_and_bad_mappings_are_refused_with_one_line_naming_the_field() {
         let e = refused(&cfg);
         assert!(e.contains(field) && e.contains(expected), "case {i}: {e}");
     }
+    // The analyses of the benchmark's k, m1, m2 refuse an FMU plant, naming plant.kind.
+    let good = fmu_config(&dir, "good", &fmu, &[], "");
+    for command in ["stability", "sweep", "montecarlo"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_testbench"))
+            .arg(command)
+            .arg(&good)
+            .output()
+            .expect("testbench runs");
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(1), "{command}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{command}: {err}");
+        assert!(
+            err.contains("plant.kind") && err.contains("needs the benchmark plant"),
+            "{command}: {err}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

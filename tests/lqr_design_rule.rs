@@ -19,7 +19,7 @@ fn peak_u(p: &Prepared, k: f64) -> f64 {
         duration_s: Some(15.0),
         ..Default::default()
     };
-    p.run(&Point::of(&p.config).with_k(k), &options)
+    p.run(&Point::of(p).with_k(k), &options)
         .expect("runs")
         .metrics
         .u_abs_max_n

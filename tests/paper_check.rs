@@ -62,7 +62,8 @@ fn corrected_comp1_matches_the_published_table() {
 fn no_pid_stabilizes_the_benchmark() {
     let base = load("scenario1_pid.toml");
     for lag in [false, true] {
-        let search = paper_check::pid_search(&base, 2_000, 11, lag);
+        let plant = *base.plant.benchmark().expect("a benchmark config");
+        let search = paper_check::pid_search(&base, &plant, 2_000, 11, lag);
         assert_eq!(search.samples, 2_000);
         assert_eq!(search.stabilizing, 0, "{search:?}");
         assert!(search.best_spectral_radius >= 1.0);
@@ -103,6 +104,7 @@ fn comp3_upper_m1_edge_is_marginal_and_moves_with_the_sampling() {
     let config = load("scenario1_comp3.toml");
     let e = edge_sensitivity(
         &config,
+        config.plant.benchmark().expect("a benchmark config"),
         Parameter::M1,
         5.0,
         40.0,

@@ -45,7 +45,7 @@ fn the_criterion_agrees_with_the_eigenvalues_on_linear_loops() {
         let p = prepared(name);
         for i in 0..11 {
             let k = 0.05 * 10f64.powf(3.0 * i as f64 / 10.0);
-            let point = Point::of(&p.config).with_k(k);
+            let point = Point::of(&p).with_k(k);
             let s = growth_rate(&p, &point);
             if s.abs() < 2.0 * resolved {
                 // Too slow to see within the horizon: the stated blind band.
@@ -72,7 +72,7 @@ fn the_criterion_agrees_with_the_eigenvalues_on_linear_loops() {
 
 /// The k between `inside` and `outside` of an edge at which the growth rate is `target`.
 fn k_with_growth(p: &Prepared, mut a: f64, mut b: f64, target: f64) -> f64 {
-    let base = Point::of(&p.config);
+    let base = Point::of(p);
     let f = |k: f64| growth_rate(p, &base.with_k(k)) - target;
     assert!(
         f(a).signum() != f(b).signum(),
@@ -95,7 +95,7 @@ fn slowly_growing_and_slowly_decaying_loops_are_told_apart() {
     // Comp1's lower stability edge (about k = 0.44): just below it the loop grows slowly,
     // just above it decays slowly.
     let p = prepared("scenario1_comp1.toml");
-    let base = Point::of(&p.config);
+    let base = Point::of(&p);
     let edges = stable_intervals(|k| growth_rate(&p, &base.with_k(k)) < 0.0, 0.05, 50.0, 31);
     let low = edges.first().expect("Comp1 has a stable range").low;
     for noise in [true, false] {
@@ -117,8 +117,8 @@ fn slowly_growing_and_slowly_decaying_loops_are_told_apart() {
 #[test]
 fn a_fast_divergence_is_diverged_not_merely_growing() {
     let p = prepared("scenario1_pid.toml");
-    let v = judge(&p, &Point::of(&p.config));
-    assert!(growth_rate(&p, &Point::of(&p.config)) > 0.0);
+    let v = judge(&p, &Point::of(&p));
+    assert!(growth_rate(&p, &Point::of(&p)) > 0.0);
     assert_eq!(v.reason, Boundedness::Diverged, "{v:?}");
     assert!(v.diverged_at_s.is_some_and(|t| t < 120.0));
 }

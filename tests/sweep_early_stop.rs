@@ -17,7 +17,7 @@ fn prepared(name: &str) -> Prepared {
 fn compare(name: &str, ks: &[f64]) -> (usize, usize) {
     let p = prepared(name);
     let criterion = BoundedCriterion::default();
-    let base = Point::of(&p.config);
+    let base = Point::of(&p);
     let mut early = (0, 0);
     for &k in ks {
         let point = base.with_k(k);

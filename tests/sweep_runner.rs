@@ -71,7 +71,7 @@ fn an_overridden_scenario_runs_as_the_matching_config() {
     let s1 = Prepared::new(load("scenario1_comp1.toml")).expect("builds");
     let point = Point {
         scenario: ScenarioChoice::Step,
-        ..Point::of(&s1.config)
+        ..Point::of(&s1)
     };
     let via_override = s1.run(&point, &RunOptions::default()).expect("runs").metrics;
     assert_eq!(via_override, closed_loop_metrics(&load("scenario4_comp1.toml")));
@@ -80,7 +80,7 @@ fn an_overridden_scenario_runs_as_the_matching_config() {
 #[test]
 fn a_sweep_is_the_cartesian_grid_in_order() {
     let config = load("scenario1_comp1.toml");
-    let mut spec = SweepSpec::at_config(&config);
+    let mut spec = SweepSpec::at(&config, config.plant.benchmark().expect("a benchmark config"));
     spec.k = Axis::parse("--k", "0.4,1,2").expect("axis");
     spec.m1 = Axis::parse("--m1", "lin:0.9:1.1:2").expect("axis");
     spec.noise = vec![true, false];
@@ -119,7 +119,7 @@ fn a_sweep_is_the_cartesian_grid_in_order() {
 #[test]
 fn sweep_edges_match_the_eigenvalue_analysis() {
     let config = load("scenario1_comp3.toml");
-    let mut spec = SweepSpec::at_config(&config);
+    let mut spec = SweepSpec::at(&config, config.plant.benchmark().expect("a benchmark config"));
     spec.edges = Some(EdgeScan {
         k_low: 0.1,
         k_high: 100.0,

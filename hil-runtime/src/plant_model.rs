@@ -49,23 +49,6 @@ impl PlantModel {
         })
     }
 
-    /// The benchmark plant's parameters; for an FMU, parameters that are not numbers (NaN),
-    /// so that an analysis of the benchmark's k, m1, m2 that is handed an FMU config fails to
-    /// build its plant (`plant.m1_kg: expected a finite number > 0`) instead of analysing the
-    /// wrong plant. The analysis commands refuse FMU configs first
-    /// ([`Self::require_benchmark`]).
-    pub fn benchmark_or_nan(&self) -> PlantConfig {
-        match self {
-            PlantModel::Benchmark(p) => *p,
-            PlantModel::Fmu(_) => PlantConfig {
-                m1_kg: f64::NAN,
-                m2_kg: f64::NAN,
-                k_n_per_m: f64::NAN,
-                actuator: plant_rt::ActuatorConfig::default(),
-            },
-        }
-    }
-
     /// Makes a relative `fmu_file` absolute, joined to `base` (the config file's folder).
     pub fn resolve_paths(&mut self, base: &Path) {
         if let PlantModel::Fmu(f) = self {

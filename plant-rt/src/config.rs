@@ -27,6 +27,16 @@ impl PlantConfig {
             k_n_per_m: self.k_n_per_m,
         }
     }
+
+    /// This plant (its actuator) with other physical parameters.
+    pub fn with_parameters(&self, p: TwoMassSpring) -> Self {
+        Self {
+            m1_kg: p.m1_kg,
+            m2_kg: p.m2_kg,
+            k_n_per_m: p.k_n_per_m,
+            actuator: self.actuator,
+        }
+    }
 }
 
 /// `[plant.actuator]`: an ideal actuator when both fields are absent.

@@ -170,7 +170,11 @@ fn show_progress(quiet: bool) -> bool {
 pub fn sweep(args: SweepArgs) -> anyhow::Result<()> {
     let shard = parse_shard(args.shard.as_deref())?;
     let config = RunConfig::load(&args.config)?;
-    let mut spec = SweepSpec::at_config(&config);
+    let plant = config
+        .plant
+        .require_benchmark("a sweep over k, m1, m2")
+        .map_err(|e| anyhow::anyhow!("{}: {}: {}", args.config.display(), e.field, e.message))?;
+    let mut spec = SweepSpec::at(&config, plant);
     if let Some(k) = &args.k {
         spec.k = Axis::parse("--k", k).map_err(anyhow::Error::msg)?;
     }

@@ -799,7 +799,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
     }
     for (i, l) in loaded.iter().enumerate() {
         for k in TABLE_K {
-            let point = Point::of(&l.scenario1.config).with_k(k);
+            let point = Point::of(&l.scenario1).with_k(k);
             jobs.push(Job::Run {
                 controller: i,
                 step: false,
@@ -837,7 +837,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                 &loaded[i].scenario1
             };
             for &v in &f.values {
-                let mut point = Point::of(&prepared.config);
+                let mut point = Point::of(prepared);
                 match f.varied {
                     Varied::K => point.k_n_per_m = v,
                     Varied::M1 => point.m1_kg = v,
@@ -870,7 +870,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
                     let p = &loaded[*i].scenario1;
                     let point = Point {
                         noise: *noise && p.config.noise.enabled,
-                        ..Point::of(&p.config)
+                        ..Point::of(p)
                     };
                     let (r, stats) = sweep::k_ranges_with_stats(p, &point, &criterion, 15.0, &scan, *noise);
                     JobResult::Ranges(r, stats)
@@ -994,7 +994,7 @@ pub fn run(options: &ReproduceOptions, command: &str) -> anyhow::Result<Reproduc
     };
     let mut ranges = Vec::new();
     for (i, l) in loaded.iter().enumerate() {
-        let bench = l.scenario1.config.plant.benchmark_or_nan();
+        let bench = l.scenario1.plant();
         let nominal = bench.k_n_per_m;
         let linear = l.scenario1.linear_model().is_some();
         let Some(found) = ranges_found.remove(&i) else {

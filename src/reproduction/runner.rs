@@ -14,7 +14,7 @@ use hil_runtime::closed_loop::BuildError;
 use hil_runtime::run_config::RunConfig;
 use plant_rt::metrics::Metrics;
 use plant_rt::rig::TrueState;
-use plant_rt::{Scenario, SimulatedRig, TwoMassSpring};
+use plant_rt::{PlantConfig, Scenario, SimulatedRig, TwoMassSpring};
 use serde::{Deserialize, Serialize};
 
 /// Which of the benchmark's scenarios a point runs.
@@ -48,9 +48,9 @@ pub struct Point {
 }
 
 impl Point {
-    /// The config's own point: its plant, scenario, noise switch and seed.
-    pub fn of(config: &RunConfig) -> Self {
-        let plant = config.plant.benchmark_or_nan();
+    /// The prepared config's own point: its plant, scenario, noise switch and seed.
+    pub fn of(prepared: &Prepared) -> Self {
+        let (plant, config) = (&prepared.plant, &prepared.config);
         Self {
             k_n_per_m: plant.k_n_per_m,
             m1_kg: plant.m1_kg,
@@ -76,25 +76,29 @@ impl Point {
         }
     }
 
+    /// The benchmark plant `base` at this point: its k, m1, m2, and for the step scenario an
+    /// actuator saturated at 1 N unless `base` has a limit.
+    pub fn plant_config(&self, base: &PlantConfig) -> PlantConfig {
+        let mut p = base.with_parameters(self.plant());
+        if self.scenario == ScenarioChoice::Step {
+            p.actuator.saturation_n.get_or_insert(1.0);
+        }
+        p
+    }
+
     /// `config` with this point's overrides applied.
     pub fn apply(&self, config: &RunConfig) -> RunConfig {
         let mut c = config.clone();
         if let Some(p) = c.plant.benchmark_mut() {
-            p.k_n_per_m = self.k_n_per_m;
-            p.m1_kg = self.m1_kg;
-            p.m2_kg = self.m2_kg;
+            *p = self.plant_config(p);
         }
         c.noise.enabled = self.noise;
         c.run.seed = self.seed;
         match self.scenario {
             ScenarioChoice::Config => {}
             ScenarioChoice::Impulse => c.scenario = Scenario::ImpulseOnM2 { impulse_n_s: 1.0 },
-            ScenarioChoice::Step => {
-                c.scenario = Scenario::ReferenceStep { reference_m: 1.0 };
-                if let Some(p) = c.plant.benchmark_mut() {
-                    p.actuator.saturation_n.get_or_insert(1.0);
-                }
-            }
+            // (its saturated actuator: `plant_config`)
+            ScenarioChoice::Step => c.scenario = Scenario::ReferenceStep { reference_m: 1.0 },
         }
         c
     }
@@ -147,6 +151,8 @@ pub struct PointRun {
 pub struct Prepared {
     /// The config as loaded.
     pub config: RunConfig,
+    /// Its benchmark plant (a sweep over k, m1, m2 has no other).
+    plant: PlantConfig,
     controller: Controller,
     linear: Option<LinearModel>,
 }
@@ -154,14 +160,20 @@ pub struct Prepared {
 impl Prepared {
     /// Builds the controller of `config`.
     pub fn new(config: RunConfig) -> Result<Self, BuildError> {
-        config.plant.require_benchmark("a sweep over k, m1, m2")?;
+        let plant = *config.plant.require_benchmark("a sweep over k, m1, m2")?;
         let controller = Controller::from_config(&config.controller, config.run.controller_period_s)?;
         let linear = controller.linear_model();
         Ok(Self {
             config,
+            plant,
             controller,
             linear,
         })
+    }
+
+    /// The config's benchmark plant.
+    pub fn plant(&self) -> &PlantConfig {
+        &self.plant
     }
 
     /// The linear model of the controller (`None` for QRC).
@@ -174,16 +186,16 @@ impl Prepared {
     /// in `testbench stability`.
     pub fn spectral_radius(&self, point: &Point) -> Option<f64> {
         let model = self.linear.as_ref()?;
-        crate::stability::spectral_radius(&point.apply(&self.config), model, point.plant())
+        crate::stability::spectral_radius(&point.apply(&self.config), model, &point.plant_config(&self.plant))
     }
 
-    /// The rig of one point, with `run_duration_s` simulated.
-    fn rig(&self, config: &RunConfig, run_duration_s: f64) -> Result<SimulatedRig, BuildError> {
+    /// The rig of `point` (whose config is `config`), with `run_duration_s` simulated.
+    fn rig(&self, config: &RunConfig, point: &Point, run_duration_s: f64) -> Result<SimulatedRig, BuildError> {
         let mut run = config.run.clone();
         run.duration_s = run_duration_s;
         SimulatedRig::new(
             &run,
-            &config.plant.benchmark_or_nan(),
+            &point.plant_config(&self.plant),
             config.scenario,
             &config.noise,
             config.metrics,
@@ -208,7 +220,7 @@ impl Prepared {
             Some(b) => b.horizon_s.max(metrics_duration_s),
             None => metrics_duration_s,
         };
-        let rig = self.rig(&config, run_duration_s)?;
+        let rig = self.rig(&config, point, run_duration_s)?;
         let envelope = criterion.map(|b| EnvelopeTracker::new(*b, point.plant(), config.scenario.reference_m(0.0)));
         Ok(Opening {
             config,

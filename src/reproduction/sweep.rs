@@ -44,9 +44,9 @@ pub struct SweepSpec {
 }
 
 impl SweepSpec {
-    /// A sweep of the config's own point only (override the fields to widen it).
-    pub fn at_config(config: &hil_runtime::run_config::RunConfig) -> Self {
-        let plant = config.plant.benchmark_or_nan();
+    /// A sweep of `config`'s own point only (override the fields to widen it); `plant` is its
+    /// benchmark plant (`config.plant.require_benchmark`).
+    pub fn at(config: &hil_runtime::run_config::RunConfig, plant: &plant_rt::PlantConfig) -> Self {
         Self {
             k: Axis::List {
                 values: vec![plant.k_n_per_m],
@@ -515,7 +515,7 @@ pub fn run_items(
     let prepared =
         Prepared::new(config).map_err(|e| anyhow::anyhow!("{}: {}: {}", config_file.display(), e.field, e.message))?;
     let linear = prepared.linear_model().is_some();
-    let (points, combos) = work(spec, prepared.config.plant.benchmark_or_nan().k_n_per_m);
+    let (points, combos) = work(spec, prepared.plant().k_n_per_m);
     let (total_points, total_edges) = (points.len(), combos.len());
     let points: Vec<(usize, Point)> = points.into_iter().enumerate().filter(|(i, _)| select(*i)).collect();
     let combos: Vec<(usize, Point)> = combos
@@ -919,7 +919,7 @@ mod tests {
     fn small_sweep() -> SweepResult {
         let path = config("scenario1_ly.toml");
         let c = hil_runtime::run_config::RunConfig::load(&path).expect("config");
-        let mut spec = SweepSpec::at_config(&c);
+        let mut spec = SweepSpec::at(&c, c.plant.benchmark().expect("a benchmark config"));
         spec.k = Axis::List { values: vec![0.2, 1.0] };
         spec.m2 = Axis::List { values: vec![1.0, 1.2] };
         spec.edges = Some(EdgeScan {
