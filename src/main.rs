@@ -243,6 +243,15 @@ enum Command {
     ///   testbench latency --monitor both --rounds 5 --out runs/latency
     #[command(verbatim_doc_comment)]
     Latency(testbench::latency::LatencyArgs),
+    /// One host's end of the Zenoh bridge: plant and controller on two hosts.
+    ///
+    /// Carries every stream of the wire contract between this host's iceoryx2 instance and
+    /// the other host (docs/cross-host.md). `testbench run` starts the plant's end itself when
+    /// [bridge] says remote_controller = true; start the controller's end by hand:
+    ///
+    ///   testbench bridge --side controller --instance rig1 --config run.toml --connect tcp/10.0.0.1:7447
+    #[command(verbatim_doc_comment)]
+    Bridge(testbench::bridge_cli::BridgeArgs),
     /// The ping-pong's answering end (started by `testbench latency`).
     #[command(hide = true)]
     LatencyPong {
@@ -285,6 +294,10 @@ fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Simulate { config, out, seed, rrd } => simulate(config, out, seed, rrd),
+        Command::Bridge(args) => {
+            testbench::bridge_cli::run(&args)?;
+            Ok(())
+        }
         Command::Stability { config, json } => stability(config, json),
         Command::Run {
             config,

@@ -52,6 +52,7 @@ const LAYERS: &[(&str, &[&str])] = &[
         ],
     ),
     ("monitor", &["config-file", "wire-contract"]),
+    ("wire-bridge", &["config-file", "wire-contract"]),
 ];
 
 const WORKSPACE: &[&str] = &[
@@ -64,6 +65,7 @@ const WORKSPACE: &[&str] = &[
     "benchmark-fmu",
     "hil-runtime",
     "monitor",
+    "wire-bridge",
     "testbench",
 ];
 
@@ -100,6 +102,17 @@ fn the_monitor_needs_no_plant_and_no_controller() {
         assert!(
             !tree.contains(forbidden),
             "monitor depends on {forbidden}: it must learn everything from the wire"
+        );
+    }
+}
+
+#[test]
+fn the_bridge_needs_no_plant_no_controller_and_no_recorder() {
+    let tree = normal_tree("wire-bridge");
+    for forbidden in ["plant-rt", "controller-rt", "hil-runtime", "monitor", "rerun"] {
+        assert!(
+            !tree.contains(forbidden),
+            "wire-bridge depends on {forbidden}: it carries bytes of the wire contract, nothing else"
         );
     }
 }

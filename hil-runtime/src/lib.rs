@@ -5,7 +5,8 @@
 //! - [`os`]: SCHED_FIFO, mlockall, CPU pinning and the stop flag (SIGINT/SIGTERM);
 //! - [`stats`]: latency histograms (hdrhistogram) and their summaries;
 //! - [`liveness`]: whether a peer process still runs (iceoryx2 node state, then the kernel);
-//! - [`realtime_config`]: the `[realtime]` config section;
+//! - [`realtime_config`]: the `[realtime]` config section; [`bridge_config`]: `[bridge]`, the
+//!   controller on another host (docs/cross-host.md);
 //! - [`faults`]: fault injection specs (`[[faults]]`, `--fault`) and `[supervision]`;
 //! - [`plant_loop`]: the plant side of the loop: ticks, answers, misses, policy, report;
 //! - [`controller_loop`]: the controller side: wait for a sensor sample, step, answer;
@@ -23,6 +24,7 @@
 //! crate is the only layer between them and iceoryx2 (docs/architecture.md).
 #![warn(missing_docs)]
 
+pub mod bridge_config;
 pub mod clock;
 pub mod closed_loop;
 pub mod controller_loop;

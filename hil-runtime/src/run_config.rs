@@ -34,6 +34,10 @@ pub struct RunConfig {
     /// `[supervision]`: processes `testbench run` restarts when they die (unused in-process).
     #[serde(default)]
     pub supervision: crate::faults::SupervisionConfig,
+    /// `[bridge]`: the controller on another host, joined by the Zenoh bridge
+    /// (docs/cross-host.md; absent: one host).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bridge: Option<crate::bridge_config::BridgeConfig>,
 }
 
 /// A config that cannot be used: one line naming the file, the field and what was expected
@@ -64,6 +68,9 @@ impl RunConfig {
             q.load_rule_bases(base).map_err(|e| doc.error(&e.field, e.message))?;
         }
         config.plant.resolve_paths(base);
+        if let Some(b) = &mut config.bridge {
+            b.resolve_paths(base);
+        }
         config.validate().map_err(|e| doc.error(&e.field, e.message))?;
         Ok(config)
     }
@@ -101,6 +108,9 @@ impl RunConfig {
             f.validate(i, total_steps)?;
         }
         self.supervision.validate()?;
+        if let Some(b) = &self.bridge {
+            b.validate()?;
+        }
         self.plant.check(&self.run, self.scenario, &self.noise, self.metrics)?;
         controller_rt::Controller::from_config(&self.controller, self.run.controller_period_s).map(|_| ())
     }

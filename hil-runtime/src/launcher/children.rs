@@ -13,7 +13,7 @@ use wire_contract::clock::monotonic_ns;
 
 /// A child process of the run.
 pub(super) struct Proc {
-    /// `plant-rt`, `controller-rt` or `monitor` (also its log's name).
+    /// `plant-rt`, `controller-rt`, `monitor` or `bridge` (also its log's name).
     pub name: &'static str,
     pub child: Child,
     pub status: Option<ExitStatus>,
@@ -163,6 +163,7 @@ pub(super) struct Launch {
     monitor_exe: PathBuf,
     controller_exe: PathBuf,
     plant_exe: PathBuf,
+    bridge_exe: PathBuf,
     /// What every child of the loop gets.
     common: Vec<String>,
     controller_args: Vec<String>,
@@ -188,6 +189,7 @@ impl Launch {
             monitor_exe: plan.monitor_exe.clone(),
             controller_exe: sibling("controller-rt")?,
             plant_exe: sibling("plant-rt")?,
+            bridge_exe: sibling("bridge")?,
             controller_args: controller_args(&common, &plan.faults, pin),
             common,
             pin,
@@ -220,6 +222,12 @@ impl Launch {
     /// Starts controller-rt.
     pub fn spawn_controller(&self) -> anyhow::Result<Proc> {
         spawn("controller-rt", &self.controller_exe, &self.controller_args, &self.dir)
+    }
+
+    /// Starts the plant's end of the Zenoh bridge (`[bridge] remote_controller = true`).
+    pub fn spawn_bridge(&self) -> anyhow::Result<Proc> {
+        let args = bridge_args(&self.instance, &self.config);
+        spawn("bridge", &self.bridge_exe, &args, &self.dir)
     }
 
     /// Starts plant-rt; with `await_recorder` it waits for the monitor before its first step.
@@ -283,6 +291,17 @@ fn plant_args(common: &[String], await_recorder: bool, pin: bool, no_timeseries:
     args
 }
 
+fn bridge_args(instance: &str, config: &Path) -> Vec<String> {
+    vec![
+        "--side".to_string(),
+        "plant".into(),
+        "--instance".into(),
+        instance.to_string(),
+        "--config".into(),
+        config.display().to_string(),
+    ]
+}
+
 fn monitor_args(instance: &str, config: &Path, file: &Path) -> Vec<String> {
     vec![
         "--instance".to_string(),
@@ -300,6 +319,8 @@ pub(super) struct Children {
     pub plant: Option<Proc>,
     pub controller: Option<Proc>,
     pub monitor: Option<Proc>,
+    /// The plant's end of the Zenoh bridge, when the controller is on another host.
+    pub bridge: Option<Proc>,
 }
 
 impl Children {
@@ -317,6 +338,22 @@ impl Children {
                     plan.monitor_exe.display()
                 );
             }
+        }
+        if plan.remote_controller() {
+            println!(
+                "controller on another host: starting the plant's end of the Zenoh bridge (listen {:?}, connect {:?}; docs/cross-host.md)",
+                plan.config
+                    .bridge
+                    .as_ref()
+                    .map(|b| b.listen.clone())
+                    .unwrap_or_default(),
+                plan.config
+                    .bridge
+                    .as_ref()
+                    .map(|b| b.connect.clone())
+                    .unwrap_or_default(),
+            );
+            children.bridge = Some(launch.spawn_bridge()?);
         }
         if opts.no_controller {
             println!(
@@ -353,9 +390,9 @@ impl Children {
         self.slot(role).as_mut().is_none_or(|p| p.poll())
     }
 
-    /// Every started process: plant, controller, monitor.
+    /// Every started process: plant, controller, monitor, bridge.
     pub fn all(&self) -> Vec<&Proc> {
-        [&self.plant, &self.controller, &self.monitor]
+        [&self.plant, &self.controller, &self.monitor, &self.bridge]
             .into_iter()
             .flatten()
             .collect()
@@ -363,10 +400,15 @@ impl Children {
 
     /// Every started process, to stop them.
     pub fn all_mut(&mut self) -> Vec<&mut Proc> {
-        [&mut self.plant, &mut self.controller, &mut self.monitor]
-            .into_iter()
-            .filter_map(|p| p.as_mut())
-            .collect()
+        [
+            &mut self.plant,
+            &mut self.controller,
+            &mut self.monitor,
+            &mut self.bridge,
+        ]
+        .into_iter()
+        .filter_map(|p| p.as_mut())
+        .collect()
     }
 }
 
@@ -454,6 +496,14 @@ mod tests {
         assert!(!ended_ok(false, Some(1), true, false), "failed while stopping");
         assert!(ended_ok(false, None, false, true), "killed by an injected fault");
         assert!(!ended_ok(false, Some(3), false, true));
+    }
+
+    #[test]
+    fn the_bridge_is_the_plant_side_of_the_instance_with_the_run_config() {
+        assert_eq!(
+            bridge_args("i", Path::new("c.toml")),
+            ["--side", "plant", "--instance", "i", "--config", "c.toml"]
+        );
     }
 
     #[test]

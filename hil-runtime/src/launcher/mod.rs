@@ -54,6 +54,21 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
     );
     let stop = crate::os::stop_flag()?;
     let plan = Plan::resolve(opts)?;
+    // A remote controller comes through the plant's end of the bridge: no local controller-rt.
+    let remote = RunOptions {
+        no_controller: true,
+        ..opts.clone()
+    };
+    let opts = if plan.remote_controller() {
+        anyhow::ensure!(
+            !opts.no_plant,
+            "{}: bridge.remote_controller: expected a plant on this host (not with --no-plant)",
+            opts.config.display()
+        );
+        &remote
+    } else {
+        opts
+    };
     shm::prepare(&plan.instance, opts)?;
     let launch = Launch::new(&plan, opts)?;
     let placement = placement::Placement::plan(opts.rt, launch.cpus, launch.loop_cpus);

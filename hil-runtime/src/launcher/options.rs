@@ -99,6 +99,12 @@ impl Plan {
         })
     }
 
+    /// `[bridge] remote_controller = true`: the controller is on another host, behind the
+    /// plant's end of the Zenoh bridge (which the launcher starts instead of controller-rt).
+    pub fn remote_controller(&self) -> bool {
+        self.config.bridge.as_ref().is_some_and(|b| b.remote_controller)
+    }
+
     /// Real-time mode (not lockstep).
     pub fn realtime_mode(&self) -> bool {
         self.realtime.mode == LoopMode::Realtime

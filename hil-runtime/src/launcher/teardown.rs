@@ -12,6 +12,8 @@ use wire_contract::instance::Leftovers;
 const MONITOR_END_WAIT: Duration = Duration::from_secs(2);
 /// How long it then gets to write its file.
 const MONITOR_STOP_GRACE: Duration = Duration::from_secs(10);
+/// How long the bridge gets to close its Zenoh session.
+const BRIDGE_STOP_GRACE: Duration = Duration::from_secs(3);
 /// How long external peers get to end before their shared memory is left to them.
 const EXTERNAL_PEER_GRACE: Duration = Duration::from_secs(3);
 
@@ -35,6 +37,10 @@ pub(super) fn finish(
     std::thread::sleep(Duration::from_millis(20));
     observed.drain_last(&streams);
     drop(streams);
+    // The remote controller's proxy goes with the bridge.
+    if let Some(b) = children.bridge.as_mut() {
+        stop_all(&mut [b], libc::SIGTERM, BRIDGE_STOP_GRACE);
+    }
     let leftovers = shm::release(instance, opts, EXTERNAL_PEER_GRACE)?;
     observed.events.sort();
     Ok(leftovers)

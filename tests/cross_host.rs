@@ -1,0 +1,418 @@
+//! Plant and controller on two hosts joined by the Zenoh bridge: two network namespaces and
+//! a veth pair made by each test (tests/support/netns.rs; the controller's host also has
+//! its own /dev/shm, so the two iceoryx2 instances meet only over the link). The plant's
+//! host runs `testbench run` with `[bridge] remote_controller = true` (the launcher starts
+//! the plant's bridge); the controller's host runs `testbench bridge --side controller` and
+//! an unchanged controller-rt. Real processes only.
+//!
+//! Skipped, with a line saying why, where namespaces cannot be made (not root).
+
+#[path = "support/netns.rs"]
+mod netns;
+#[path = "support/processes.rs"]
+mod processes;
+
+use netns::{PLANT_ADDR, TwoHosts};
+use processes::{config_variant, json, no_leftovers, scratch, wait};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+use wire_contract::{answer, event_kind};
+
+/// The two hosts, or `None` (and a line) where they cannot be made.
+fn hosts(tag: &str) -> Option<TwoHosts> {
+    match TwoHosts::new(tag) {
+        Ok(h) => Some(h),
+        Err(why) => {
+            eprintln!("skipped: cannot make two network namespaces here: {why}");
+            None
+        }
+    }
+}
+
+/// Children killed (SIGKILL) and reaped when the test ends, also when it fails: nothing of a
+/// test outlives it inside a namespace that is being removed.
+#[derive(Default)]
+struct Kids(Vec<Child>);
+
+impl Kids {
+    fn add(&mut self, c: Child) -> usize {
+        self.0.push(c);
+        self.0.len() - 1
+    }
+}
+
+impl Drop for Kids {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn exe(name: &str) -> PathBuf {
+    match name {
+        "testbench" => PathBuf::from(env!("CARGO_BIN_EXE_testbench")),
+        "controller-rt" => PathBuf::from(env!("CARGO_BIN_EXE_controller-rt")),
+        "bridge" => PathBuf::from(env!("CARGO_BIN_EXE_bridge")),
+        other => panic!("no executable {other}"),
+    }
+}
+
+const PORT: u16 = 7447;
+
+/// `base` with `replace` applied and a `[bridge]` for a remote controller listening on the
+/// plant's address.
+fn cross_config(base: &str, dir: &Path, replace: &[(&str, &str)], realtime: &str) -> PathBuf {
+    config_variant(
+        base,
+        dir,
+        replace,
+        &format!("{realtime}\n[bridge]\nremote_controller = true\nlisten = [\"tcp/{PLANT_ADDR}:{PORT}\"]\n"),
+    )
+}
+
+/// `testbench run` on the plant's host.
+fn plant_run(h: &TwoHosts, cfg: &Path, inst: &str, out: &Path) -> Child {
+    h.plant
+        .command(exe("testbench"))
+        .arg("run")
+        .arg(cfg)
+        .args(["--instance", inst, "--no-monitor", "--out"])
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("testbench run")
+}
+
+/// The controller's end of the bridge on its host, logging into `log`.
+fn controller_bridge(h: &TwoHosts, cfg: &Path, inst: &str, log: &Path, extra: &[&str]) -> Child {
+    let f = std::fs::File::create(log).expect("bridge log");
+    h.controller
+        .command(exe("testbench"))
+        .args(["bridge", "--side", "controller", "--instance", inst, "--config"])
+        .arg(cfg)
+        .args(["--connect", &format!("tcp/{PLANT_ADDR}:{PORT}")])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(f)
+        .spawn()
+        .expect("testbench bridge")
+}
+
+/// controller-rt on the controller's host.
+fn controller(h: &TwoHosts, cfg: &Path, inst: &str) -> Child {
+    h.controller
+        .command(exe("controller-rt"))
+        .args(["--instance", inst, "--config"])
+        .arg(cfg)
+        .stdout(Stdio::null())
+        .spawn()
+        .expect("controller-rt")
+}
+
+/// Waits for `testbench run` and returns its stdout and stderr, asserting success.
+fn finished(kids: &mut Kids, i: usize, limit: Duration) -> String {
+    let st = wait(&mut kids.0[i], "testbench run", limit);
+    let mut out = String::new();
+    if let Some(mut o) = kids.0[i].stdout.take() {
+        let _ = std::io::Read::read_to_string(&mut o, &mut out);
+    }
+    if let Some(mut e) = kids.0[i].stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut out);
+    }
+    assert!(st.success(), "testbench run: {st}\n{out}");
+    out
+}
+
+/// Stops a bridge by SIGTERM and checks that it ends well.
+fn stop_bridge(kids: &mut Kids, i: usize) {
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(kids.0[i].id() as libc::pid_t, libc::SIGTERM) };
+    let st = wait(&mut kids.0[i], "controller's bridge", Duration::from_secs(10));
+    assert!(st.success(), "the controller's bridge ends well on SIGTERM: {st}");
+}
+
+#[test]
+fn lockstep_across_hosts_equals_simulate_bit_for_bit() {
+    let Some(h) = hosts("ls") else { return };
+    let _q = processes::serial();
+    let t0 = Instant::now();
+    let dir = scratch("cross-lockstep");
+    let inst = processes::instance("x", "lockstep");
+    let cfg = cross_config(
+        "configs/scenario1_comp1.toml",
+        &dir,
+        &[("duration_s = 60.0", "duration_s = 5.0")],
+        // Event mode: nobody spins on this shared machine while it waits.
+        "\n[realtime]\nwait = \"event\"\n",
+    );
+    processes::simulate(&cfg, &dir.join("sim"));
+    let expected = std::fs::read(dir.join("sim/timeseries.csv")).expect("csv");
+    let out = dir.join("run");
+    let mut kids = Kids::default();
+    let b = kids.add(controller_bridge(&h, &cfg, &inst, &dir.join("cbridge.log"), &[]));
+    let c = kids.add(controller(&h, &cfg, &inst));
+    let run = kids.add(
+        h.plant
+            .command(exe("testbench"))
+            .arg("run")
+            .arg(&cfg)
+            .args(["--instance", &inst, "--no-monitor", "--mode", "lockstep", "--out"])
+            .arg(&out)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("testbench run"),
+    );
+    let log = finished(&mut kids, run, Duration::from_secs(120));
+    assert!(log.contains("controller on another host"), "{log}");
+    let st = wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10));
+    assert!(st.success(), "controller-rt ends with the run: {st}");
+    stop_bridge(&mut kids, b);
+    let got = std::fs::read(out.join("timeseries.csv")).expect("csv");
+    assert_eq!(got.iter().filter(|&&x| x == b'\n').count(), 5_001);
+    assert!(got == expected, "lockstep across hosts differs from simulate");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["misses"]["total"], 0);
+    assert_eq!(s["steps"], 5_000);
+    assert_eq!(s["mode"], "lockstep");
+    eprintln!(
+        "plant host:\n{log}\ncontroller host:\n{}",
+        processes::read(&dir.join("cbridge.log"))
+    );
+    no_leftovers(&inst);
+    eprintln!("lockstep across hosts: {:?}", t0.elapsed());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The `DEADLINE_MISS` and `RUN_STARTED` events of a run's summary, `(kind, step, monotonic_ns, value)`.
+fn events(s: &serde_json::Value) -> Vec<(u64, u64, u64, f64)> {
+    s["events"]["received"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .map(|e| {
+            (
+                e["kind"].as_u64().unwrap_or(0),
+                e["step"].as_u64().unwrap_or(0),
+                e["monotonic_ns"].as_u64().unwrap_or(0),
+                e["value"].as_f64().unwrap_or(f64::NAN),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_realtime_run_at_1_khz_with_the_remote_controller_completes_and_reports_its_misses() {
+    let Some(h) = hosts("rt") else { return };
+    let _q = processes::serial();
+    let t0 = Instant::now();
+    let dir = scratch("cross-realtime");
+    let inst = processes::instance("x", "realtime");
+    // Event mode on both sides: nobody spins on this shared machine while it waits.
+    let cfg = cross_config(
+        "configs/realtime/scenario1_comp1_10s.toml",
+        &dir,
+        &[
+            ("duration_s = 10.0", "duration_s = 3.0"),
+            ("wait = \"busy_poll\"", "wait = \"event\""),
+        ],
+        "",
+    );
+    let out = dir.join("run");
+    let mut kids = Kids::default();
+    let b = kids.add(controller_bridge(&h, &cfg, &inst, &dir.join("cbridge.log"), &[]));
+    let c = kids.add(controller(&h, &cfg, &inst));
+    let run = kids.add(plant_run(&h, &cfg, &inst, &out));
+    let log = finished(&mut kids, run, Duration::from_secs(60));
+    let st = wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10));
+    assert!(st.success(), "controller-rt ends with the run: {st}");
+    stop_bridge(&mut kids, b);
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["ended"], "completed", "{log}");
+    assert_eq!(s["steps"], 3_000);
+    assert_eq!(s["mode"], "realtime");
+    let misses = s["misses"]["total"].as_u64().expect("misses counted");
+    let rtt = &s["timing"]["round_trip"];
+    let answered = rtt["count"].as_u64().expect("round trips counted");
+    // Every step is either answered or a miss, and the misses are reported as events.
+    let miss_events = events(&s)
+        .iter()
+        .filter(|e| e.0 == u64::from(event_kind::DEADLINE_MISS))
+        .count() as u64;
+    assert_eq!(miss_events, misses, "every miss is a DEADLINE_MISS event");
+    assert!(answered > 0, "answers came back over the bridge");
+    eprintln!(
+        "1 kHz across hosts: {misses} misses in 3000 steps; round trip p50 {} us, p99 {} us, p99.9 {} us; {:?}",
+        rtt["p50_ns"].as_u64().unwrap_or(0) / 1000,
+        rtt["p99_ns"].as_u64().unwrap_or(0) / 1000,
+        rtt["p999_ns"].as_u64().unwrap_or(0) / 1000,
+        t0.elapsed()
+    );
+    no_leftovers(&inst);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() {
+    let Some(h) = hosts("dl") else { return };
+    let _q = processes::serial();
+    let t0 = Instant::now();
+    let dir = scratch("cross-delay");
+    let inst = processes::instance("x", "delay");
+    // 100 Hz, deadline 5 ms; the controller's bridge holds each sensor sample 7 ms: every
+    // answer comes after its deadline but before the next tick (LATE).
+    let cfg = cross_config(
+        "configs/realtime/scenario1_comp1_10s.toml",
+        &dir,
+        &[
+            ("duration_s = 10.0", "duration_s = 2.0"),
+            ("controller_period_s = 0.001", "controller_period_s = 0.01"),
+            ("wait = \"busy_poll\"", "wait = \"event\""),
+        ],
+        "",
+    );
+    let out = dir.join("run");
+    let mut kids = Kids::default();
+    let b = kids.add(controller_bridge(
+        &h,
+        &cfg,
+        &inst,
+        &dir.join("cbridge.log"),
+        &["--delay-s", "0.007"],
+    ));
+    let c = kids.add(controller(&h, &cfg, &inst));
+    let run = kids.add(plant_run(&h, &cfg, &inst, &out));
+    let log = finished(&mut kids, run, Duration::from_secs(60));
+    let _ = wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10));
+    stop_bridge(&mut kids, b);
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["steps"], 200, "{log}");
+    let m = &s["misses"];
+    let late = m["late"].as_u64().expect("late");
+    assert!(late >= 190, "the delayed answers are late: {m}");
+    let rtt_p50 = s["timing"]["round_trip"]["p50_ns"].as_u64().expect("p50");
+    assert!(
+        rtt_p50 >= 7_000_000,
+        "the round trip holds the 7 ms delay: {rtt_p50} ns"
+    );
+    assert!(rtt_p50 < 10_000_000, "but stays within the period: {rtt_p50} ns");
+    // Each miss is stamped at its step's deadline: t0 + k T + 5 ms.
+    let ev = events(&s);
+    let started = ev
+        .iter()
+        .find(|e| e.0 == u64::from(event_kind::RUN_STARTED))
+        .expect("RUN_STARTED")
+        .2;
+    let mut checked = 0;
+    for e in ev.iter().filter(|e| e.0 == u64::from(event_kind::DEADLINE_MISS)) {
+        let deadline_ns = started + e.1 * 10_000_000 + 5_000_000;
+        assert!(
+            e.2.abs_diff(deadline_ns) <= 1_000,
+            "miss at step {} stamped {} ns from its deadline",
+            e.1,
+            e.2 as i64 - deadline_ns as i64
+        );
+        if e.3 == f64::from(answer::LATE) {
+            checked += 1;
+        }
+    }
+    assert!(checked >= 190, "{checked} LATE miss events at their deadline");
+    eprintln!(
+        "delay 7 ms: {late} late of 200, round trip p50 {} us; {:?}",
+        rtt_p50 / 1000,
+        t0.elapsed()
+    );
+    no_leftovers(&inst);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_killed_controller_side_bridge_is_a_dead_peer_and_its_restart_a_rejoin() {
+    let Some(h) = hosts("kb") else { return };
+    let _q = processes::serial();
+    let t0 = Instant::now();
+    let dir = scratch("cross-kill");
+    let inst = processes::instance("x", "kill");
+    let cfg = cross_config(
+        "configs/realtime/scenario1_comp1_10s.toml",
+        &dir,
+        &[
+            ("duration_s = 10.0", "duration_s = 6.0"),
+            ("controller_period_s = 0.001", "controller_period_s = 0.01"),
+            ("wait = \"busy_poll\"", "wait = \"event\""),
+        ],
+        "",
+    );
+    let out = dir.join("run");
+    let mut kids = Kids::default();
+    let b1 = kids.add(controller_bridge(&h, &cfg, &inst, &dir.join("cbridge1.log"), &[]));
+    let c1 = kids.add(controller(&h, &cfg, &inst));
+    let run = kids.add(plant_run(&h, &cfg, &inst, &out));
+    // Let the run get going (startup and 1 s of steps), then kill the controller's bridge.
+    std::thread::sleep(Duration::from_millis(2000));
+    let killed_ns = processes::monotonic_ns();
+    kids.0[b1].kill().expect("SIGKILL");
+    kids.0[b1].wait().expect("reaped");
+    // controller-rt loses its plant with its bridge and ends (as on one host).
+    let st = wait(
+        &mut kids.0[c1],
+        "controller-rt after its bridge died",
+        Duration::from_secs(10),
+    );
+    eprintln!("controller-rt without its bridge: {st}");
+    std::thread::sleep(Duration::from_millis(300));
+    let restarted_ns = processes::monotonic_ns();
+    let b2 = kids.add(controller_bridge(&h, &cfg, &inst, &dir.join("cbridge2.log"), &[]));
+    let c2 = kids.add(controller(&h, &cfg, &inst));
+    let log = finished(&mut kids, run, Duration::from_secs(60));
+    let st = wait(&mut kids.0[c2], "the second controller-rt", Duration::from_secs(10));
+    assert!(st.success(), "the second controller ends with the run: {st}");
+    stop_bridge(&mut kids, b2);
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["ended"], "completed", "{log}");
+    let ev = events(&s);
+    let peer: Vec<&(u64, u64, u64, f64)> = ev
+        .iter()
+        .filter(|e| {
+            [event_kind::PEER_DEAD, event_kind::PEER_JOINED, event_kind::PEER_SILENT]
+                .map(u64::from)
+                .contains(&e.0)
+        })
+        .collect();
+    let kinds: Vec<u64> = peer.iter().map(|e| e.0).collect();
+    let (joined, dead) = (u64::from(event_kind::PEER_JOINED), u64::from(event_kind::PEER_DEAD));
+    assert_eq!(
+        kinds,
+        [joined, dead, joined],
+        "join, death, rejoin and nothing else (no flapping): {peer:?}\n{log}"
+    );
+    let detected_ms = (peer[1].2 as f64 - killed_ns as f64) * 1e-6;
+    assert!(peer[1].2 > killed_ns, "death detected after the kill");
+    assert!(detected_ms < 1000.0, "detected {detected_ms} ms after the kill");
+    assert!(peer[2].2 > restarted_ns, "rejoined after the restart");
+    // After the rejoin, the rest of the run is answered.
+    let misses = s["misses"]["total"].as_u64().expect("misses");
+    let last_miss = ev
+        .iter()
+        .filter(|e| e.0 == u64::from(event_kind::DEADLINE_MISS))
+        .map(|e| e.1)
+        .max()
+        .unwrap_or(0);
+    assert!(
+        last_miss < peer[2].1 + 5,
+        "no misses after the rejoin at step {}: last at {last_miss}",
+        peer[2].1
+    );
+    eprintln!(
+        "controller's bridge killed: PEER_DEAD {detected_ms:.1} ms after the kill, rejoined at step {} ({:.1} ms after the restart), {misses} misses; {:?}",
+        peer[2].1,
+        (peer[2].2 - restarted_ns) as f64 * 1e-6,
+        t0.elapsed()
+    );
+    no_leftovers(&inst);
+    let _ = std::fs::remove_dir_all(&dir);
+}
