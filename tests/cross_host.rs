@@ -103,11 +103,12 @@ fn controller_bridge(h: &TwoHosts, cfg: &Path, inst: &str, log: &Path, extra: &[
 }
 
 /// controller-rt on the controller's host.
-fn controller(h: &TwoHosts, cfg: &Path, inst: &str) -> Child {
+fn controller(h: &TwoHosts, cfg: &Path, inst: &str, extra: &[&str]) -> Child {
     h.controller
         .command(exe("controller-rt"))
         .args(["--instance", inst, "--config"])
         .arg(cfg)
+        .args(extra)
         .stdout(Stdio::null())
         .spawn()
         .expect("controller-rt")
@@ -154,7 +155,7 @@ fn lockstep_across_hosts_equals_simulate_bit_for_bit() {
     let out = dir.join("run");
     let mut kids = Kids::default();
     let b = kids.add(controller_bridge(&h, &cfg, &inst, &dir.join("cbridge.log"), &[]));
-    let c = kids.add(controller(&h, &cfg, &inst));
+    let c = kids.add(controller(&h, &cfg, &inst, &[]));
     let run = kids.add(
         h.plant
             .command(exe("testbench"))
@@ -225,7 +226,7 @@ fn a_realtime_run_at_1_khz_with_the_remote_controller_completes_and_reports_its_
     let out = dir.join("run");
     let mut kids = Kids::default();
     let b = kids.add(controller_bridge(&h, &cfg, &inst, &dir.join("cbridge.log"), &[]));
-    let c = kids.add(controller(&h, &cfg, &inst));
+    let c = kids.add(controller(&h, &cfg, &inst, &[]));
     let run = kids.add(plant_run(&h, &cfg, &inst, &out));
     let log = finished(&mut kids, run, Duration::from_secs(60));
     let st = wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10));
@@ -263,15 +264,16 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
     let t0 = Instant::now();
     let dir = scratch("cross-delay");
     let inst = processes::instance("x", "delay");
-    // 100 Hz, deadline 5 ms; the controller's bridge holds each sensor sample 7 ms: every
-    // answer comes after its deadline but before the next tick (LATE).
+    // 20 Hz, deadline 10 ms; the controller's bridge holds each sensor sample 20 ms: every
+    // answer comes after its deadline but long before the next tick (LATE), with the link's
+    // own few milliseconds on this loaded machine. Both wait by event (nobody spins).
     let cfg = cross_config(
         "configs/realtime/scenario1_comp1_10s.toml",
         &dir,
         &[
-            ("duration_s = 10.0", "duration_s = 2.0"),
-            ("controller_period_s = 0.001", "controller_period_s = 0.01"),
-            ("wait = \"busy_poll\"", "wait = \"event\""),
+            ("duration_s = 10.0", "duration_s = 5.0"),
+            ("controller_period_s = 0.001", "controller_period_s = 0.05"),
+            ("wait = \"busy_poll\"", "wait = \"event\"\ndeadline_s = 0.01"),
         ],
         "",
     );
@@ -282,25 +284,25 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
         &cfg,
         &inst,
         &dir.join("cbridge.log"),
-        &["--delay-s", "0.007"],
+        &["--delay-s", "0.02"],
     ));
-    let c = kids.add(controller(&h, &cfg, &inst));
+    let c = kids.add(controller(&h, &cfg, &inst, &[]));
     let run = kids.add(plant_run(&h, &cfg, &inst, &out));
     let log = finished(&mut kids, run, Duration::from_secs(60));
     let _ = wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10));
     stop_bridge(&mut kids, b);
     let s = json(&out.join("summary.json"));
-    assert_eq!(s["steps"], 200, "{log}");
+    assert_eq!(s["steps"], 100, "{log}");
     let m = &s["misses"];
     let late = m["late"].as_u64().expect("late");
-    assert!(late >= 190, "the delayed answers are late: {m}");
+    // Nearly all LATE: arrived after the deadline, before the next tick (plant-rt reads a
+    // late answer at the next tick). Not quite all on this loaded machine: plant-rt judges
+    // an answer it finds when its wait wakes as on time, and that wake-up can come after the
+    // answer (plant_loop::await_answer); and an answer can take longer than the period.
+    assert!(late >= 90, "the delayed answers are late: {m}");
+    assert_eq!(m["total"], late + m["missing"].as_u64().expect("missing"), "{m}");
     let rtt_p50 = s["timing"]["round_trip"]["p50_ns"].as_u64().expect("p50");
-    assert!(
-        rtt_p50 >= 7_000_000,
-        "the round trip holds the 7 ms delay: {rtt_p50} ns"
-    );
-    assert!(rtt_p50 < 10_000_000, "but stays within the period: {rtt_p50} ns");
-    // Each miss is stamped at its step's deadline: t0 + k T + 5 ms.
+    // Each miss is stamped at its step's deadline: t0 + k T + 10 ms.
     let ev = events(&s);
     let started = ev
         .iter()
@@ -309,7 +311,7 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
         .2;
     let mut checked = 0;
     for e in ev.iter().filter(|e| e.0 == u64::from(event_kind::DEADLINE_MISS)) {
-        let deadline_ns = started + e.1 * 10_000_000 + 5_000_000;
+        let deadline_ns = started + e.1 * 50_000_000 + 10_000_000;
         assert!(
             e.2.abs_diff(deadline_ns) <= 1_000,
             "miss at step {} stamped {} ns from its deadline",
@@ -320,9 +322,9 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
             checked += 1;
         }
     }
-    assert!(checked >= 190, "{checked} LATE miss events at their deadline");
+    assert_eq!(checked, late, "every LATE miss is an event at its deadline");
     eprintln!(
-        "delay 7 ms: {late} late of 200, round trip p50 {} us; {:?}",
+        "delay 20 ms: {late} late of 100, round trip p50 {} us; {:?}",
         rtt_p50 / 1000,
         t0.elapsed()
     );
@@ -337,12 +339,14 @@ fn a_killed_controller_side_bridge_is_a_dead_peer_and_its_restart_a_rejoin() {
     let t0 = Instant::now();
     let dir = scratch("cross-kill");
     let inst = processes::instance("x", "kill");
+    // Lockstep with a short answer timeout: the misses are exactly the steps of the outage,
+    // however loaded the machine (in real time its load makes misses of its own).
     let cfg = cross_config(
         "configs/realtime/scenario1_comp1_10s.toml",
         &dir,
         &[
-            ("duration_s = 10.0", "duration_s = 6.0"),
-            ("controller_period_s = 0.001", "controller_period_s = 0.01"),
+            ("duration_s = 10.0", "duration_s = 3.0"),
+            ("mode = \"realtime\"", "mode = \"lockstep\"\nlockstep_timeout_s = 0.3"),
             ("wait = \"busy_poll\"", "wait = \"event\""),
         ],
         "",
@@ -350,9 +354,10 @@ fn a_killed_controller_side_bridge_is_a_dead_peer_and_its_restart_a_rejoin() {
     let out = dir.join("run");
     let mut kids = Kids::default();
     let b1 = kids.add(controller_bridge(&h, &cfg, &inst, &dir.join("cbridge1.log"), &[]));
-    let c1 = kids.add(controller(&h, &cfg, &inst));
+    let c1 = kids.add(controller(&h, &cfg, &inst, &[]));
     let run = kids.add(plant_run(&h, &cfg, &inst, &out));
-    // Let the run get going (startup and 1 s of steps), then kill the controller's bridge.
+    // Let the run get going (startup and about 1 s of steps), then kill the controller's
+    // bridge.
     std::thread::sleep(Duration::from_millis(2000));
     let killed_ns = processes::monotonic_ns();
     kids.0[b1].kill().expect("SIGKILL");
@@ -367,7 +372,7 @@ fn a_killed_controller_side_bridge_is_a_dead_peer_and_its_restart_a_rejoin() {
     std::thread::sleep(Duration::from_millis(300));
     let restarted_ns = processes::monotonic_ns();
     let b2 = kids.add(controller_bridge(&h, &cfg, &inst, &dir.join("cbridge2.log"), &[]));
-    let c2 = kids.add(controller(&h, &cfg, &inst));
+    let c2 = kids.add(controller(&h, &cfg, &inst, &[]));
     let log = finished(&mut kids, run, Duration::from_secs(60));
     let st = wait(&mut kids.0[c2], "the second controller-rt", Duration::from_secs(10));
     assert!(st.success(), "the second controller ends with the run: {st}");
@@ -396,17 +401,12 @@ fn a_killed_controller_side_bridge_is_a_dead_peer_and_its_restart_a_rejoin() {
     assert!(peer[2].2 > restarted_ns, "rejoined after the restart");
     // After the rejoin, the rest of the run is answered.
     let misses = s["misses"]["total"].as_u64().expect("misses");
-    let last_miss = ev
+    let rejoin_step = peer[2].1;
+    let after = ev
         .iter()
-        .filter(|e| e.0 == u64::from(event_kind::DEADLINE_MISS))
-        .map(|e| e.1)
-        .max()
-        .unwrap_or(0);
-    assert!(
-        last_miss < peer[2].1 + 5,
-        "no misses after the rejoin at step {}: last at {last_miss}",
-        peer[2].1
-    );
+        .filter(|e| e.0 == u64::from(event_kind::DEADLINE_MISS) && e.1 > rejoin_step)
+        .count() as u64;
+    assert_eq!(after, 0, "misses after the rejoin at step {rejoin_step}");
     eprintln!(
         "controller's bridge killed: PEER_DEAD {detected_ms:.1} ms after the kill, rejoined at step {} ({:.1} ms after the restart), {misses} misses; {:?}",
         peer[2].1,

@@ -33,7 +33,7 @@ use zenoh::handlers::{FifoChannel, FifoChannelHandler};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher as ZPublisher, Subscriber as ZSubscriber};
 use zenoh::qos::CongestionControl;
-use zenoh::sample::{Sample, SampleKind};
+use zenoh::sample::{Locality, Sample, SampleKind};
 
 /// How often the local peer's node is looked up (a node listing allocates: off the sample path).
 const LOCAL_CHECK: Duration = Duration::from_millis(20);
@@ -205,6 +205,9 @@ impl<'a> Bridge<'a> {
                     .declare_publisher(key.clone())
                     .congestion_control(CongestionControl::Block)
                     .express(true)
+                    // Only to the other host: this session's own subscribers (events) must
+                    // not get it back.
+                    .allowed_destination(Locality::Remote)
                     .wait()
                     .map_err(|e| zerr(format!("declaring a publisher on {key}"), e))?;
                 outs.push(OutSlot { route, sub, publisher });
@@ -213,6 +216,7 @@ impl<'a> Bridge<'a> {
                 let sub = session
                     .declare_subscriber(key.clone())
                     .with(FifoChannel::new(INWARD_QUEUE))
+                    .allowed_origin(Locality::Remote)
                     .wait()
                     .map_err(|e| zerr(format!("declaring a subscriber on {key}"), e))?;
                 let notifies = ROUTES
