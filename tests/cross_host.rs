@@ -416,3 +416,160 @@ fn a_killed_controller_side_bridge_is_a_dead_peer_and_its_restart_a_rejoin() {
     no_leftovers(&inst);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// PEM files of a test certificate authority and of certificates it signs, made by the test
+/// into its scratch folder (removed with it; no key is ever committed).
+struct Pki {
+    dir: PathBuf,
+    ca: rcgen::Certificate,
+    ca_key: rcgen::KeyPair,
+}
+
+impl Pki {
+    fn new(dir: &Path, name: &str) -> Self {
+        let ca_key = rcgen::KeyPair::generate().expect("CA key");
+        let mut params = rcgen::CertificateParams::new(vec![format!("{name} test CA")]).expect("CA params");
+        params.is_ca = rcgen::IsCa::Ca(rcgen::BasicConstraints::Unconstrained);
+        params.key_usages = vec![
+            rcgen::KeyUsagePurpose::KeyCertSign,
+            rcgen::KeyUsagePurpose::DigitalSignature,
+        ];
+        let ca = params.self_signed(&ca_key).expect("CA certificate");
+        let dir = dir.join(name);
+        std::fs::create_dir_all(&dir).expect("pki dir");
+        std::fs::write(dir.join("ca.pem"), ca.pem()).expect("ca.pem");
+        Pki { dir, ca, ca_key }
+    }
+
+    fn ca_file(&self) -> PathBuf {
+        self.dir.join("ca.pem")
+    }
+
+    /// A certificate for `who` (also valid for both link addresses): its (cert, key) files.
+    fn issue(&self, who: &str) -> (PathBuf, PathBuf) {
+        let key = rcgen::KeyPair::generate().expect("key");
+        let names = vec![
+            who.to_string(),
+            PLANT_ADDR.to_string(),
+            netns::CONTROLLER_ADDR.to_string(),
+        ];
+        let params = rcgen::CertificateParams::new(names).expect("params");
+        let cert = params.signed_by(&key, &self.ca, &self.ca_key).expect("signed");
+        let (c, k) = (self.dir.join(format!("{who}.pem")), self.dir.join(format!("{who}.key")));
+        std::fs::write(&c, cert.pem()).expect("cert");
+        std::fs::write(&k, key.serialize_pem()).expect("key");
+        (c, k)
+    }
+}
+
+/// A lockstep config whose plant listens with mutual TLS.
+fn tls_config(dir: &Path, pki: &Pki) -> PathBuf {
+    let (cert, key) = pki.issue("plant");
+    config_variant(
+        "configs/scenario1_comp1.toml",
+        dir,
+        &[("duration_s = 60.0", "duration_s = 0.5")],
+        &format!(
+            "\n[realtime]\nmode = \"lockstep\"\nwait = \"event\"\nstartup_timeout_s = 4.0\nlockstep_timeout_s = 0.3\n\n[bridge]\nremote_controller = true\nlisten = [\"tls/{PLANT_ADDR}:{PORT}\"]\ntls_ca_file = {:?}\ntls_certificate_file = {:?}\ntls_private_key_file = {:?}\n",
+            pki.ca_file(),
+            cert,
+            key
+        ),
+    )
+}
+
+/// The controller's bridge connecting with TLS, with the CA and certificate given.
+fn tls_controller_bridge(
+    h: &TwoHosts,
+    cfg: &Path,
+    inst: &str,
+    log: &Path,
+    ca: &Path,
+    cert: &(PathBuf, PathBuf),
+) -> Child {
+    let f = std::fs::File::create(log).expect("bridge log");
+    h.controller
+        .command(exe("bridge"))
+        .args(["--side", "controller", "--instance", inst, "--config"])
+        .arg(cfg)
+        .args(["--connect", &format!("tls/{PLANT_ADDR}:{PORT}"), "--tls-ca-file"])
+        .arg(ca)
+        .arg("--tls-certificate-file")
+        .arg(&cert.0)
+        .arg("--tls-private-key-file")
+        .arg(&cert.1)
+        .stdout(Stdio::null())
+        .stderr(f)
+        .spawn()
+        .expect("bridge")
+}
+
+#[test]
+fn with_mutual_tls_a_certified_controller_runs_and_one_without_the_certificate_cannot_connect() {
+    let Some(h) = hosts("tls") else { return };
+    let _q = processes::serial();
+    let t0 = Instant::now();
+    let dir = scratch("cross-tls");
+    let pki = Pki::new(&dir, "rig");
+    let cfg = tls_config(&dir, &pki);
+
+    // A controller with a certificate of the rig's authority: its session is up and the run
+    // completes. Not yet without misses: on this machine the TLS session drops and comes back
+    // again and again during a run (plain TCP does not), and the samples in flight are lost
+    // (docs/cross-host.md, "Limits").
+    let inst = processes::instance("x", "tls_ok");
+    let out = dir.join("ok");
+    let mut kids = Kids::default();
+    let good = pki.issue("controller");
+    let b = kids.add(tls_controller_bridge(
+        &h,
+        &cfg,
+        &inst,
+        &dir.join("ok.log"),
+        &pki.ca_file(),
+        &good,
+    ));
+    let c = kids.add(controller(&h, &cfg, &inst, &[]));
+    let run = kids.add(plant_run(&h, &cfg, &inst, &out));
+    finished(&mut kids, run, Duration::from_secs(60));
+    assert!(wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10)).success());
+    stop_bridge(&mut kids, b);
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["ended"], "completed");
+    assert_eq!(s["steps"], 500);
+    let tls_misses = s["misses"]["total"].as_u64().expect("misses");
+    assert!(
+        processes::read(&dir.join("ok.log")).contains("remote plant alive"),
+        "the certified controller's session came up"
+    );
+    no_leftovers(&inst);
+
+    // A controller whose certificate another authority signed: no session, the plant waits
+    // in vain and fails at its startup timeout; nothing of the plant reaches that host.
+    let inst = processes::instance("x", "tls_rogue");
+    let rogue_ca = Pki::new(&dir, "rogue");
+    let rogue = rogue_ca.issue("controller");
+    let log = dir.join("rogue.log");
+    let b = kids.add(tls_controller_bridge(&h, &cfg, &inst, &log, &pki.ca_file(), &rogue));
+    let c = kids.add(controller(&h, &cfg, &inst, &[]));
+    let run = kids.add(plant_run(&h, &cfg, &inst, &dir.join("rogue")));
+    let st = wait(&mut kids.0[run], "testbench run", Duration::from_secs(60));
+    assert!(
+        !st.success(),
+        "the plant must not run with a controller it cannot trust"
+    );
+    stop_bridge(&mut kids, b);
+    let rogue_log = processes::read(&log);
+    assert!(!rogue_log.contains("remote plant alive"), "{rogue_log}");
+    assert!(
+        rogue_log.contains("sensor: out 0 in 0"),
+        "no sensor sample reached it: {rogue_log}"
+    );
+    let _ = kids.0[c].kill();
+    let _ = wire_contract::instance::remove_leftovers(&inst);
+    eprintln!(
+        "mutual TLS: a certified controller ran ({tls_misses} misses in 500 lockstep steps), a foreign one was refused; {:?}",
+        t0.elapsed()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
