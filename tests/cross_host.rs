@@ -573,3 +573,50 @@ fn with_mutual_tls_a_certified_controller_runs_and_one_without_the_certificate_c
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[path = "support/python.rs"]
+mod python;
+
+#[test]
+fn a_python_controller_on_eclipse_zenoh_alone_runs_the_loop_across_hosts() {
+    let Some(h) = hosts("py") else { return };
+    let py = python::python_with("pyenv-zenoh", include_str!("support/requirements-zenoh.txt"));
+    let _q = processes::serial();
+    let t0 = Instant::now();
+    let dir = scratch("cross-python");
+    let inst = processes::instance("x", "python");
+    let cfg = cross_config(
+        "configs/scenario1_comp1.toml",
+        &dir,
+        &[("duration_s = 60.0", "duration_s = 0.5")],
+        "\n[realtime]\nmode = \"lockstep\"\nwait = \"event\"\n",
+    );
+    let out = dir.join("run");
+    let mut kids = Kids::default();
+    // The controller's host has no bridge and no iceoryx2: only the Python process.
+    let c = kids.add(
+        h.controller
+            .command(&py)
+            .arg(processes::repo("examples/python/zenoh_controller.py"))
+            .args(["--instance", &inst, "--connect", &format!("tcp/{PLANT_ADDR}:{PORT}")])
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("zenoh_controller.py"),
+    );
+    let run = kids.add(plant_run(&h, &cfg, &inst, &out));
+    finished(&mut kids, run, Duration::from_secs(60));
+    let st = wait(&mut kids.0[c], "zenoh_controller.py", Duration::from_secs(10));
+    let mut said = String::new();
+    if let Some(mut o) = kids.0[c].stdout.take() {
+        let _ = std::io::Read::read_to_string(&mut o, &mut said);
+    }
+    assert!(st.success(), "zenoh_controller.py: {st}\n{said}");
+    assert!(said.contains("answered 500 samples, refused 0"), "{said}");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["ended"], "completed");
+    assert_eq!(s["steps"], 500);
+    assert_eq!(s["misses"]["total"], 0);
+    no_leftovers(&inst);
+    eprintln!("python zenoh controller across hosts: {said}{:?}", t0.elapsed());
+    let _ = std::fs::remove_dir_all(&dir);
+}
