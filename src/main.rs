@@ -246,10 +246,20 @@ enum Command {
     /// One host's end of the Zenoh bridge: plant and controller on two hosts.
     ///
     /// Carries every stream of the wire contract between this host's iceoryx2 instance and
-    /// the other host (docs/cross-host.md). `testbench run` starts the plant's end itself when
-    /// [bridge] says remote_controller = true; start the controller's end by hand:
+    /// the other host (docs/cross-host.md; key expressions in docs/wire-contract.md). One
+    /// bridge runs on each host, with the same run config and instance name. On the plant's
+    /// host `testbench run` starts it itself when [bridge] says remote_controller = true; on
+    /// the controller's host start it by hand, next to the unchanged controller:
     ///
-    ///   testbench bridge --side controller --instance rig1 --config run.toml --connect tcp/10.0.0.1:7447
+    ///   # plant host (10.0.0.1): [bridge] remote_controller = true, listen = ["tcp/10.0.0.1:7447"]
+    ///   testbench run run.toml --instance rig1
+    ///   # controller host
+    ///   testbench bridge --side controller --instance rig1 --config run.toml --connect tcp/10.0.0.1:7447 &
+    ///   controller-rt --instance rig1 --config run.toml
+    ///
+    /// It listens only on --listen, connects only to --connect (or [bridge]'s lists), scouts
+    /// nothing, and with the TLS files speaks mutual TLS. --delay-s injects a link delay (a
+    /// fault). It runs until SIGINT or SIGTERM; exit status 0, or 1 after one line on error.
     #[command(verbatim_doc_comment)]
     Bridge(testbench::bridge_cli::BridgeArgs),
     /// The ping-pong's answering end (started by `testbench latency`).

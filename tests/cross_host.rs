@@ -620,3 +620,50 @@ fn a_python_controller_on_eclipse_zenoh_alone_runs_the_loop_across_hosts() {
     eprintln!("python zenoh controller across hosts: {said}{:?}", t0.elapsed());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_bad_bridge_section_is_one_line_naming_file_and_field_and_the_help_teaches() {
+    let dir = scratch("cross-config");
+    let cfg = config_variant(
+        "configs/scenario1_comp1.toml",
+        &dir,
+        &[],
+        "\n[bridge]\nremote_controller = true\nconnect = [\"10.0.0.1:7447\"]\n",
+    );
+    let want = format!(
+        "{}: bridge.connect[0]: expected an endpoint \"tcp/<address>:<port>\", got \"10.0.0.1:7447\"",
+        cfg.display()
+    );
+    let run = std::process::Command::new(exe("testbench"))
+        .arg("run")
+        .arg(&cfg)
+        .arg("--no-monitor")
+        .output()
+        .expect("testbench run");
+    let bridge = std::process::Command::new(exe("testbench"))
+        .args(["bridge", "--side", "plant", "--instance", "cfg_check", "--config"])
+        .arg(&cfg)
+        .output()
+        .expect("testbench bridge");
+    for (what, o) in [("run", run), ("bridge", bridge)] {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+        assert!(err.contains(&want), "{what}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{what}: one line: {err}");
+    }
+    let help = std::process::Command::new(exe("testbench"))
+        .args(["bridge", "--help"])
+        .output()
+        .expect("help");
+    let help = String::from_utf8_lossy(&help.stdout);
+    for needle in [
+        "--side",
+        "--connect",
+        "remote_controller = true",
+        "controller-rt --instance rig1",
+        "--delay-s",
+    ] {
+        assert!(help.contains(needle), "bridge --help lacks {needle}:\n{help}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
