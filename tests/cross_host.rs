@@ -667,3 +667,64 @@ fn a_bad_bridge_section_is_one_line_naming_file_and_field_and_the_help_teaches()
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_second_controller_on_the_key_expressions_gets_no_session_and_changes_nothing() {
+    let Some(h) = hosts("sc") else { return };
+    let py = python::python_with("pyenv-zenoh", include_str!("support/requirements-zenoh.txt"));
+    let _q = processes::serial();
+    let t0 = Instant::now();
+    let dir = scratch("cross-second");
+    let inst = processes::instance("x", "second");
+    let cfg = cross_config(
+        "configs/scenario1_comp1.toml",
+        &dir,
+        &[("duration_s = 60.0", "duration_s = 2.0")],
+        "\n[realtime]\nmode = \"lockstep\"\nwait = \"event\"\n",
+    );
+    processes::simulate(&cfg, &dir.join("sim"));
+    let expected = std::fs::read(dir.join("sim/timeseries.csv")).expect("csv");
+    let out = dir.join("run");
+    let mut kids = Kids::default();
+    let log = dir.join("cbridge.log");
+    let b = kids.add(controller_bridge(&h, &cfg, &inst, &log, &[]));
+    kids.add(controller(&h, &cfg, &inst, &[]));
+    let run = kids.add(plant_run(&h, &cfg, &inst, &out));
+    // Once the configured controller's bridge has its session, a second controller that
+    // speaks Zenoh (with a law of its own: it would change the run if it were heard) tries.
+    let until = Instant::now() + Duration::from_secs(30);
+    while !processes::read(&log).contains("remote plant alive") {
+        assert!(Instant::now() < until, "the controller's bridge never got its session");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let rogue = kids.add(
+        h.controller
+            .command(&py)
+            .arg(processes::repo("examples/python/zenoh_controller.py"))
+            .args(["--instance", &inst, "--connect", &format!("tcp/{PLANT_ADDR}:{PORT}")])
+            .args(["--kp", "100", "--kd", "0", "--startup-timeout-s", "5"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("zenoh_controller.py"),
+    );
+    let run_log = finished(&mut kids, run, Duration::from_secs(120));
+    stop_bridge(&mut kids, b);
+    let _ = kids.0[rogue].kill();
+    let _ = kids.0[rogue].wait();
+    let mut said = String::new();
+    if let Some(mut o) = kids.0[rogue].stdout.take() {
+        let _ = std::io::Read::read_to_string(&mut o, &mut said);
+    }
+    assert!(!said.contains("answered"), "the second controller answered: {said}");
+    let got = std::fs::read(out.join("timeseries.csv")).expect("csv");
+    assert!(got == expected, "the second controller changed the run\n{run_log}");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["misses"]["total"], 0);
+    no_leftovers(&inst);
+    eprintln!(
+        "a second controller got no session; the run equals simulate; {:?}",
+        t0.elapsed()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,6 +1,8 @@
 //! The Zenoh session of a bridge: a peer that listens only where it is told, connects only to
-//! the configured endpoints, scouts nothing (multicast and gossip off) and, with TLS, admits
-//! only peers whose certificate the configured authority signed (mutual TLS).
+//! the configured endpoints, scouts nothing (multicast and gossip off), admits one remote
+//! session at a time (the other host's bridge, or a controller that speaks Zenoh: a second
+//! peer is refused while it is there) and, with TLS, admits only peers whose certificate the
+//! configured authority signed (mutual TLS).
 
 use crate::{BridgeError, BridgeSettings, zerr};
 
@@ -53,7 +55,7 @@ pub fn zenoh_config_text(s: &BridgeSettings) -> String {
   connect: {{ endpoints: {connect}, timeout_ms: -1, exit_on_failure: false,
              retry: {{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }} }},
   scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }},
-  transport: {{ link: {{ protocols: {protocols}, tx: {{ lease: {lease_ms}, keep_alive: 4, queue: {{ batching: {{ enabled: false }} }} }}{tls} }} }},
+  transport: {{ unicast: {{ max_sessions: 1 }}, link: {{ protocols: {protocols}, tx: {{ lease: {lease_ms}, keep_alive: 4, queue: {{ batching: {{ enabled: false }} }} }}{tls} }} }},
   timestamping: {{ enabled: false }}
 }}"#,
         listen = json_list(&s.listen),
@@ -86,6 +88,7 @@ mod tests {
         assert!(text.contains(r#"gossip: { enabled: false }"#), "{text}");
         assert!(text.contains(r#"endpoints: ["tcp/10.0.0.1:7447"]"#), "{text}");
         assert!(text.contains(r#"connect: { endpoints: []"#), "{text}");
+        assert!(text.contains("max_sessions: 1 "), "one remote session: {text}");
         zenoh_config(&s).expect("a valid zenoh config");
         s.tls = Some(crate::TlsFiles {
             root_ca_certificate: "/x/ca.pem".into(),
