@@ -5,7 +5,8 @@
 //! the plant's bridge); the controller's host runs `testbench bridge --side controller` and
 //! an unchanged controller-rt. Real processes only.
 //!
-//! Skipped, with a line saying why, where namespaces cannot be made (not root).
+//! Skipped, with a line saying why, where namespaces cannot be made (not root); a failure
+//! instead with `NETNS_REQUIRED` set, as .ci/run does.
 
 #[path = "support/netns.rs"]
 mod netns;
@@ -19,10 +20,14 @@ use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 use wire_contract::{answer, event_kind};
 
-/// The two hosts, or `None` (and a line) where they cannot be made.
+/// The two hosts, or `None` (and a line) where they cannot be made; with `NETNS_REQUIRED`
+/// set (CI) that is a failure instead.
 fn hosts(tag: &str) -> Option<TwoHosts> {
     match TwoHosts::new(tag) {
         Ok(h) => Some(h),
+        Err(why) if std::env::var_os("NETNS_REQUIRED").is_some() => {
+            panic!("NETNS_REQUIRED is set but two network namespaces cannot be made here: {why}")
+        }
         Err(why) => {
             eprintln!("skipped: cannot make two network namespaces here: {why}");
             None
