@@ -39,8 +39,10 @@ use zenoh::sample::{Locality, Sample, SampleKind};
 const LOCAL_CHECK: Duration = Duration::from_millis(20);
 /// The controller's bridge keeps the plant's proxy this long after the plant's token went, so
 /// that the plant's last samples (`END_OF_RUN`), which may arrive after the token's
-/// withdrawal, still reach the controller.
-const CONTROLLER_SIDE_LINGER: Duration = Duration::from_millis(200);
+/// withdrawal, still reach the controller and are read there. With 200 ms, controller-rt once
+/// ended without the run's end on a loaded machine (its plant gone, not the END_OF_RUN
+/// sample; the cause was not traced further).
+const CONTROLLER_SIDE_LINGER: Duration = Duration::from_secs(1);
 /// Queue of a Zenoh subscriber (samples from the network not yet republished).
 const INWARD_QUEUE: usize = 4096;
 
