@@ -235,8 +235,12 @@ fn a_realtime_run_at_1_khz_with_the_remote_controller_completes_and_reports_its_
     let run = kids.add(plant_run(&h, &cfg, &inst, &out));
     let log = finished(&mut kids, run, Duration::from_secs(60));
     let st = wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10));
-    assert!(st.success(), "controller-rt ends with the run: {st}");
     stop_bridge(&mut kids, b);
+    assert!(
+        st.success(),
+        "controller-rt ends with the run: {st}\nplant's host:\n{log}\ncontroller's bridge:\n{}",
+        processes::read(&dir.join("cbridge.log"))
+    );
     let s = json(&out.join("summary.json"));
     assert_eq!(s["ended"], "completed", "{log}");
     assert_eq!(s["steps"], 3_000);
@@ -289,15 +293,17 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
     let t0 = Instant::now();
     let dir = scratch("cross-delay");
     let inst = processes::instance("x", "delay");
-    // 20 Hz, deadline 10 ms; the controller's bridge holds each sensor sample 20 ms: every
-    // answer comes after its deadline but long before the next tick (LATE), with the link's
-    // own few milliseconds on this loaded machine. Both wait by event (nobody spins).
+    // 10 Hz, deadline 10 ms; the controller's bridge holds each sensor sample 20 ms: every
+    // answer comes after its deadline but long before the next tick (LATE). The 80 ms left
+    // before the next tick absorb the link's own latency on a loaded machine (at 20 Hz, with
+    // 30 ms left, a load average of 2.5 on 2 cores made 14 of 100 answers come after the
+    // next tick). Both wait by event (nobody spins).
     let cfg = cross_config(
         "configs/realtime/scenario1_comp1_10s.toml",
         &dir,
         &[
             ("duration_s = 10.0", "duration_s = 5.0"),
-            ("controller_period_s = 0.001", "controller_period_s = 0.05"),
+            ("controller_period_s = 0.001", "controller_period_s = 0.1"),
             ("wait = \"busy_poll\"", "wait = \"event\"\ndeadline_s = 0.01"),
         ],
         "",
@@ -317,14 +323,14 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
     let _ = wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10));
     stop_bridge(&mut kids, b);
     let s = json(&out.join("summary.json"));
-    assert_eq!(s["steps"], 100, "{log}");
+    assert_eq!(s["steps"], 50, "{log}");
     let m = &s["misses"];
     let late = m["late"].as_u64().expect("late");
     // Nearly all LATE: arrived after the deadline, before the next tick (plant-rt reads a
     // late answer at the next tick). Not quite all on this loaded machine: plant-rt judges
     // an answer it finds when its wait wakes as on time, and that wake-up can come after the
     // answer (plant_loop::await_answer); and an answer can take longer than the period.
-    assert!(late >= 90, "the delayed answers are late: {m}");
+    assert!(late >= 45, "the delayed answers are late: {m}");
     assert_eq!(m["total"], late + m["missing"].as_u64().expect("missing"), "{m}");
     let rtt_p50 = s["timing"]["round_trip"]["p50_ns"].as_u64().expect("p50");
     // Each miss is stamped at its step's deadline: t0 + k T + 10 ms.
@@ -336,7 +342,7 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
         .2;
     let mut checked = 0;
     for e in ev.iter().filter(|e| e.0 == u64::from(event_kind::DEADLINE_MISS)) {
-        let deadline_ns = started + e.1 * 50_000_000 + 10_000_000;
+        let deadline_ns = started + e.1 * 100_000_000 + 10_000_000;
         assert!(
             e.2.abs_diff(deadline_ns) <= 1_000,
             "miss at step {} stamped {} ns from its deadline",
@@ -349,7 +355,7 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
     }
     assert_eq!(checked, late, "every LATE miss is an event at its deadline");
     eprintln!(
-        "delay 20 ms: {late} late of 100, round trip p50 {} us; {:?}",
+        "delay 20 ms: {late} late of 50, round trip p50 {} us; {:?}",
         rtt_p50 / 1000,
         t0.elapsed()
     );

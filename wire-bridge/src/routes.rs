@@ -118,9 +118,12 @@ pub fn route(stream: Stream) -> Option<&'static Route> {
     ROUTES.iter().find(|r| r.stream == stream)
 }
 
-/// Queue of the bridge's local subscribers: it drains them at every poll, so this only
-/// absorbs a stall of the bridge (4 s at 1 kHz would be the contract's maximum).
-pub const OUTWARD_BUFFER: usize = 1024;
+/// Queue of the bridge's local subscribers, the contract's maximum: the bridge drains them
+/// at every poll, so this only absorbs a stall of the bridge, here up to 4 s at 1 kHz. With
+/// 1024 (1 s), a 1 kHz run on a 2-core machine at load average 6 lost a quarter of its
+/// events at the plant's bridge, `END_OF_RUN` among them, and the remote controller saw its
+/// plant vanish instead of ending the run.
+pub const OUTWARD_BUFFER: usize = ports::STREAM_QOS.subscriber_max_buffer_size;
 
 /// What draining a local subscriber gave.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
