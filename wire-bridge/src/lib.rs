@@ -26,6 +26,13 @@ mod session;
 pub use bridge::{BridgeReport, run};
 pub use session::zenoh_config;
 
+/// Zenoh's own log on stderr, as `RUST_LOG` asks (e.g. `RUST_LOG=zenoh_transport=debug`
+/// says why a link closed: `TX task failed`, `RX task failed`, a lease that expired);
+/// nothing without `RUST_LOG`. Call once, before [`run`].
+pub fn init_zenoh_log() {
+    zenoh::try_init_log_from_env();
+}
+
 use std::time::Duration;
 use wire_contract::ports::{NODE_CONTROLLER, NODE_PLANT, PortError};
 
