@@ -26,9 +26,10 @@ mod session;
 pub use bridge::{BridgeReport, run};
 pub use session::zenoh_config;
 
-/// Zenoh's own log on stderr, as `RUST_LOG` asks (e.g. `RUST_LOG=zenoh_transport=debug`
-/// says why a link closed: `TX task failed`, `RX task failed`, a lease that expired);
-/// nothing without `RUST_LOG`. Call once, before [`run`].
+/// Zenoh's own log on stdout (zenoh's formatter writes there; the plant's bridge's stdout
+/// is `bridge.log` in the run folder), as `RUST_LOG` asks: e.g.
+/// `RUST_LOG=zenoh_transport=debug` says why a link closed (`TX task failed`, `RX task
+/// failed`, a lease that expired). Nothing without `RUST_LOG`. Call once, before [`run`].
 pub fn init_zenoh_log() {
     zenoh::try_init_log_from_env();
 }
