@@ -489,13 +489,24 @@ impl Pki {
 
 /// A lockstep config whose plant listens with mutual TLS.
 fn tls_config(dir: &Path, pki: &Pki) -> PathBuf {
+    tls_config_with(
+        dir,
+        pki,
+        "duration_s = 0.5",
+        "startup_timeout_s = 4.0\nlockstep_timeout_s = 0.3\n",
+    )
+}
+
+/// A lockstep config of `duration` (`duration_s = ...`) whose plant listens with mutual TLS,
+/// with `realtime` added to its `[realtime]`.
+fn tls_config_with(dir: &Path, pki: &Pki, duration: &str, realtime: &str) -> PathBuf {
     let (cert, key) = pki.issue("plant");
     config_variant(
         "configs/scenario1_comp1.toml",
         dir,
-        &[("duration_s = 60.0", "duration_s = 0.5")],
+        &[("duration_s = 60.0", duration)],
         &format!(
-            "\n[realtime]\nmode = \"lockstep\"\nwait = \"event\"\nstartup_timeout_s = 4.0\nlockstep_timeout_s = 0.3\n\n[bridge]\nremote_controller = true\nlisten = [\"tls/{PLANT_ADDR}:{PORT}\"]\ntls_ca_file = {:?}\ntls_certificate_file = {:?}\ntls_private_key_file = {:?}\n",
+            "\n[realtime]\nmode = \"lockstep\"\nwait = \"event\"\n{realtime}\n[bridge]\nremote_controller = true\nlisten = [\"tls/{PLANT_ADDR}:{PORT}\"]\ntls_ca_file = {:?}\ntls_certificate_file = {:?}\ntls_private_key_file = {:?}\n",
             pki.ca_file(),
             cert,
             key
@@ -513,6 +524,8 @@ fn tls_controller_bridge(
     cert: &(PathBuf, PathBuf),
 ) -> Child {
     let f = std::fs::File::create(log).expect("bridge log");
+    // Its stdout too: zenoh's own log, with RUST_LOG set, goes there.
+    let out = f.try_clone().expect("bridge log");
     h.controller
         .command(exe("bridge"))
         .args(["--side", "controller", "--instance", inst, "--config"])
@@ -523,7 +536,7 @@ fn tls_controller_bridge(
         .arg(&cert.0)
         .arg("--tls-private-key-file")
         .arg(&cert.1)
-        .stdout(Stdio::null())
+        .stdout(out)
         .stderr(f)
         .spawn()
         .expect("bridge")
@@ -539,9 +552,8 @@ fn with_mutual_tls_a_certified_controller_runs_and_one_without_the_certificate_c
     let cfg = tls_config(&dir, &pki);
 
     // A controller with a certificate of the rig's authority: its session is up and the run
-    // completes. Not yet without misses: on this machine the TLS session drops and comes back
-    // again and again during a run (plain TCP does not), and the samples in flight are lost
-    // (docs/cross-host.md, "Limits").
+    // completes (that a mutual-TLS run holds its session and equals `simulate` is
+    // lockstep_with_mutual_tls_equals_simulate_bit_for_bit_without_a_single_drop).
     let inst = processes::instance("x", "tls_ok");
     let out = dir.join("ok");
     let mut kids = Kids::default();
@@ -596,6 +608,88 @@ fn with_mutual_tls_a_certified_controller_runs_and_one_without_the_certificate_c
         "mutual TLS: a certified controller ran ({tls_misses} misses in 500 lockstep steps), a foreign one was refused; {:?}",
         t0.elapsed()
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `N` of a bridge's `stopped: proxy up N times` line in `log`, for the bridge of `side`;
+/// `None` when no such line is there.
+fn proxy_ups(log: &str, side: &str) -> Option<u64> {
+    let line = log
+        .lines()
+        .find(|l| l.starts_with(&format!("bridge ({side} side")) && l.contains("stopped: proxy up "))?;
+    line.split("stopped: proxy up ").nth(1)?.split(' ').next()?.parse().ok()
+}
+
+#[test]
+fn lockstep_with_mutual_tls_equals_simulate_bit_for_bit_without_a_single_drop() {
+    let Some(h) = hosts("tlsls") else { return };
+    let _q = processes::serial();
+    let t0 = Instant::now();
+    let dir = scratch("cross-tls-lockstep");
+    let pki = Pki::new(&dir, "rig");
+    // 3000 steps: before zenoh-link-tls was patched (vendor/README.md) the TLS session
+    // dropped 41 times in this run on the test machine (plant's bridge: proxy up 42 times,
+    // 15 `TX task failed: handshake not complete` there, 26 closes from the controller's
+    // end), each drop a lost sample and a lockstep timeout (docs/cross-host.md, "Access
+    // control"). With `RUST_LOG=zenoh_transport=debug` both bridges log why a link closed
+    // (the plant's in run/bridge.log, the controller's in cbridge.log).
+    let cfg = tls_config_with(&dir, &pki, "duration_s = 3.0", "");
+    processes::simulate(&cfg, &dir.join("sim"));
+    let expected = std::fs::read(dir.join("sim/timeseries.csv")).expect("csv");
+    let inst = processes::instance("x", "tls_lockstep");
+    let out = dir.join("run");
+    let mut kids = Kids::default();
+    let cert = pki.issue("controller");
+    let blog = dir.join("cbridge.log");
+    let b = kids.add(tls_controller_bridge(&h, &cfg, &inst, &blog, &pki.ca_file(), &cert));
+    let c = kids.add(controller(&h, &cfg, &inst, &[]));
+    let run = kids.add(
+        h.plant
+            .command(exe("testbench"))
+            .arg("run")
+            .arg(&cfg)
+            .args(["--instance", &inst, "--no-monitor", "--out"])
+            .arg(&out)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("testbench run"),
+    );
+    let log = finished(&mut kids, run, Duration::from_secs(300));
+    let st = wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10));
+    assert!(st.success(), "controller-rt ends with the run: {st}");
+    stop_bridge(&mut kids, b);
+    let cb = processes::read(&blog);
+    let s = json(&out.join("summary.json"));
+    let ev = events(&s);
+    let count = |kind: u32| ev.iter().filter(|e| e.0 == u64::from(kind)).count();
+    let (dead, joined, silent) = (
+        count(event_kind::PEER_DEAD),
+        count(event_kind::PEER_JOINED),
+        count(event_kind::PEER_SILENT),
+    );
+    let (plant_ups, controller_ups) = (proxy_ups(&log, "plant"), proxy_ups(&cb, "controller"));
+    eprintln!(
+        "mutual TLS lockstep: PEER_DEAD {dead}, PEER_JOINED {joined}, PEER_SILENT {silent}; proxy up {plant_ups:?} times on the plant's host, {controller_ups:?} on the controller's; misses {}; {:?}",
+        s["misses"]["total"],
+        t0.elapsed()
+    );
+    // The session held: the controller joined once (its first answer) and never died, and
+    // neither bridge brought its proxy up a second time.
+    assert_eq!(
+        (dead, joined, silent),
+        (0, 1, 0),
+        "the TLS session dropped\n{log}\n{cb}"
+    );
+    assert_eq!(plant_ups, Some(1), "plant's bridge\n{log}");
+    assert_eq!(controller_ups, Some(1), "controller's bridge\n{cb}");
+    let got = std::fs::read(out.join("timeseries.csv")).expect("csv");
+    assert_eq!(got.iter().filter(|&&x| x == b'\n').count(), 3_001);
+    assert!(got == expected, "lockstep with mutual TLS differs from simulate");
+    assert_eq!(s["misses"]["total"], 0);
+    assert_eq!(s["steps"], 3_000);
+    assert_eq!(s["mode"], "lockstep");
+    no_leftovers(&inst);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
