@@ -177,6 +177,31 @@ class PlantOutputs(_Payload):
     ]
 
 
+class BridgeTiming(_Payload):
+    """The plant's bridge to recorder, once per step answered over the bridge (88 bytes)."""
+
+    TYPE_NAME = "acc_hil_v1_BridgeTiming"
+    _fields_ = [
+        ("contract_version", U32),
+        ("flags", U32),
+        ("sequence", U64),
+        ("sensor_put_monotonic_ns", U64),
+        ("actuator_received_monotonic_ns", U64),
+        ("outbound_queueing_ns", U64),
+        ("remote_turnaround_ns", U64),
+        ("network_round_trip_ns", U64),
+        ("one_way_latency_ns", U64),
+        ("inbound_queueing_ns", U64),
+        ("bridge_cost_ns", U64),
+        ("remote_bridge_cost_ns", U64),
+    ]
+
+
+# BridgeTiming.flags
+BRIDGE_TIMING_FLAG_TURNAROUND_KNOWN = 1
+BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN = 2
+
+
 def _padded(text: str, size: int) -> bytes:
     """`text` UTF-8 encoded and cut to `size` bytes on a character boundary."""
     return text.encode()[:size].decode(errors="ignore").encode()
@@ -217,6 +242,7 @@ PAYLOADS = [
     ControllerInfo,
     PlantInfo,
     PlantOutputs,
+    BridgeTiming,
 ]
 
 # StepTiming.answer codes; every code but ON_TIME is a miss.
@@ -247,6 +273,7 @@ STREAMS = {  # stream -> payload type (None: an event service)
     "controller_info": ControllerInfo,
     "plant_info": PlantInfo,
     "plant_outputs": PlantOutputs,
+    "bridge_timing": BridgeTiming,
     "sensor_ready": None,
     "actuator_ready": None,
 }

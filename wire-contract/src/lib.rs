@@ -29,5 +29,6 @@ pub use services::*;
 
 /// Version of this contract. Bumped on any change of an existing payload, service name or
 /// protocol rule; it is also spelled in every payload type name. A new optional stream that a
-/// peer of this version may ignore (`plant_info`, `plant_outputs`) is added without a bump.
+/// peer of this version may ignore (`plant_info`, `plant_outputs`, `bridge_timing`) is added
+/// without a bump.
 pub const CONTRACT_VERSION: u32 = 1;

@@ -32,6 +32,7 @@ wire_payload!(
     ControllerInfo => "acc_hil_v1_ControllerInfo",
     PlantInfo => "acc_hil_v1_PlantInfo",
     PlantOutputs => "acc_hil_v1_PlantOutputs",
+    BridgeTiming => "acc_hil_v1_BridgeTiming",
 );
 
 /// Maximum number of fuzzy rules whose firing strengths a telemetry sample carries.
@@ -557,6 +558,68 @@ impl PlantOutputs {
     }
 }
 
+/// `BridgeTiming.flags`: the controller's bridge sent its turnaround (a Zenoh attachment on
+/// the actuator sample), so `remote_turnaround_ns` and `remote_bridge_cost_ns` are measured
+/// and `network_round_trip_ns` excludes the controller's host. Without it (a foreign Zenoh
+/// controller, or a malformed attachment) both are 0 and the network round trip is the whole
+/// turnaround at the plant's bridge, the controller's host included.
+pub const BRIDGE_TIMING_FLAG_TURNAROUND_KNOWN: u32 = 1;
+/// `BridgeTiming.flags`: the sensor sample carried a publish time of this host
+/// (`published_monotonic_ns`, not 0 and not after the bridge's put), so
+/// `outbound_queueing_ns` is measured; otherwise it is 0.
+pub const BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN: u32 = 2;
+
+/// Plant's bridge to recorder, on the plant's host, once per step whose answer came over the
+/// bridge (one per actuator sample carried in that answers a sensor sample the bridge carried
+/// out): what the bridge and the link added to that step's round trip. Optional: only a run
+/// with a remote controller has it (docs/cross-host.md, "Timing of the bridge"). Every time is
+/// measured on one host's CLOCK_MONOTONIC and only differences travel: the clocks of the two
+/// hosts are never compared.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("acc_hil_v1_BridgeTiming")]
+pub struct BridgeTiming {
+    /// [`crate::CONTRACT_VERSION`].
+    pub contract_version: u32,
+    /// Bit set of `BRIDGE_TIMING_FLAG_*`.
+    pub flags: u32,
+    /// The step: the sequence of the sensor sample and of the answer this timing describes.
+    pub sequence: u64,
+    /// CLOCK_MONOTONIC of the plant's host when its bridge put sensor sample `sequence` into
+    /// Zenoh, ns.
+    pub sensor_put_monotonic_ns: u64,
+    /// CLOCK_MONOTONIC of the plant's host when the answer arrived from Zenoh at the plant's
+    /// bridge (with an injected delay: when that delay ended), ns.
+    pub actuator_received_monotonic_ns: u64,
+    /// The sensor sample's own publish time to the bridge's put into Zenoh, ns (0 if the
+    /// sample had no publish time of this host).
+    pub outbound_queueing_ns: u64,
+    /// The controller's bridge, on its own clock: its receipt of sensor sample `sequence`
+    /// from Zenoh to its put of the answer, ns (the controller and both of its host's local
+    /// hops included); 0 if unknown.
+    pub remote_turnaround_ns: u64,
+    /// `actuator_received - sensor_put - remote_turnaround`: the time on the network (and in
+    /// both Zenoh stacks) there and back, ns.
+    pub network_round_trip_ns: u64,
+    /// `network_round_trip / 2`: the one-way latency estimate, ns (assumes a symmetric link).
+    pub one_way_latency_ns: u64,
+    /// The answer's arrival from Zenoh to its republication on the plant's host, ns.
+    pub inbound_queueing_ns: u64,
+    /// The plant's bridge's own work on this step: carrying the sensor sample out (read to
+    /// put done) and the answer in (republish and notify), ns.
+    pub bridge_cost_ns: u64,
+    /// The controller's bridge's own work on this step, on its clock: republishing the sensor
+    /// sample and notifying there, and its work on the answer up to its put, ns; 0 if unknown.
+    pub remote_bridge_cost_ns: u64,
+}
+
+impl BridgeTiming {
+    /// Whether the controller's bridge sent its turnaround for this step.
+    pub fn turnaround_known(&self) -> bool {
+        self.flags & BRIDGE_TIMING_FLAG_TURNAROUND_KNOWN != 0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -579,6 +642,7 @@ mod tests {
             (ControllerInfo::TYPE_NAME, iceoryx_name::<ControllerInfo>()),
             (PlantInfo::TYPE_NAME, iceoryx_name::<PlantInfo>()),
             (PlantOutputs::TYPE_NAME, iceoryx_name::<PlantOutputs>()),
+            (BridgeTiming::TYPE_NAME, iceoryx_name::<BridgeTiming>()),
         ] {
             assert_eq!(declared, derived);
             assert!(declared.starts_with(&prefix), "{declared}");

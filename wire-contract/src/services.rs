@@ -21,6 +21,9 @@ pub enum Stream {
     PlantInfo,
     /// [`crate::PlantOutputs`], plant to monitor (optional: plants with named outputs).
     PlantOutputs,
+    /// [`crate::BridgeTiming`], the plant's bridge to monitor, on the plant's host (optional:
+    /// runs with a remote controller).
+    BridgeTiming,
     /// Event service: the plant notifies after publishing a sensor sample.
     SensorReady,
     /// Event service: the controller notifies after publishing an actuator sample.
@@ -29,7 +32,7 @@ pub enum Stream {
 
 impl Stream {
     /// Every stream.
-    pub const ALL: [Stream; 11] = [
+    pub const ALL: [Stream; 12] = [
         Stream::Sensor,
         Stream::Actuator,
         Stream::Telemetry,
@@ -39,6 +42,7 @@ impl Stream {
         Stream::ControllerInfo,
         Stream::PlantInfo,
         Stream::PlantOutputs,
+        Stream::BridgeTiming,
         Stream::SensorReady,
         Stream::ActuatorReady,
     ];
@@ -55,6 +59,7 @@ impl Stream {
             Stream::ControllerInfo => "controller_info",
             Stream::PlantInfo => "plant_info",
             Stream::PlantOutputs => "plant_outputs",
+            Stream::BridgeTiming => "bridge_timing",
             Stream::SensorReady => "sensor_ready",
             Stream::ActuatorReady => "actuator_ready",
         }

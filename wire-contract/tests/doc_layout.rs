@@ -136,6 +136,20 @@ fn the_document_states_every_field_where_the_code_has_it() {
             sim_time_s: f64,
             values: [f64; MAX_PLANT_OUTPUTS],
         }),
+        layout!(BridgeTiming {
+            contract_version: u32,
+            flags: u32,
+            sequence: u64,
+            sensor_put_monotonic_ns: u64,
+            actuator_received_monotonic_ns: u64,
+            outbound_queueing_ns: u64,
+            remote_turnaround_ns: u64,
+            network_round_trip_ns: u64,
+            one_way_latency_ns: u64,
+            inbound_queueing_ns: u64,
+            bridge_cost_ns: u64,
+            remote_bridge_cost_ns: u64,
+        }),
     ];
     assert_eq!(
         doc.len(),
