@@ -16,7 +16,8 @@
 //!   node: `PEER_DEAD`, its miss policy; the token back is a new proxy and the first answer
 //!   a `PEER_JOINED`.
 
-use crate::routes::{Carried, Inward, Outward, ROUTES, Route};
+use crate::routes::{Carried, Inward, Outward, ROUTES, Route, decode};
+use crate::timing::{self, Inbound, Outbound, SeqRing, Turnaround};
 use crate::{BridgeError, BridgeSettings, NODE_BRIDGE, Side, alive_key, key_expr, zerr};
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::notifier::Notifier;
@@ -24,11 +25,14 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
+use wire_contract::clock::monotonic_ns;
 use wire_contract::ports::{self, Ipc, PeerStatus};
-use wire_contract::{Answer, Event, EventKind, Stream};
+use wire_contract::{
+    ActuatorSample, Answer, BridgeTiming, Event, EventKind, SENSOR_FLAG_END_OF_RUN, SensorSample, Stream,
+};
 use zenoh::Wait;
-use zenoh::bytes::ZBytes;
 use zenoh::handlers::{FifoChannel, FifoChannelHandler};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher as ZPublisher, Subscriber as ZSubscriber};
@@ -45,6 +49,10 @@ const LOCAL_CHECK: Duration = Duration::from_millis(20);
 const CONTROLLER_SIDE_LINGER: Duration = Duration::from_secs(1);
 /// Queue of a Zenoh subscriber (samples from the network not yet republished).
 const INWARD_QUEUE: usize = 4096;
+
+/// A sample from the network and when it arrived (CLOCK_MONOTONIC, ns; stamped in Zenoh's
+/// callback, so the bridge's own queueing after it is measured).
+type Arrived = (u64, Sample);
 
 /// What one stream carried.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -74,6 +82,18 @@ pub struct BridgeReport {
     pub proxy_downs: u64,
     /// Failed local receives, publishes or network puts.
     pub errors: u64,
+    /// The plant's end: `bridge_timing` samples published (one per step answered).
+    pub timing_published: u64,
+    /// The plant's end: of those, steps whose answer came without the controller's end's
+    /// turnaround (no attachment: a foreign Zenoh controller; or a refused one).
+    pub timing_without_turnaround: u64,
+    /// The plant's end: attachments refused (wrong size or format, another step, a
+    /// turnaround longer than the round trip); counted and ignored.
+    pub malformed_attachments: u64,
+    /// The plant's end: answers to a step it did not carry out (or answered before): no timing.
+    pub unmatched_answers: u64,
+    /// The controller's end: answers sent with their turnaround attached.
+    pub turnarounds_sent: u64,
 }
 
 impl std::fmt::Display for BridgeReport {
@@ -91,6 +111,16 @@ impl std::fmt::Display for BridgeReport {
                 write!(f, " refused {}", s.refused)?;
             }
         }
+        if self.timing_published + self.unmatched_answers + self.malformed_attachments > 0 {
+            write!(
+                f,
+                "; bridge timing: published {} (without turnaround {}), malformed attachments {}, unmatched answers {}",
+                self.timing_published, self.timing_without_turnaround, self.malformed_attachments, self.unmatched_answers
+            )?;
+        }
+        if self.turnarounds_sent > 0 {
+            write!(f, "; turnarounds sent {}", self.turnarounds_sent)?;
+        }
         write!(f, "; errors {}", self.errors)
     }
 }
@@ -103,7 +133,7 @@ struct OutSlot {
 
 struct InSlot {
     route: &'static Route,
-    sub: ZSubscriber<FifoChannelHandler<Sample>>,
+    sub: ZSubscriber<mpsc::Receiver<Arrived>>,
     /// The event service notified after each delivered sample.
     notifies: Option<Stream>,
     /// The last sample of a stream with history (`controller_info`), kept for a proxy that
@@ -136,8 +166,15 @@ struct Bridge<'a> {
     token: Option<LivelinessToken>,
     local_alive: bool,
     next_local_check: Instant,
-    delayed: VecDeque<(Instant, usize, ZBytes)>,
+    /// Samples held by an injected delay: (due, slot, arrival), due on CLOCK_MONOTONIC, ns.
+    delayed: VecDeque<(u64, usize, Arrived)>,
     report: BridgeReport,
+    /// The plant's end: its publisher of `bridge_timing`.
+    timing_pub: Option<Publisher<Ipc, BridgeTiming, ()>>,
+    /// The plant's end: the sensor samples it put into Zenoh, by sequence.
+    sent: SeqRing<Outbound>,
+    /// The controller's end: arrival and its work on each sensor sample it republished.
+    arrivals: SeqRing<(u64, u64)>,
 }
 
 fn log(s: &BridgeSettings, what: &str) {
@@ -215,9 +252,15 @@ impl<'a> Bridge<'a> {
                 outs.push(OutSlot { route, sub, publisher });
             }
             if route.direction.sent_by(s.side.other()) {
+                // Zenoh's callback stamps each sample's arrival and queues it (blocking when
+                // the queue is full, as Zenoh's own FIFO channel does).
+                let (tx, rx) = mpsc::sync_channel::<Arrived>(INWARD_QUEUE);
+                let stamp = move |sample: Sample| {
+                    let _ = tx.send((monotonic_ns(), sample));
+                };
                 let sub = session
                     .declare_subscriber(key.clone())
-                    .with(FifoChannel::new(INWARD_QUEUE))
+                    .with((stamp, rx))
                     .allowed_origin(Locality::Remote)
                     .wait()
                     .map_err(|e| zerr(format!("declaring a subscriber on {key}"), e))?;
@@ -244,6 +287,13 @@ impl<'a> Bridge<'a> {
         let events = ports::open_stream::<Event>(&node, inst, Stream::Events)?;
         let refusals = ports::publisher(&events, inst, Stream::Events)?;
         let own = vec![refusals.id()];
+        let timing_pub = match s.side {
+            Side::Plant => {
+                let service = ports::open_stream::<BridgeTiming>(&node, inst, Stream::BridgeTiming)?;
+                Some(ports::publisher(&service, inst, Stream::BridgeTiming)?)
+            }
+            Side::Controller => None,
+        };
         Ok(Self {
             s,
             _node: node,
@@ -263,6 +313,9 @@ impl<'a> Bridge<'a> {
             next_local_check: Instant::now(),
             delayed: VecDeque::with_capacity(INWARD_QUEUE),
             report: BridgeReport::default(),
+            timing_pub,
+            sent: SeqRing::default(),
+            arrivals: SeqRing::default(),
         })
     }
 
@@ -275,50 +328,94 @@ impl<'a> Bridge<'a> {
     fn step(&mut self) -> Result<bool, BridgeError> {
         let mut busy = false;
         // Local to network.
+        let side = self.s.side;
         for i in 0..self.outs.len() {
             let mut put_errors = 0;
+            let mut turnarounds = 0;
             let slot = &mut self.outs[i];
             let publisher = &slot.publisher;
+            let stream = slot.route.stream;
+            let (sent, arrivals) = (&mut self.sent, &mut self.arrivals);
             let drained = slot.sub.drain(&self.own, &mut |bytes| {
-                if publisher.put(bytes).wait().is_err() {
+                let start_ns = monotonic_ns();
+                let ok = match (side, stream) {
+                    // The plant's end keeps when it put each sensor sample (the step's start
+                    // on the link) and its work on it.
+                    (Side::Plant, Stream::Sensor) => {
+                        let put_ns = monotonic_ns();
+                        let ok = publisher.put(bytes).wait().is_ok();
+                        if let Some(s) = decode::<SensorSample>(bytes)
+                            && s.flags & SENSOR_FLAG_END_OF_RUN == 0
+                        {
+                            let out = Outbound::new(s.published_monotonic_ns, start_ns, put_ns, monotonic_ns());
+                            sent.put(s.sequence, out);
+                        }
+                        ok
+                    }
+                    // The controller's end attaches its turnaround to the answer.
+                    (Side::Controller, Stream::Actuator) => {
+                        let turnaround = decode::<ActuatorSample>(bytes).and_then(|a| {
+                            let (arrived_ns, cost_ns) = arrivals.take(a.answers_sequence)?;
+                            let put_ns = monotonic_ns();
+                            Some(Turnaround {
+                                answers_sequence: a.answers_sequence,
+                                turnaround_ns: put_ns.saturating_sub(arrived_ns),
+                                bridge_cost_ns: cost_ns.saturating_add(put_ns.saturating_sub(start_ns)),
+                            })
+                        });
+                        turnarounds += u64::from(turnaround.is_some());
+                        publisher
+                            .put(bytes)
+                            .attachment(turnaround.map(|t| t.to_bytes()))
+                            .wait()
+                            .is_ok()
+                    }
+                    _ => publisher.put(bytes).wait().is_ok(),
+                };
+                if !ok {
                     put_errors += 1;
                 }
             });
-            let stream = slot.route.stream;
             busy |= drained.sent + drained.own > 0;
             self.report.errors += drained.errors + put_errors;
+            self.report.turnarounds_sent += turnarounds;
             self.count(stream).out += drained.sent;
         }
-        // Network to local (through the delay, if one is injected).
-        let now = Instant::now();
+        // Network to local (through the delay, if one is injected: a sample counts as arrived
+        // when its delay is over, the delay standing for the link).
+        let delay_ns = u64::try_from(self.s.delay.as_nanos()).unwrap_or(u64::MAX);
         for i in 0..self.ins.len() {
-            while let Ok(Some(sample)) = self.ins[i].sub.try_recv() {
+            while let Ok((arrived_ns, sample)) = self.ins[i].sub.try_recv() {
                 busy = true;
                 if sample.kind() != SampleKind::Put {
                     continue;
                 }
-                let payload = sample.payload().clone();
-                if self.s.delay.is_zero() {
-                    self.deliver(i, &payload);
+                if delay_ns == 0 {
+                    self.deliver(i, arrived_ns, &sample);
                 } else {
-                    self.delayed.push_back((now + self.s.delay, i, payload));
+                    let due = arrived_ns.saturating_add(delay_ns);
+                    self.delayed.push_back((due, i, (due, sample)));
                 }
             }
         }
-        while self.delayed.front().is_some_and(|(due, _, _)| *due <= now) {
-            if let Some((_, i, payload)) = self.delayed.pop_front() {
-                self.deliver(i, &payload);
-                busy = true;
+        if !self.delayed.is_empty() {
+            let now_ns = monotonic_ns();
+            while self.delayed.front().is_some_and(|(due, _, _)| *due <= now_ns) {
+                if let Some((_, i, (arrived_ns, sample))) = self.delayed.pop_front() {
+                    self.deliver(i, arrived_ns, &sample);
+                    busy = true;
+                }
             }
         }
-        self.liveness(now)?;
+        self.liveness(Instant::now())?;
         Ok(busy)
     }
 
-    /// Republishes one sample from the network through the proxy, then notifies the event
-    /// service that announces it.
-    fn deliver(&mut self, i: usize, payload: &ZBytes) {
-        let bytes = payload.to_bytes();
+    /// Republishes one sample from the network (arrived at `arrived_ns`) through the proxy,
+    /// then notifies the event service that announces it, and keeps the bridge's timing.
+    fn deliver(&mut self, i: usize, arrived_ns: u64, sample: &Sample) {
+        let start_ns = monotonic_ns();
+        let bytes = sample.payload().to_bytes();
         let stream = self.ins[i].route.stream;
         let history = ports::history_size(stream) > 0;
         if history {
@@ -343,9 +440,16 @@ impl<'a> Bridge<'a> {
                     let _ = notifier.notify();
                     notified = 1;
                 }
+                let done_ns = monotonic_ns();
                 let c = self.count(stream);
                 c.delivered += 1;
                 c.notified += notified;
+                let inbound = Inbound {
+                    received_ns: arrived_ns,
+                    republish_ns: start_ns,
+                    done_ns,
+                };
+                self.keep_timing(stream, &bytes, sample, inbound);
             }
             Err(crate::routes::Refusal::WrongSize { got, expected }) => {
                 self.count(stream).refused += 1;
@@ -362,6 +466,42 @@ impl<'a> Bridge<'a> {
                 }
             }
             Err(crate::routes::Refusal::Send(_)) => self.report.errors += 1,
+        }
+    }
+
+    /// The bridge's timing of a delivered sample: on the controller's end, the arrival of a
+    /// sensor sample; on the plant's end, the `bridge_timing` sample of an answer.
+    fn keep_timing(&mut self, stream: Stream, bytes: &[u8], sample: &Sample, inbound: Inbound) {
+        match (self.s.side, stream) {
+            (Side::Controller, Stream::Sensor) => {
+                if let Some(s) = decode::<SensorSample>(bytes) {
+                    let cost_ns = inbound.done_ns.saturating_sub(inbound.republish_ns);
+                    self.arrivals.put(s.sequence, (inbound.received_ns, cost_ns));
+                }
+            }
+            (Side::Plant, Stream::Actuator) => {
+                let Some(a) = decode::<ActuatorSample>(bytes) else { return };
+                let Some(out) = self.sent.take(a.answers_sequence) else {
+                    self.report.unmatched_answers += 1;
+                    return;
+                };
+                let remote = sample.attachment().map(|z| Turnaround::from_bytes(&z.to_bytes()));
+                let (t, refused) = timing::bridge_timing(a.answers_sequence, out, inbound, remote);
+                if refused.is_some() {
+                    self.report.malformed_attachments += 1;
+                }
+                if !t.turnaround_known() {
+                    self.report.timing_without_turnaround += 1;
+                }
+                if let Some(p) = &self.timing_pub {
+                    if p.send_copy(t).is_ok() {
+                        self.report.timing_published += 1;
+                    } else {
+                        self.report.errors += 1;
+                    }
+                }
+            }
+            _ => {}
         }
     }
 

@@ -15,6 +15,9 @@
 //! - carries the event services (`sensor_ready`, `actuator_ready`) as the notification the
 //!   receiving bridge sends right after it republished the sample they announce.
 //!
+//! - times each step it carries ([`timing`]): the controller's end attaches its turnaround
+//!   to each answer, the plant's end publishes `bridge_timing` on its host (not carried).
+//!
 //! Which stream goes which way is one table ([`routes::ROUTES`]): a new stream of the
 //! contract is one row there.
 #![warn(missing_docs)]
@@ -22,6 +25,7 @@
 mod bridge;
 pub mod routes;
 mod session;
+pub mod timing;
 
 pub use bridge::{BridgeReport, run};
 pub use session::zenoh_config;

@@ -50,6 +50,9 @@ pub enum Carried {
     /// An event service: not on the network; the receiving bridge notifies it right after it
     /// republished each sample of the given stream (the one the notification announces).
     NotifiedAfter(Stream),
+    /// Not carried: published on one host by that host's bridge itself (`bridge_timing`, by
+    /// the plant's bridge; carrying it would add a put per step to the link it measures).
+    NotCarried,
 }
 
 type OpenOutward = fn(&Node<Ipc>, &str, Stream) -> Result<Box<dyn Outward>, PortError>;
@@ -98,6 +101,16 @@ const fn notified(stream: Stream, direction: Direction, after: Stream) -> Route 
     }
 }
 
+/// A stream the bridge publishes itself on its host and does not carry.
+const fn not_carried(stream: Stream, direction: Direction) -> Route {
+    Route {
+        stream,
+        direction,
+        carried: Carried::NotCarried,
+        ports: None,
+    }
+}
+
 /// Every stream of the contract, once (a test checks [`Stream::ALL`] against it).
 pub const ROUTES: &[Route] = &[
     samples::<SensorSample>(Stream::Sensor, Direction::PlantToController),
@@ -109,6 +122,7 @@ pub const ROUTES: &[Route] = &[
     samples::<ControllerInfo>(Stream::ControllerInfo, Direction::ControllerToPlant),
     samples::<PlantInfo>(Stream::PlantInfo, Direction::PlantToController),
     samples::<PlantOutputs>(Stream::PlantOutputs, Direction::PlantToController),
+    not_carried(Stream::BridgeTiming, Direction::PlantToController),
     notified(Stream::SensorReady, Direction::PlantToController, Stream::Sensor),
     notified(Stream::ActuatorReady, Direction::ControllerToPlant, Stream::Actuator),
 ];
@@ -159,6 +173,16 @@ pub(crate) trait Inward {
     fn id(&self) -> UniquePublisherId;
     /// Republishes one sample.
     fn publish(&mut self, bytes: &[u8]) -> Result<(), Refusal>;
+}
+
+/// The payload of a sample's bytes, if they have its size (every bit pattern is a value of
+/// the contract's payloads: module header).
+pub(crate) fn decode<T: WirePayload>(bytes: &[u8]) -> Option<T> {
+    if bytes.len() != std::mem::size_of::<T>() {
+        return None;
+    }
+    // SAFETY: exactly `size_of::<T>()` bytes, read unaligned; every bit pattern is a value.
+    Some(unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) })
 }
 
 struct Out<T: WirePayload> {
@@ -259,6 +283,7 @@ mod tests {
         for r in ROUTES {
             match r.carried {
                 Carried::Samples => assert!(r.ports.is_some(), "{r:?}"),
+                Carried::NotCarried => assert!(r.ports.is_none(), "{r:?}"),
                 Carried::NotifiedAfter(after) => {
                     let a = route(after).expect("announced stream routed");
                     assert_eq!(a.carried, Carried::Samples, "{r:?}");
@@ -269,5 +294,6 @@ mod tests {
         assert!(route(Stream::Sensor).is_some_and(|r| r.direction.sent_by(Side::Plant)));
         assert!(route(Stream::Actuator).is_some_and(|r| !r.direction.sent_by(Side::Plant)));
         assert!(route(Stream::Events).is_some_and(|r| r.direction.sent_by(Side::Controller)));
+        assert!(route(Stream::BridgeTiming).is_some_and(|r| r.carried == Carried::NotCarried));
     }
 }
