@@ -345,6 +345,36 @@ pub struct Timing {
     /// Sensor sample published to received by controller-rt; from `controller.json` only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sensor_latency: Option<LatencySummary>,
+    /// What the Zenoh bridge added, from the plant's bridge's `bridge_timing` stream; only in
+    /// a run with a remote controller (`[bridge] remote_controller = true`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bridge: Option<BridgeTimingSummary>,
+}
+
+/// The `bridge_timing` stream of a run with a remote controller, summarized
+/// (docs/cross-host.md, "Timing of the bridge"; latencies in ns).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BridgeTimingSummary {
+    /// `bridge_timing` samples the launcher received (one per step answered over the bridge).
+    pub samples: u64,
+    /// Of those, steps whose answer carried the controller's bridge's turnaround; the others
+    /// (a foreign Zenoh controller) count the controller's host in the network round trip.
+    pub turnaround_known: u64,
+    /// The one-way latency estimate: half the network round trip (a symmetric link assumed).
+    pub one_way: LatencySummary,
+    /// The plant's bridge's put of a sensor sample to its receipt of the answer, less the
+    /// controller's bridge's turnaround.
+    pub network_round_trip: LatencySummary,
+    /// The sensor sample's publish to the plant's bridge's put into Zenoh.
+    pub outbound_queueing: LatencySummary,
+    /// The answer's arrival from Zenoh to its republication on the plant's host.
+    pub inbound_queueing: LatencySummary,
+    /// The plant's bridge's own work per step (the sensor sample out, the answer in).
+    pub bridge_cost: LatencySummary,
+    /// The controller's bridge's turnaround (steps with it only).
+    pub remote_turnaround: LatencySummary,
+    /// The controller's bridge's own work per step (steps with it only).
+    pub remote_bridge_cost: LatencySummary,
 }
 
 /// Where the plant side and the controller side of a summary come from.

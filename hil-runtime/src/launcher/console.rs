@@ -87,6 +87,25 @@ fn print_timing(t: &Timing) {
             println!("{line}");
         }
     }
+    if let Some(b) = &t.bridge {
+        println!(
+            "bridge ({} steps timed, {} with the controller's bridge's turnaround):",
+            b.samples, b.turnaround_known
+        );
+        for (label, s) in [
+            ("one-way estimate", &b.one_way),
+            ("network round trip", &b.network_round_trip),
+            ("outbound queueing", &b.outbound_queueing),
+            ("inbound queueing", &b.inbound_queueing),
+            ("bridge cost", &b.bridge_cost),
+            ("remote turnaround", &b.remote_turnaround),
+            ("remote bridge cost", &b.remote_bridge_cost),
+        ] {
+            if let Some(line) = latency_line(label, Some(s)) {
+                println!("{line}");
+            }
+        }
+    }
 }
 
 /// One latency's line; none when it has no values.

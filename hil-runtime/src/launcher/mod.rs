@@ -91,7 +91,7 @@ pub fn run(opts: &RunOptions) -> anyhow::Result<u8> {
         other => other.and_then(Result::ok),
     };
     // Progress comes from the plant's timing stream: subscribe before the plant starts.
-    let streams = Streams::open(&plan.instance)?;
+    let streams = Streams::open(&plan.instance, plan.remote_controller())?;
     let mut children = Children::start(&launch, &plan, opts)?;
     let mut sup = Supervisor::new(&plan, &launch, &children);
     let mut observed = Observed::new(plan.total_steps);
@@ -160,6 +160,7 @@ fn summarize(
         processes: children.all().iter().map(|p| (p.name.to_string(), p.end())).collect(),
         plant,
         controller: summary::read_report::<ControllerFile>(&dir.join("controller.json")),
+        bridge: plan.remote_controller().then(|| observed.bridge.summary()),
         events: observed.events.into_summary(),
         faults,
         supervision: Supervision {

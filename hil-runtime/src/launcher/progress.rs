@@ -1,14 +1,15 @@
 //! The launcher's own iceoryx2 ports (the plant's `timing` stream, the `events` stream in
-//! both directions) and the progress line it prints once a second.
+//! both directions, the plant's bridge's `bridge_timing` with a remote controller) and the
+//! progress line it prints once a second.
 
-use super::tally::{EventLog, TimingTally};
+use super::tally::{BridgeTally, EventLog, TimingTally};
 use crate::stats::LatencyRecorder;
 use iceoryx2::node::Node;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use std::time::{Duration, Instant};
 use wire_contract::ports::{self, Ipc, NODE_LAUNCHER, PubSub};
-use wire_contract::{Event, StepTiming, Stream};
+use wire_contract::{BridgeTiming, Event, StepTiming, Stream};
 
 /// The launcher's node and ports; dropped ports first, the node last (field order).
 pub(super) struct Streams {
@@ -17,12 +18,15 @@ pub(super) struct Streams {
     _events_service: PubSub<Event>,
     timing: Subscriber<Ipc, StepTiming, ()>,
     _timing_service: PubSub<StepTiming>,
+    /// With a remote controller only.
+    bridge: Option<(Subscriber<Ipc, BridgeTiming, ()>, PubSub<BridgeTiming>)>,
     _node: Node<Ipc>,
 }
 
 impl Streams {
-    /// Opens the ports: before the plant starts, so that no step is missed.
-    pub fn open(instance: &str) -> anyhow::Result<Self> {
+    /// Opens the ports: before the plant starts, so that no step is missed; `bridge_timing`
+    /// only with a remote controller (`remote_controller`).
+    pub fn open(instance: &str, remote_controller: bool) -> anyhow::Result<Self> {
         let node = ports::create_node(instance, NODE_LAUNCHER)?;
         let timing_service = ports::open_stream::<StepTiming>(&node, instance, Stream::Timing)?;
         let timing = ports::subscriber(
@@ -39,14 +43,34 @@ impl Streams {
             ports::STREAM_QOS.subscriber_max_buffer_size,
         )?;
         let events_pub = ports::publisher(&events_service, instance, Stream::Events)?;
+        let bridge = if remote_controller {
+            let service = ports::open_stream::<BridgeTiming>(&node, instance, Stream::BridgeTiming)?;
+            let sub = ports::subscriber(
+                &service,
+                instance,
+                Stream::BridgeTiming,
+                ports::STREAM_QOS.subscriber_max_buffer_size,
+            )?;
+            Some((sub, service))
+        } else {
+            None
+        };
         Ok(Streams {
             events_pub,
             events_sub,
             _events_service: events_service,
             timing,
             _timing_service: timing_service,
+            bridge,
             _node: node,
         })
+    }
+
+    /// Hands every waiting bridge timing sample to `each` (none without a remote controller).
+    pub fn drain_bridge(&self, each: impl FnMut(&BridgeTiming)) {
+        if let Some((sub, _)) = &self.bridge {
+            drain_current(sub, each);
+        }
     }
 
     /// Hands every waiting timing sample to `each`.
@@ -85,6 +109,8 @@ pub(super) struct Observed {
     pub tally: TimingTally,
     pub events: EventLog,
     pub progress: Progress,
+    /// The bridge's timing (a run with a remote controller).
+    pub bridge: BridgeTally,
 }
 
 impl Observed {
@@ -94,6 +120,7 @@ impl Observed {
             tally: TimingTally::for_run(total_steps),
             events: EventLog::default(),
             progress: Progress::new(total_steps),
+            bridge: BridgeTally::default(),
         }
     }
 
@@ -105,12 +132,14 @@ impl Observed {
             progress.add(t);
         });
         streams.drain_events(&mut self.events);
+        streams.drain_bridge(|t| self.bridge.add(t));
     }
 
     /// The last samples after the run: into the tally and the events only.
     pub fn drain_last(&mut self, streams: &Streams) {
         streams.drain_events(&mut self.events);
         streams.drain_timing(|t| self.tally.add(t));
+        streams.drain_bridge(|t| self.bridge.add(t));
     }
 }
 

@@ -6,7 +6,7 @@ use crate::WaitStrategy;
 use crate::run_config::RunConfig;
 use crate::run_summary::{
     CommandDetails, ControllerSource, Ended, Events, FaultsReport, LauncherDetails, Misses, PlantSource, ProcessEnd,
-    RunSummary, SCHEMA_VERSION, Scheduling, Sources, Supervision, Timing,
+    BridgeTimingSummary, RunSummary, SCHEMA_VERSION, Scheduling, Sources, Supervision, Timing,
 };
 use crate::stats::LatencySummary;
 use plant_rt::metrics::Metrics;
@@ -103,7 +103,7 @@ impl From<PlantFile> for PlantSide {
 }
 
 /// The timing section: the plant's view of the loop, controller-rt's of itself.
-fn timing(plant: &PlantSide, controller: Option<&ControllerFile>) -> Timing {
+fn timing(plant: &PlantSide, controller: Option<&ControllerFile>, bridge: Option<BridgeTimingSummary>) -> Timing {
     Timing {
         clock_source: plant.clock_source.clone(),
         plant_scheduling: plant.scheduling.clone(),
@@ -115,6 +115,7 @@ fn timing(plant: &PlantSide, controller: Option<&ControllerFile>) -> Timing {
         controller_execution: controller.map(|c| c.execution.clone()),
         controller_receive_to_publish: plant.controller_execution.clone(),
         sensor_latency: controller.map(|c| c.sensor_latency.clone()),
+        bridge,
     }
 }
 
@@ -131,6 +132,8 @@ pub(super) struct RunParts {
     pub processes: BTreeMap<String, ProcessEnd>,
     pub plant: PlantSide,
     pub controller: Option<ControllerFile>,
+    /// The bridge's timing; `None` without a remote controller.
+    pub bridge: Option<BridgeTimingSummary>,
     pub events: Events,
     /// `None` when the run had no faults.
     pub faults: Option<FaultsReport>,
@@ -150,7 +153,7 @@ pub(super) fn build(p: RunParts) -> RunSummary {
         misses: p.plant.misses,
         refused_samples: p.plant.refused_samples,
         timing_samples_lost: p.plant.timing_samples_lost,
-        timing: timing(&p.plant, p.controller.as_ref()),
+        timing: timing(&p.plant, p.controller.as_ref(), p.bridge),
         sources: Sources {
             plant: p.plant.source,
             controller: p.controller.as_ref().map(|_| ControllerSource::ControllerJson),
@@ -314,6 +317,7 @@ mod tests {
             processes,
             plant,
             controller,
+            bridge: None,
             events: Events {
                 received: Vec::new(),
                 deadline_misses_not_kept: 0,

@@ -6,7 +6,8 @@ use super::summary::PlantSide;
 use crate::plant_loop::MissCounts;
 use crate::run_summary::{Ended, Events, PlantSource, ReceivedEvent};
 use crate::stats::LatencyRecorder;
-use wire_contract::{Answer, Event, EventKind, StepTiming, answer, event_kind};
+use crate::run_summary::BridgeTimingSummary;
+use wire_contract::{Answer, BridgeTiming, Event, EventKind, StepTiming, answer, event_kind};
 
 /// Steps whose answer codes the launcher keeps for the fault report (50 MB).
 pub(super) const MAX_TRACKED_STEPS: usize = 50_000_000;
@@ -100,6 +101,54 @@ impl TimingTally {
             wakeup_error: realtime.then(|| self.wakeup_error.summary()),
             round_trip: self.round_trip.summary(),
             controller_execution: self.controller_execution.summary(),
+        }
+    }
+}
+
+/// The `bridge_timing` stream of a run with a remote controller, sample by sample.
+#[derive(Debug, Default)]
+pub(super) struct BridgeTally {
+    samples: u64,
+    turnaround_known: u64,
+    one_way: LatencyRecorder,
+    network_round_trip: LatencyRecorder,
+    outbound_queueing: LatencyRecorder,
+    inbound_queueing: LatencyRecorder,
+    bridge_cost: LatencyRecorder,
+    remote_turnaround: LatencyRecorder,
+    remote_bridge_cost: LatencyRecorder,
+}
+
+impl BridgeTally {
+    /// Counts one step's bridge timing.
+    pub fn add(&mut self, t: &BridgeTiming) {
+        self.samples += 1;
+        self.one_way.record(t.one_way_latency_ns);
+        self.network_round_trip.record(t.network_round_trip_ns);
+        if t.flags & wire_contract::BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN != 0 {
+            self.outbound_queueing.record(t.outbound_queueing_ns);
+        }
+        self.inbound_queueing.record(t.inbound_queueing_ns);
+        self.bridge_cost.record(t.bridge_cost_ns);
+        if t.turnaround_known() {
+            self.turnaround_known += 1;
+            self.remote_turnaround.record(t.remote_turnaround_ns);
+            self.remote_bridge_cost.record(t.remote_bridge_cost_ns);
+        }
+    }
+
+    /// The summary's `timing.bridge`.
+    pub fn summary(&self) -> BridgeTimingSummary {
+        BridgeTimingSummary {
+            samples: self.samples,
+            turnaround_known: self.turnaround_known,
+            one_way: self.one_way.summary(),
+            network_round_trip: self.network_round_trip.summary(),
+            outbound_queueing: self.outbound_queueing.summary(),
+            inbound_queueing: self.inbound_queueing.summary(),
+            bridge_cost: self.bridge_cost.summary(),
+            remote_turnaround: self.remote_turnaround.summary(),
+            remote_bridge_cost: self.remote_bridge_cost.summary(),
         }
     }
 }
