@@ -42,9 +42,10 @@ pub fn default_blueprint(plant_outputs: bool) -> Blueprint {
         // miss is an event.
         TimeSeriesView::new(PANEL_TITLES[4])
             .with_contents([
-                paths::ROUND_TRIP_US.path,
-                paths::WAKEUP_ERROR_US.path,
-                paths::CONTROLLER_EXEC_US.path,
+                paths::ROUND_TRIP_US.path.to_string(),
+                paths::WAKEUP_ERROR_US.path.to_string(),
+                paths::CONTROLLER_EXEC_US.path.to_string(),
+                format!("{}/**", paths::BRIDGE_TIMING_PREFIX),
             ])
             .into(),
     ];

@@ -19,7 +19,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use wire_contract::ports::{self, Ipc, PeerStatus, STREAM_QOS};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, PlantInfo, PlantOutputs,
+    ActuatorSample, BridgeTiming, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, PlantInfo,
+    PlantOutputs,
     SENSOR_FLAG_END_OF_RUN, SensorSample, StepTiming, Stream, WirePayload, event_kind,
 };
 
@@ -264,6 +265,7 @@ struct Subs {
     controller_info: Subscriber<Ipc, ControllerInfo, ()>,
     plant_info: Subscriber<Ipc, PlantInfo, ()>,
     plant_outputs: Subscriber<Ipc, PlantOutputs, ()>,
+    bridge_timing: Subscriber<Ipc, BridgeTiming, ()>,
 }
 
 /// Counters of one poll loop.
@@ -337,6 +339,7 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
     let s_info = ports::open_stream::<ControllerInfo>(&node, instance, Stream::ControllerInfo)?;
     let s_plant_info = ports::open_stream::<PlantInfo>(&node, instance, Stream::PlantInfo)?;
     let s_outputs = ports::open_stream::<PlantOutputs>(&node, instance, Stream::PlantOutputs)?;
+    let s_bridge = ports::open_stream::<BridgeTiming>(&node, instance, Stream::BridgeTiming)?;
 
     // The recording exists before the first sample can arrive.
     let mut rec = Recorder::create(&opts.out, &info, opts.recorder).map_err(rec_err)?;
@@ -362,6 +365,7 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
             ports::CONTROLLER_INFO_HISTORY,
         )?,
         plant_outputs: ports::subscriber(&s_outputs, instance, Stream::PlantOutputs, buffer)?,
+        bridge_timing: ports::subscriber(&s_bridge, instance, Stream::BridgeTiming, buffer)?,
         ground_truth: ports::subscriber(&s_truth, instance, Stream::GroundTruth, buffer)?,
     };
     rec.monitor_note(
@@ -567,6 +571,8 @@ fn poll_streams(
         rec.timing(t)
     })?;
     track(&mut p.fullest, &mut p.fullest_stream, n, "timing");
+    let n = drain(&subs.bridge_timing, counters, |t| rec.bridge_timing(t))?;
+    track(&mut p.fullest, &mut p.fullest_stream, n, "bridge_timing");
     let n = drain(&subs.events, counters, |e| {
         if e.kind == event_kind::RUN_ENDED {
             p.end_now = true;

@@ -145,6 +145,36 @@ pub const CONTROLLER_EXEC_US: Series = s("timing/controller_exec_us", "controlle
 /// Timing: misses counted since the start of the run (one row per step, like every series).
 pub const MISSES_TOTAL: Series = s("timing/misses_total", "misses since start", RED);
 
+/// Prefix of the Zenoh bridge's timing (the `bridge_timing` stream; runs with a remote
+/// controller only), one row per step answered over the bridge.
+pub const BRIDGE_TIMING_PREFIX: &str = "timing/bridge";
+/// Bridge: the one-way latency estimate (half the network round trip).
+pub const BRIDGE_ONE_WAY_US: Series = s("timing/bridge/one_way_us", "bridge one-way estimate [us]", PURPLE);
+/// Bridge: the network round trip (the plant's bridge's less the controller's bridge's turnaround).
+pub const BRIDGE_NETWORK_RTT_US: Series =
+    s("timing/bridge/network_round_trip_us", "network round trip [us]", BROWN);
+/// Bridge: sensor published to the plant's bridge's put into Zenoh.
+pub const BRIDGE_OUTBOUND_US: Series = s("timing/bridge/outbound_queueing_us", "bridge outbound queueing [us]", PINK);
+/// Bridge: the answer's arrival from Zenoh to its republication on the plant's host.
+pub const BRIDGE_INBOUND_US: Series = s("timing/bridge/inbound_queueing_us", "bridge inbound queueing [us]", GREY);
+/// Bridge: the plant's bridge's own work per step.
+pub const BRIDGE_COST_US: Series = s("timing/bridge/cost_us", "plant bridge cost [us]", OLIVE);
+/// Bridge: the controller's bridge's turnaround (0 when unknown).
+pub const BRIDGE_REMOTE_TURNAROUND_US: Series =
+    s("timing/bridge/remote_turnaround_us", "controller host turnaround [us]", CYAN);
+/// Bridge: the controller's bridge's own work per step (0 when unknown).
+pub const BRIDGE_REMOTE_COST_US: Series = s("timing/bridge/remote_cost_us", "controller bridge cost [us]", RED);
+/// Every bridge series, in the order of the recorder's columns.
+pub const BRIDGE_SERIES: [Series; 7] = [
+    BRIDGE_ONE_WAY_US,
+    BRIDGE_NETWORK_RTT_US,
+    BRIDGE_OUTBOUND_US,
+    BRIDGE_INBOUND_US,
+    BRIDGE_COST_US,
+    BRIDGE_REMOTE_TURNAROUND_US,
+    BRIDGE_REMOTE_COST_US,
+];
+
 /// Colours cycled over the rule series.
 pub const RULE_COLORS: [[u8; 3]; 10] = [BLUE, ORANGE, GREEN, RED, PURPLE, BROWN, PINK, GREY, OLIVE, CYAN];
 

@@ -20,7 +20,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use wire_contract::{
     ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, EventKind, GroundTruth,
-    MAX_PLANT_OUTPUTS, MAX_RULES, PlantInfo, PlantOutputs, SensorSample, StepTiming, event_kind,
+    BridgeTiming, MAX_PLANT_OUTPUTS, MAX_RULES, PlantInfo, PlantOutputs, SensorSample, StepTiming, event_kind,
 };
 
 /// Rerun application id of every testbench recording: recordings of the same application
@@ -145,6 +145,8 @@ pub struct RecorderStats {
     pub telemetry: u64,
     /// Timing samples recorded.
     pub timing: u64,
+    /// Bridge timing samples recorded (runs with a remote controller).
+    pub bridge_timing: u64,
     /// Plant-output samples recorded (plants with named outputs only).
     pub plant_outputs: u64,
     /// Events recorded.
@@ -266,6 +268,10 @@ pub struct Recorder {
     actuator: StreamBuf,
     telemetry: StreamBuf,
     timing: StreamBuf,
+    /// The bridge's timing ([`paths::BRIDGE_SERIES`]); its series styled at its first sample,
+    /// so that a run without a bridge has no such entities.
+    bridge: StreamBuf,
+    bridge_announced: bool,
     /// The plant's named outputs: one column per output, built by the first sample or info.
     outputs: StreamBuf,
     /// Their names from `plant_info` (empty before it; missing ones are `output_NN`).
@@ -389,6 +395,8 @@ impl Recorder {
             actuator: StreamBuf::new(dense(&[paths::U_CMD]), rows),
             telemetry: StreamBuf::new(telemetry_cols, rows),
             timing: StreamBuf::new(timing_cols, rows),
+            bridge: StreamBuf::new(dense(&paths::BRIDGE_SERIES), rows),
+            bridge_announced: false,
             outputs: StreamBuf::new(Vec::new(), rows),
             output_names: Vec::new(),
             events: EventBuf::new(),
@@ -754,6 +762,39 @@ impl Recorder {
         self.after_push(StreamId::Timing)
     }
 
+    /// Records a bridge timing sample (the plant's bridge, one per step answered over it), at
+    /// its step and the wall time of the answer's arrival at the plant's bridge.
+    #[inline]
+    pub fn bridge_timing(&mut self, t: &BridgeTiming) -> Result<(), RecorderError> {
+        if !self.bridge_announced {
+            self.bridge_announced = true;
+            for s in &paths::BRIDGE_SERIES {
+                self.log_series_style(s.path, &[s.name], &[s.rgb])?;
+            }
+        }
+        let seq = t.sequence;
+        let at = At {
+            step: seq,
+            sim_ns: self.sim_ns_of(seq),
+            wall_ns: self.wall_of_monotonic(t.actuator_received_monotonic_ns),
+        };
+        let b = &mut self.bridge;
+        b.times.push(at);
+        for (c, ns) in b.columns.iter_mut().zip([
+            t.one_way_latency_ns,
+            t.network_round_trip_ns,
+            t.outbound_queueing_ns,
+            t.inbound_queueing_ns,
+            t.bridge_cost_ns,
+            t.remote_turnaround_ns,
+            t.remote_bridge_cost_ns,
+        ]) {
+            c.values.push(ns as f64 / 1e3);
+        }
+        self.stats.bridge_timing += 1;
+        self.after_push(StreamId::Bridge)
+    }
+
     /// Records an event as a text-log line at its step. Events are rare, so this formats.
     pub fn event(&mut self, e: &Event) -> Result<(), RecorderError> {
         let (label, level) = event_label(e.kind);
@@ -802,6 +843,7 @@ impl Recorder {
             StreamId::Actuator => &mut self.actuator,
             StreamId::Telemetry => &mut self.telemetry,
             StreamId::Timing => &mut self.timing,
+            StreamId::Bridge => &mut self.bridge,
             StreamId::Outputs => &mut self.outputs,
         }
     }
@@ -978,16 +1020,18 @@ enum StreamId {
     Actuator,
     Telemetry,
     Timing,
+    Bridge,
     Outputs,
 }
 
 impl StreamId {
-    const ALL: [StreamId; 6] = [
+    const ALL: [StreamId; 7] = [
         StreamId::Sensor,
         StreamId::Truth,
         StreamId::Actuator,
         StreamId::Telemetry,
         StreamId::Timing,
+        StreamId::Bridge,
         StreamId::Outputs,
     ];
 }

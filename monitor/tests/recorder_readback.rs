@@ -15,6 +15,26 @@ use wire_contract::{
     PlantInfo, PlantOutputs, SensorSample, StepTiming,
 };
 
+/// The bridge timing of an answered step `k` (a run with a remote controller): network round
+/// trip 100 us + k ns, the other fields distinct per step.
+fn bridge_timing(k: u64) -> wire_contract::BridgeTiming {
+    let rtt = 100_000 + k;
+    wire_contract::BridgeTiming {
+        contract_version: CONTRACT_VERSION,
+        flags: wire_contract::BRIDGE_TIMING_FLAG_TURNAROUND_KNOWN,
+        sequence: k,
+        sensor_put_monotonic_ns: 1_000_000_000 + k * 1_000_000 + 1_000,
+        actuator_received_monotonic_ns: 1_000_000_000 + k * 1_000_000 + 1_000 + rtt + 60_000,
+        outbound_queueing_ns: 1_000 + k,
+        remote_turnaround_ns: 60_000,
+        network_round_trip_ns: rtt,
+        one_way_latency_ns: rtt / 2,
+        inbound_queueing_ns: 2_000 + k,
+        bridge_cost_ns: 3_000 + k,
+        remote_bridge_cost_ns: 4_000 + k,
+    }
+}
+
 /// A deterministic, irregular value for step `k` and channel `c` (an LCG: no structure that
 /// could hide an off-by-one).
 fn value(k: u64, c: u64) -> f64 {
@@ -161,6 +181,7 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
                 rule_firing: f,
             })
             .expect("telemetry");
+            rec.bridge_timing(&bridge_timing(k)).expect("bridge timing");
         } else {
             misses += 1;
             rec.event(&Event::new(EventKind::DeadlineMiss, k, 0, 2.0, "answer missing"))
@@ -193,6 +214,7 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
     let stats = rec.finish().expect("finish");
     assert_eq!(stats.sensor, STEPS);
     assert_eq!(stats.deadline_misses, misses);
+    assert_eq!(stats.bridge_timing, STEPS - misses);
 
     let r = Recording::read(&path, false);
     let dense = |p: &str, c: u64| {
@@ -315,6 +337,26 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
     assert_eq!(line(200).text, "process restarted: controller-rt (value 1)");
     assert_eq!(line(200).level, "WARN");
     assert_eq!(line(300).text, "event kind 99: from a newer contract (value 2)");
+    // The bridge's timing: one row per step answered over it, its legend from its first sample.
+    for (p, f) in [
+        ("/timing/bridge/one_way_us", (|b| b.one_way_latency_ns) as fn(&wire_contract::BridgeTiming) -> u64),
+        ("/timing/bridge/network_round_trip_us", |b| b.network_round_trip_ns),
+        ("/timing/bridge/cost_us", |b| b.bridge_cost_ns),
+        ("/timing/bridge/remote_cost_us", |b| b.remote_bridge_cost_ns),
+    ] {
+        let rows = r.rows(p);
+        let mut got: Vec<(i64, f64)> = rows.step.iter().zip(&rows.values).map(|(s, v)| (*s, v[0])).collect();
+        got.sort_by_key(|g| g.0);
+        let want: Vec<(i64, f64)> = answered
+            .iter()
+            .map(|&k| (k as i64, f(&bridge_timing(k)) as f64 / 1e3))
+            .collect();
+        assert_eq!(got, want, "{p}");
+    }
+    assert_eq!(
+        r.statics["/timing/bridge/one_way_us"]["SeriesLines:names"],
+        "bridge one-way estimate [us]"
+    );
     let rt = r.dense_series("/timing/round_trip_us", STEPS);
     for (k, v) in rt.values.iter().enumerate() {
         assert_eq!(*v, (1234 + k) as f64 / 1e3);
@@ -358,6 +400,13 @@ fn read_back_in_rust(path: &std::path::Path, misses: u64) {
     assert!(q.keys().all(|k| k % 11 != 4) && q.len() as u64 == STEPS - misses);
     let counter = rb.scalar_by_step("timing/misses_total");
     assert_eq!(counter.get(&(STEPS - 1)).copied(), Some(misses as f64));
+    let one_way = rb.scalar_by_step("timing/bridge/one_way_us");
+    assert_eq!(one_way.len() as u64, STEPS - misses);
+    for (k, v) in &one_way {
+        assert_eq!(*v, ((100_000 + k) / 2) as f64 / 1e3, "one-way at step {k}");
+    }
+    let rtt = rb.scalar_by_step("timing/bridge/network_round_trip_us");
+    assert!(one_way.iter().all(|(k, v)| (*v - rtt[k] / 2.0).abs() <= 0.000_51), "one-way = rtt / 2 (to the ns)");
     assert!(
         rb.events
             .iter()
