@@ -185,13 +185,73 @@ fn lockstep_across_hosts_equals_simulate_bit_for_bit() {
     assert_eq!(s["misses"]["total"], 0);
     assert_eq!(s["steps"], 5_000);
     assert_eq!(s["mode"], "lockstep");
-    eprintln!(
-        "plant host:\n{log}\ncontroller host:\n{}",
-        processes::read(&dir.join("cbridge.log"))
+    // The bridge timed every step, each with the controller's bridge's turnaround.
+    let figures = check_bridge_timing(&s, 5_000, 5_000);
+    assert!(
+        log.contains("bridge timing: published 5000 (without turnaround 0), malformed attachments 0"),
+        "{log}"
     );
+    let cb = processes::read(&dir.join("cbridge.log"));
+    assert!(cb.contains("turnarounds sent 5000"), "{cb}");
+    eprintln!("plant host:\n{log}\ncontroller host:\n{cb}\nbridge timing: {figures}");
     no_leftovers(&inst);
     eprintln!("lockstep across hosts: {:?}", t0.elapsed());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A latency of the summary's `timing.bridge`, ns.
+fn bridge_ns(s: &serde_json::Value, what: &str, stat: &str) -> u64 {
+    s["timing"]["bridge"][what][stat]
+        .as_u64()
+        .unwrap_or_else(|| panic!("timing.bridge.{what}.{stat} in {}", s["timing"]))
+}
+
+/// The bridge's timing of a run is plausible: `samples` steps timed (`with_turnaround` of
+/// them with the controller's bridge's turnaround), a network round trip above 0 and the
+/// one-way estimate its half, and the bridge's own cost per step measured. Returns a line
+/// with the figures.
+fn check_bridge_timing(s: &serde_json::Value, samples: u64, with_turnaround: u64) -> String {
+    let b = &s["timing"]["bridge"];
+    assert_eq!(b["samples"], samples, "bridge timing samples: {b}");
+    assert_eq!(b["turnaround_known"], with_turnaround, "{b}");
+    assert_eq!(b["one_way"]["count"], samples);
+    assert!(bridge_ns(s, "network_round_trip", "min_ns") > 0, "{b}");
+    // One-way = round trip / 2, sample by sample: so are the quantiles (hdrhistogram keeps 3
+    // digits, so 0.2 % either way).
+    for stat in ["p50_ns", "p99_ns", "max_ns"] {
+        let (one, rtt) = (bridge_ns(s, "one_way", stat), bridge_ns(s, "network_round_trip", stat));
+        let half = rtt as f64 / 2.0;
+        assert!(
+            (one as f64 - half).abs() <= half * 0.002 + 1.0,
+            "one-way {stat} {one} ns vs round trip {rtt} ns"
+        );
+    }
+    assert_eq!(b["bridge_cost"]["count"], samples);
+    assert!(bridge_ns(s, "bridge_cost", "min_ns") > 0);
+    assert_eq!(b["remote_turnaround"]["count"], with_turnaround);
+    // The network round trip is part of the plant's round trip (sensor published to answer
+    // received), which also has both hosts' local hops and the controller: so are their
+    // medians when both count the same steps (every step answered, none stale).
+    let plant = &s["timing"]["round_trip"];
+    if plant["count"] == samples {
+        let plant_p50 = plant["p50_ns"].as_u64().expect("round trip p50");
+        assert!(
+            bridge_ns(s, "network_round_trip", "p50_ns") <= plant_p50,
+            "network p50 above the plant's round trip p50 {plant_p50}: {b}"
+        );
+    }
+    format!(
+        "one-way p50 {:.1} us p99 {:.1} us; network round trip p50 {:.1} us; outbound queueing p50 {:.1} us, inbound {:.1} us; bridge cost p50 {:.1} us p99 {:.1} us, controller's bridge p50 {:.1} us; controller host turnaround p50 {:.1} us",
+        bridge_ns(s, "one_way", "p50_ns") as f64 / 1e3,
+        bridge_ns(s, "one_way", "p99_ns") as f64 / 1e3,
+        bridge_ns(s, "network_round_trip", "p50_ns") as f64 / 1e3,
+        bridge_ns(s, "outbound_queueing", "p50_ns") as f64 / 1e3,
+        bridge_ns(s, "inbound_queueing", "p50_ns") as f64 / 1e3,
+        bridge_ns(s, "bridge_cost", "p50_ns") as f64 / 1e3,
+        bridge_ns(s, "bridge_cost", "p99_ns") as f64 / 1e3,
+        bridge_ns(s, "remote_bridge_cost", "p50_ns") as f64 / 1e3,
+        bridge_ns(s, "remote_turnaround", "p50_ns") as f64 / 1e3,
+    )
 }
 
 /// The `DEADLINE_MISS` and `RUN_STARTED` events of a run's summary, `(kind, step, monotonic_ns, value)`.
@@ -271,6 +331,11 @@ fn a_realtime_run_at_1_khz_with_the_remote_controller_completes_and_reports_its_
     };
     assert!(count("sensor: out 0 in ") >= 3_001, "sensor samples carried: {cb}");
     assert!(count("actuator: out ") > 0, "answers carried: {cb}");
+    // Every answer the plant saw came over the bridge and was timed (stale ones too).
+    let timed = s["timing"]["bridge"]["samples"].as_u64().expect("bridge timing samples");
+    assert!((answered..=3_000).contains(&timed), "{timed} timed, {answered} answered");
+    let figures = check_bridge_timing(&s, timed, timed);
+    eprintln!("1 kHz bridge timing: {figures}");
     eprintln!(
         "1 kHz across hosts: {misses} misses in 3000 steps; round trip p50 {} us, p99 {} us, p99.9 {} us; {:?}",
         rtt["p50_ns"].as_u64().unwrap_or(0) / 1000,
@@ -348,6 +413,24 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
         }
     }
     assert_eq!(checked, late, "every LATE miss is an event at its deadline");
+    // The injected 20 ms stand for the link: in the network round trip (the controller's
+    // bridge's turnaround starts when the delay is over), so the one-way estimate is above
+    // 10 ms; and not much more on this loaded machine.
+    let timed = s["timing"]["bridge"]["samples"].as_u64().expect("bridge timing samples");
+    assert!(timed >= 95, "{timed} of 100 steps timed: {}", s["timing"]["bridge"]);
+    let figures = check_bridge_timing(&s, timed, timed);
+    let rtt = bridge_ns(&s, "network_round_trip", "p50_ns");
+    assert!(
+        (20_000_000..45_000_000).contains(&rtt),
+        "network round trip p50 {rtt} ns with a 20 ms delay"
+    );
+    assert!(bridge_ns(&s, "one_way", "min_ns") >= 10_000_000, "{}", s["timing"]["bridge"]);
+    assert!(
+        bridge_ns(&s, "remote_turnaround", "p50_ns") < 20_000_000,
+        "the delay is not in the turnaround: {}",
+        s["timing"]["bridge"]
+    );
+    eprintln!("delay 20 ms, bridge timing: {figures}");
     eprintln!(
         "delay 20 ms: {late} late of 100, round trip p50 {} us; {:?}",
         rtt_p50 / 1000,
@@ -641,8 +724,12 @@ fn a_python_controller_on_eclipse_zenoh_alone_runs_the_loop_across_hosts() {
     assert_eq!(s["ended"], "completed");
     assert_eq!(s["steps"], 500);
     assert_eq!(s["misses"]["total"], 0);
+    // A controller without attachments: every step timed, none with a turnaround (the
+    // network round trip then holds the controller's host, which is the Python process).
+    let figures = check_bridge_timing(&s, 500, 0);
+    assert_eq!(s["timing"]["bridge"]["remote_bridge_cost"]["count"], 0);
     no_leftovers(&inst);
-    eprintln!("python zenoh controller across hosts: {said}{:?}", t0.elapsed());
+    eprintln!("python zenoh controller across hosts: {said}bridge timing: {figures}; {:?}", t0.elapsed());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
