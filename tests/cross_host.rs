@@ -332,8 +332,13 @@ fn a_realtime_run_at_1_khz_with_the_remote_controller_completes_and_reports_its_
     assert!(count("sensor: out 0 in ") >= 3_001, "sensor samples carried: {cb}");
     assert!(count("actuator: out ") > 0, "answers carried: {cb}");
     // Every answer the plant saw came over the bridge and was timed (stale ones too).
-    let timed = s["timing"]["bridge"]["samples"].as_u64().expect("bridge timing samples");
-    assert!((answered..=3_000).contains(&timed), "{timed} timed, {answered} answered");
+    let timed = s["timing"]["bridge"]["samples"]
+        .as_u64()
+        .expect("bridge timing samples");
+    assert!(
+        (answered..=3_000).contains(&timed),
+        "{timed} timed, {answered} answered"
+    );
     let figures = check_bridge_timing(&s, timed, timed);
     eprintln!("1 kHz bridge timing: {figures}");
     eprintln!(
@@ -416,7 +421,9 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
     // The injected 20 ms stand for the link: in the network round trip (the controller's
     // bridge's turnaround starts when the delay is over), so the one-way estimate is above
     // 10 ms; and not much more on this loaded machine.
-    let timed = s["timing"]["bridge"]["samples"].as_u64().expect("bridge timing samples");
+    let timed = s["timing"]["bridge"]["samples"]
+        .as_u64()
+        .expect("bridge timing samples");
     assert!(timed >= 95, "{timed} of 100 steps timed: {}", s["timing"]["bridge"]);
     let figures = check_bridge_timing(&s, timed, timed);
     let rtt = bridge_ns(&s, "network_round_trip", "p50_ns");
@@ -424,7 +431,11 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
         (20_000_000..45_000_000).contains(&rtt),
         "network round trip p50 {rtt} ns with a 20 ms delay"
     );
-    assert!(bridge_ns(&s, "one_way", "min_ns") >= 10_000_000, "{}", s["timing"]["bridge"]);
+    assert!(
+        bridge_ns(&s, "one_way", "min_ns") >= 10_000_000,
+        "{}",
+        s["timing"]["bridge"]
+    );
     assert!(
         bridge_ns(&s, "remote_turnaround", "p50_ns") < 20_000_000,
         "the delay is not in the turnaround: {}",
@@ -729,7 +740,10 @@ fn a_python_controller_on_eclipse_zenoh_alone_runs_the_loop_across_hosts() {
     let figures = check_bridge_timing(&s, 500, 0);
     assert_eq!(s["timing"]["bridge"]["remote_bridge_cost"]["count"], 0);
     no_leftovers(&inst);
-    eprintln!("python zenoh controller across hosts: {said}bridge timing: {figures}; {:?}", t0.elapsed());
+    eprintln!(
+        "python zenoh controller across hosts: {said}bridge timing: {figures}; {:?}",
+        t0.elapsed()
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -20,8 +20,7 @@ use std::time::{Duration, Instant};
 use wire_contract::ports::{self, Ipc, PeerStatus, STREAM_QOS};
 use wire_contract::{
     ActuatorSample, BridgeTiming, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, GroundTruth, PlantInfo,
-    PlantOutputs,
-    SENSOR_FLAG_END_OF_RUN, SensorSample, StepTiming, Stream, WirePayload, event_kind,
+    PlantOutputs, SENSOR_FLAG_END_OF_RUN, SensorSample, StepTiming, Stream, WirePayload, event_kind,
 };
 
 /// How the monitor runs.

@@ -151,17 +151,27 @@ pub const BRIDGE_TIMING_PREFIX: &str = "timing/bridge";
 /// Bridge: the one-way latency estimate (half the network round trip).
 pub const BRIDGE_ONE_WAY_US: Series = s("timing/bridge/one_way_us", "bridge one-way estimate [us]", PURPLE);
 /// Bridge: the network round trip (the plant's bridge's less the controller's bridge's turnaround).
-pub const BRIDGE_NETWORK_RTT_US: Series =
-    s("timing/bridge/network_round_trip_us", "network round trip [us]", BROWN);
+pub const BRIDGE_NETWORK_RTT_US: Series = s("timing/bridge/network_round_trip_us", "network round trip [us]", BROWN);
 /// Bridge: sensor published to the plant's bridge's put into Zenoh.
-pub const BRIDGE_OUTBOUND_US: Series = s("timing/bridge/outbound_queueing_us", "bridge outbound queueing [us]", PINK);
+pub const BRIDGE_OUTBOUND_US: Series = s(
+    "timing/bridge/outbound_queueing_us",
+    "bridge outbound queueing [us]",
+    PINK,
+);
 /// Bridge: the answer's arrival from Zenoh to its republication on the plant's host.
-pub const BRIDGE_INBOUND_US: Series = s("timing/bridge/inbound_queueing_us", "bridge inbound queueing [us]", GREY);
+pub const BRIDGE_INBOUND_US: Series = s(
+    "timing/bridge/inbound_queueing_us",
+    "bridge inbound queueing [us]",
+    GREY,
+);
 /// Bridge: the plant's bridge's own work per step.
 pub const BRIDGE_COST_US: Series = s("timing/bridge/cost_us", "plant bridge cost [us]", OLIVE);
 /// Bridge: the controller's bridge's turnaround (0 when unknown).
-pub const BRIDGE_REMOTE_TURNAROUND_US: Series =
-    s("timing/bridge/remote_turnaround_us", "controller host turnaround [us]", CYAN);
+pub const BRIDGE_REMOTE_TURNAROUND_US: Series = s(
+    "timing/bridge/remote_turnaround_us",
+    "controller host turnaround [us]",
+    CYAN,
+);
 /// Bridge: the controller's bridge's own work per step (0 when unknown).
 pub const BRIDGE_REMOTE_COST_US: Series = s("timing/bridge/remote_cost_us", "controller bridge cost [us]", RED);
 /// Every bridge series, in the order of the recorder's columns.

@@ -19,8 +19,8 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use wire_contract::{
-    ActuatorSample, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, EventKind, GroundTruth,
-    BridgeTiming, MAX_PLANT_OUTPUTS, MAX_RULES, PlantInfo, PlantOutputs, SensorSample, StepTiming, event_kind,
+    ActuatorSample, BridgeTiming, CONTRACT_VERSION, ControllerInfo, ControllerTelemetry, Event, EventKind, GroundTruth,
+    MAX_PLANT_OUTPUTS, MAX_RULES, PlantInfo, PlantOutputs, SensorSample, StepTiming, event_kind,
 };
 
 /// Rerun application id of every testbench recording: recordings of the same application

@@ -339,7 +339,10 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
     assert_eq!(line(300).text, "event kind 99: from a newer contract (value 2)");
     // The bridge's timing: one row per step answered over it, its legend from its first sample.
     for (p, f) in [
-        ("/timing/bridge/one_way_us", (|b| b.one_way_latency_ns) as fn(&wire_contract::BridgeTiming) -> u64),
+        (
+            "/timing/bridge/one_way_us",
+            (|b| b.one_way_latency_ns) as fn(&wire_contract::BridgeTiming) -> u64,
+        ),
         ("/timing/bridge/network_round_trip_us", |b| b.network_round_trip_ns),
         ("/timing/bridge/cost_us", |b| b.bridge_cost_ns),
         ("/timing/bridge/remote_cost_us", |b| b.remote_bridge_cost_ns),
@@ -406,7 +409,10 @@ fn read_back_in_rust(path: &std::path::Path, misses: u64) {
         assert_eq!(*v, ((100_000 + k) / 2) as f64 / 1e3, "one-way at step {k}");
     }
     let rtt = rb.scalar_by_step("timing/bridge/network_round_trip_us");
-    assert!(one_way.iter().all(|(k, v)| (*v - rtt[k] / 2.0).abs() <= 0.000_51), "one-way = rtt / 2 (to the ns)");
+    assert!(
+        one_way.iter().all(|(k, v)| (*v - rtt[k] / 2.0).abs() <= 0.000_51),
+        "one-way = rtt / 2 (to the ns)"
+    );
     assert!(
         rb.events
             .iter()

@@ -115,7 +115,10 @@ impl std::fmt::Display for BridgeReport {
             write!(
                 f,
                 "; bridge timing: published {} (without turnaround {}), malformed attachments {}, unmatched answers {}",
-                self.timing_published, self.timing_without_turnaround, self.malformed_attachments, self.unmatched_answers
+                self.timing_published,
+                self.timing_without_turnaround,
+                self.malformed_attachments,
+                self.unmatched_answers
             )?;
         }
         if self.turnarounds_sent > 0 {
@@ -480,7 +483,9 @@ impl<'a> Bridge<'a> {
                 }
             }
             (Side::Plant, Stream::Actuator) => {
-                let Some(a) = decode::<ActuatorSample>(bytes) else { return };
+                let Some(a) = decode::<ActuatorSample>(bytes) else {
+                    return;
+                };
                 let Some(out) = self.sent.take(a.answers_sequence) else {
                     self.report.unmatched_answers += 1;
                     return;

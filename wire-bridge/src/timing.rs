@@ -251,7 +251,10 @@ mod tests {
         let (t, err) = bridge_timing(5, out(), inbound(), Some(Ok(remote)));
         assert_eq!(err, None);
         assert!(t.turnaround_known());
-        assert_eq!(t.flags, BRIDGE_TIMING_FLAG_TURNAROUND_KNOWN | BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN);
+        assert_eq!(
+            t.flags,
+            BRIDGE_TIMING_FLAG_TURNAROUND_KNOWN | BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN
+        );
         assert_eq!(t.sequence, 5);
         assert_eq!(t.outbound_queueing_ns, 600);
         assert_eq!(t.remote_turnaround_ns, 60_000);
@@ -295,7 +298,10 @@ mod tests {
         }
         // No publish time of this host: no outbound queueing.
         let (t, _) = bridge_timing(5, Outbound::new(0, 1_500, 1_600, 2_600), inbound(), None);
-        assert_eq!((t.outbound_queueing_ns, t.flags & BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN), (0, 0));
+        assert_eq!(
+            (t.outbound_queueing_ns, t.flags & BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN),
+            (0, 0)
+        );
         let (t, _) = bridge_timing(5, Outbound::new(5_000, 1_500, 1_600, 2_600), inbound(), None);
         assert_eq!(t.outbound_queueing_ns, 0);
     }

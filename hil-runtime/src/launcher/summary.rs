@@ -5,8 +5,8 @@ use crate::LoopMode;
 use crate::WaitStrategy;
 use crate::run_config::RunConfig;
 use crate::run_summary::{
-    CommandDetails, ControllerSource, Ended, Events, FaultsReport, LauncherDetails, Misses, PlantSource, ProcessEnd,
-    BridgeTimingSummary, RunSummary, SCHEMA_VERSION, Scheduling, Sources, Supervision, Timing,
+    BridgeTimingSummary, CommandDetails, ControllerSource, Ended, Events, FaultsReport, LauncherDetails, Misses,
+    PlantSource, ProcessEnd, RunSummary, SCHEMA_VERSION, Scheduling, Sources, Supervision, Timing,
 };
 use crate::stats::LatencySummary;
 use plant_rt::metrics::Metrics;

@@ -4,9 +4,9 @@
 
 use super::summary::PlantSide;
 use crate::plant_loop::MissCounts;
+use crate::run_summary::BridgeTimingSummary;
 use crate::run_summary::{Ended, Events, PlantSource, ReceivedEvent};
 use crate::stats::LatencyRecorder;
-use crate::run_summary::BridgeTimingSummary;
 use wire_contract::{Answer, BridgeTiming, Event, EventKind, StepTiming, answer, event_kind};
 
 /// Steps whose answer codes the launcher keeps for the fault report (50 MB).
