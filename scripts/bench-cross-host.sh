@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Round trip plant -> controller -> plant on local shared memory, then over the Zenoh bridge
-# between two network namespaces joined by a veth pair, back to back with the same config:
-# the figures of docs/BENCHMARKS.md ("Cross-host bridge"). Needs root (ip netns, unshare).
+# between two network namespaces joined by a veth pair, back to back with the same config,
+# then what the bridge itself added over the link (summary.json's timing.bridge: the bridge's
+# own cost per step, the one-way estimate, the queueing and the latency of each hop): the
+# figures of docs/BENCHMARKS.md ("Cross-host bridge"). Needs root (ip netns, unshare).
 #
 #   scripts/bench-cross-host.sh [DURATION_S]          (default 5 s, lockstep: every step waits
 #                                                      for its answer, so the round trip is
@@ -77,3 +79,28 @@ print(f"{name}: round trip p50 {t['p50_ns']/1e3:9.1f} us  p99 {t['p99_ns']/1e3:9
       f"p99.9 {t['p999_ns']/1e3:9.1f} us  max {t['max_ns']/1e3:9.1f} us  (n = {t['count']}, misses {s['misses']['total']})")
 EOF
 done
+python3 - "$WORK/cross/summary.json" <<'EOF'
+import json, sys
+s = json.load(open(sys.argv[1]))
+t, b = s["timing"], s["timing"]["bridge"]
+us = lambda v: v / 1e3
+def line(name, q):
+    print(f"  {name:<38} p50 {us(q['p50_ns']):9.1f} us  p99 {us(q['p99_ns']):9.1f} us  "
+          f"mean {us(q['mean_ns']):9.1f} us  (n = {q['count']})")
+print(f"bridge timing: {b['samples']} steps timed, {b['turnaround_known']} with the controller's bridge's turnaround")
+line("plant's bridge cost per step", b["bridge_cost"])
+line("controller's bridge cost per step", b["remote_bridge_cost"])
+line("one-way estimate (network / 2)", b["one_way"])
+line("network round trip", b["network_round_trip"])
+line("outbound queueing (plant -> put)", b["outbound_queueing"])
+line("inbound queueing (Zenoh -> republish)", b["inbound_queueing"])
+line("controller host turnaround", b["remote_turnaround"])
+# Per hop, from the means (in lockstep every step is answered: the same steps in each mean).
+rt, ctl = t["round_trip"]["mean_ns"], t["controller_receive_to_publish"]["mean_ns"]
+out, net, turn = b["outbound_queueing"]["mean_ns"], b["network_round_trip"]["mean_ns"], b["remote_turnaround"]["mean_ns"]
+print("per hop (means):")
+print(f"  plant-rt -> plant's bridge -> Zenoh put     {us(out):9.1f} us")
+print(f"  network, one way (symmetric link assumed)   {us(net / 2):9.1f} us")
+print(f"  controller host, each of its 2 local hops   {us((turn - ctl) / 2):9.1f} us  (turnaround {us(turn):.1f} less controller {us(ctl):.1f})")
+print(f"  Zenoh -> plant's bridge -> plant-rt         {us(rt - out - net - turn):9.1f} us  (round trip {us(rt):.1f} less the rest)")
+EOF
