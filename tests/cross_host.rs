@@ -229,6 +229,13 @@ fn check_bridge_timing(s: &serde_json::Value, samples: u64, with_turnaround: u64
     assert_eq!(b["bridge_cost"]["count"], samples);
     assert!(bridge_ns(s, "bridge_cost", "min_ns") > 0);
     assert_eq!(b["remote_turnaround"]["count"], with_turnaround);
+    // The CPU time in the bridge's work is at most its wall time.
+    assert_eq!(b["bridge_cpu"]["count"], samples);
+    assert!(
+        bridge_ns(s, "bridge_cpu", "p50_ns") <= bridge_ns(s, "bridge_cost", "p50_ns"),
+        "{b}"
+    );
+    assert_eq!(b["remote_bridge_cpu"]["count"], with_turnaround);
     // The network round trip is part of the plant's round trip (sensor published to answer
     // received), which also has both hosts' local hops and the controller: so are their
     // medians when both count the same steps (every step answered, none stale).
@@ -241,7 +248,7 @@ fn check_bridge_timing(s: &serde_json::Value, samples: u64, with_turnaround: u64
         );
     }
     format!(
-        "one-way p50 {:.1} us p99 {:.1} us; network round trip p50 {:.1} us; outbound queueing p50 {:.1} us, inbound {:.1} us; bridge cost p50 {:.1} us p99 {:.1} us, controller's bridge p50 {:.1} us; controller host turnaround p50 {:.1} us",
+        "one-way p50 {:.1} us p99 {:.1} us; network round trip p50 {:.1} us; outbound queueing p50 {:.1} us, inbound {:.1} us; bridge cost p50 {:.1} us p99 {:.1} us (CPU p50 {:.1} us), controller's bridge p50 {:.1} us (CPU {:.1} us); controller host turnaround p50 {:.1} us",
         bridge_ns(s, "one_way", "p50_ns") as f64 / 1e3,
         bridge_ns(s, "one_way", "p99_ns") as f64 / 1e3,
         bridge_ns(s, "network_round_trip", "p50_ns") as f64 / 1e3,
@@ -249,7 +256,9 @@ fn check_bridge_timing(s: &serde_json::Value, samples: u64, with_turnaround: u64
         bridge_ns(s, "inbound_queueing", "p50_ns") as f64 / 1e3,
         bridge_ns(s, "bridge_cost", "p50_ns") as f64 / 1e3,
         bridge_ns(s, "bridge_cost", "p99_ns") as f64 / 1e3,
+        bridge_ns(s, "bridge_cpu", "p50_ns") as f64 / 1e3,
         bridge_ns(s, "remote_bridge_cost", "p50_ns") as f64 / 1e3,
+        bridge_ns(s, "remote_bridge_cpu", "p50_ns") as f64 / 1e3,
         bridge_ns(s, "remote_turnaround", "p50_ns") as f64 / 1e3,
     )
 }

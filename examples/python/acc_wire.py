@@ -178,7 +178,7 @@ class PlantOutputs(_Payload):
 
 
 class BridgeTiming(_Payload):
-    """The plant's bridge to recorder, once per step answered over the bridge (88 bytes)."""
+    """The plant's bridge to recorder, once per step answered over the bridge (104 bytes)."""
 
     TYPE_NAME = "acc_hil_v1_BridgeTiming"
     _fields_ = [
@@ -194,6 +194,8 @@ class BridgeTiming(_Payload):
         ("inbound_queueing_ns", U64),
         ("bridge_cost_ns", U64),
         ("remote_bridge_cost_ns", U64),
+        ("bridge_cpu_ns", U64),
+        ("remote_bridge_cpu_ns", U64),
     ]
 
 

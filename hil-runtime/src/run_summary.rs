@@ -375,6 +375,10 @@ pub struct BridgeTimingSummary {
     pub remote_turnaround: LatencySummary,
     /// The controller's bridge's own work per step (steps with it only).
     pub remote_bridge_cost: LatencySummary,
+    /// The CPU time of the plant's bridge's thread in `bridge_cost` (preemption not counted).
+    pub bridge_cpu: LatencySummary,
+    /// The same for the controller's bridge (steps with its turnaround only).
+    pub remote_bridge_cpu: LatencySummary,
 }
 
 /// Where the plant side and the controller side of a summary come from.

@@ -174,8 +174,12 @@ pub const BRIDGE_REMOTE_TURNAROUND_US: Series = s(
 );
 /// Bridge: the controller's bridge's own work per step (0 when unknown).
 pub const BRIDGE_REMOTE_COST_US: Series = s("timing/bridge/remote_cost_us", "controller bridge cost [us]", RED);
+/// Bridge: the CPU time of the plant's bridge's thread in its work per step.
+pub const BRIDGE_CPU_US: Series = s("timing/bridge/cpu_us", "plant bridge CPU [us]", GREEN);
+/// Bridge: the same for the controller's bridge (0 when unknown).
+pub const BRIDGE_REMOTE_CPU_US: Series = s("timing/bridge/remote_cpu_us", "controller bridge CPU [us]", ORANGE);
 /// Every bridge series, in the order of the recorder's columns.
-pub const BRIDGE_SERIES: [Series; 7] = [
+pub const BRIDGE_SERIES: [Series; 9] = [
     BRIDGE_ONE_WAY_US,
     BRIDGE_NETWORK_RTT_US,
     BRIDGE_OUTBOUND_US,
@@ -183,6 +187,8 @@ pub const BRIDGE_SERIES: [Series; 7] = [
     BRIDGE_COST_US,
     BRIDGE_REMOTE_TURNAROUND_US,
     BRIDGE_REMOTE_COST_US,
+    BRIDGE_CPU_US,
+    BRIDGE_REMOTE_CPU_US,
 ];
 
 /// Colours cycled over the rule series.

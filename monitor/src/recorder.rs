@@ -788,6 +788,8 @@ impl Recorder {
             t.bridge_cost_ns,
             t.remote_turnaround_ns,
             t.remote_bridge_cost_ns,
+            t.bridge_cpu_ns,
+            t.remote_bridge_cpu_ns,
         ]) {
             c.values.push(ns as f64 / 1e3);
         }

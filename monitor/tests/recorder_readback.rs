@@ -32,6 +32,8 @@ fn bridge_timing(k: u64) -> wire_contract::BridgeTiming {
         inbound_queueing_ns: 2_000 + k,
         bridge_cost_ns: 3_000 + k,
         remote_bridge_cost_ns: 4_000 + k,
+        bridge_cpu_ns: 2_500 + k,
+        remote_bridge_cpu_ns: 3_500 + k,
     }
 }
 
@@ -346,6 +348,8 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
         ("/timing/bridge/network_round_trip_us", |b| b.network_round_trip_ns),
         ("/timing/bridge/cost_us", |b| b.bridge_cost_ns),
         ("/timing/bridge/remote_cost_us", |b| b.remote_bridge_cost_ns),
+        ("/timing/bridge/cpu_us", |b| b.bridge_cpu_ns),
+        ("/timing/bridge/remote_cpu_us", |b| b.remote_bridge_cpu_ns),
     ] {
         let rows = r.rows(p);
         let mut got: Vec<(i64, f64)> = rows.step.iter().zip(&rows.values).map(|(s, v)| (*s, v[0])).collect();

@@ -27,7 +27,7 @@ use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
-use wire_contract::clock::monotonic_ns;
+use wire_contract::clock::{monotonic_ns, thread_cpu_ns};
 use wire_contract::ports::{self, Ipc, PeerStatus};
 use wire_contract::{
     ActuatorSample, Answer, BridgeTiming, Event, EventKind, SENSOR_FLAG_END_OF_RUN, SensorSample, Stream,
@@ -176,8 +176,9 @@ struct Bridge<'a> {
     timing_pub: Option<Publisher<Ipc, BridgeTiming, ()>>,
     /// The plant's end: the sensor samples it put into Zenoh, by sequence.
     sent: SeqRing<Outbound>,
-    /// The controller's end: arrival and its work on each sensor sample it republished.
-    arrivals: SeqRing<(u64, u64)>,
+    /// The controller's end: arrival, its work and its CPU time on each sensor sample it
+    /// republished.
+    arrivals: SeqRing<(u64, u64, u64)>,
 }
 
 fn log(s: &BridgeSettings, what: &str) {
@@ -341,6 +342,7 @@ impl<'a> Bridge<'a> {
             let (sent, arrivals) = (&mut self.sent, &mut self.arrivals);
             let drained = slot.sub.drain(&self.own, &mut |bytes| {
                 let start_ns = monotonic_ns();
+                let start_cpu = thread_cpu_ns();
                 let ok = match (side, stream) {
                     // The plant's end keeps when it put each sensor sample (the step's start
                     // on the link) and its work on it.
@@ -350,7 +352,8 @@ impl<'a> Bridge<'a> {
                         if let Some(s) = decode::<SensorSample>(bytes)
                             && s.flags & SENSOR_FLAG_END_OF_RUN == 0
                         {
-                            let out = Outbound::new(s.published_monotonic_ns, start_ns, put_ns, monotonic_ns());
+                            let cpu = thread_cpu_ns().saturating_sub(start_cpu);
+                            let out = Outbound::new(s.published_monotonic_ns, start_ns, put_ns, monotonic_ns(), cpu);
                             sent.put(s.sequence, out);
                         }
                         ok
@@ -358,12 +361,14 @@ impl<'a> Bridge<'a> {
                     // The controller's end attaches its turnaround to the answer.
                     (Side::Controller, Stream::Actuator) => {
                         let turnaround = decode::<ActuatorSample>(bytes).and_then(|a| {
-                            let (arrived_ns, cost_ns) = arrivals.take(a.answers_sequence)?;
+                            let (arrived_ns, cost_ns, cpu_ns) = arrivals.take(a.answers_sequence)?;
+                            let cpu = thread_cpu_ns().saturating_sub(start_cpu);
                             let put_ns = monotonic_ns();
                             Some(Turnaround {
                                 answers_sequence: a.answers_sequence,
                                 turnaround_ns: put_ns.saturating_sub(arrived_ns),
                                 bridge_cost_ns: cost_ns.saturating_add(put_ns.saturating_sub(start_ns)),
+                                bridge_cpu_ns: cpu_ns.saturating_add(cpu),
                             })
                         });
                         turnarounds += u64::from(turnaround.is_some());
@@ -418,6 +423,7 @@ impl<'a> Bridge<'a> {
     /// then notifies the event service that announces it, and keeps the bridge's timing.
     fn deliver(&mut self, i: usize, arrived_ns: u64, sample: &Sample) {
         let start_ns = monotonic_ns();
+        let start_cpu = thread_cpu_ns();
         let bytes = sample.payload().to_bytes();
         let stream = self.ins[i].route.stream;
         let history = ports::history_size(stream) > 0;
@@ -444,6 +450,7 @@ impl<'a> Bridge<'a> {
                     notified = 1;
                 }
                 let done_ns = monotonic_ns();
+                let cpu_ns = thread_cpu_ns().saturating_sub(start_cpu);
                 let c = self.count(stream);
                 c.delivered += 1;
                 c.notified += notified;
@@ -451,6 +458,7 @@ impl<'a> Bridge<'a> {
                     received_ns: arrived_ns,
                     republish_ns: start_ns,
                     done_ns,
+                    cpu_ns,
                 };
                 self.keep_timing(stream, &bytes, sample, inbound);
             }
@@ -479,7 +487,8 @@ impl<'a> Bridge<'a> {
             (Side::Controller, Stream::Sensor) => {
                 if let Some(s) = decode::<SensorSample>(bytes) {
                     let cost_ns = inbound.done_ns.saturating_sub(inbound.republish_ns);
-                    self.arrivals.put(s.sequence, (inbound.received_ns, cost_ns));
+                    self.arrivals
+                        .put(s.sequence, (inbound.received_ns, cost_ns, inbound.cpu_ns));
                 }
             }
             (Side::Plant, Stream::Actuator) => {

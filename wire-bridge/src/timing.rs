@@ -20,9 +20,9 @@ use wire_contract::{BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN, BRIDGE_TIMING_FLAG_TURNAR
 /// First four bytes of the attachment: its format (`ACT1`, actuator timing, version 1).
 pub const ATTACHMENT_MAGIC: [u8; 4] = *b"ACT1";
 
-/// Size of the attachment: magic, 4 reserved bytes (0), then three little-endian `u64`:
-/// `answers_sequence`, `turnaround_ns`, `bridge_cost_ns`.
-pub const ATTACHMENT_BYTES: usize = 32;
+/// Size of the attachment: magic, 4 reserved bytes (0), then four little-endian `u64`:
+/// `answers_sequence`, `turnaround_ns`, `bridge_cost_ns`, `bridge_cpu_ns`.
+pub const ATTACHMENT_BYTES: usize = 40;
 
 /// The controller's end's part of a step, sent as the attachment of the answer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,6 +34,8 @@ pub struct Turnaround {
     /// Its own work on the step (the sensor sample republished and notified, the answer up to
     /// its put), ns.
     pub bridge_cost_ns: u64,
+    /// Its thread's CPU time in that work, ns.
+    pub bridge_cpu_ns: u64,
 }
 
 /// Why an attachment was not used.
@@ -63,6 +65,7 @@ impl Turnaround {
         b[8..16].copy_from_slice(&self.answers_sequence.to_le_bytes());
         b[16..24].copy_from_slice(&self.turnaround_ns.to_le_bytes());
         b[24..32].copy_from_slice(&self.bridge_cost_ns.to_le_bytes());
+        b[32..40].copy_from_slice(&self.bridge_cpu_ns.to_le_bytes());
         b
     }
 
@@ -78,6 +81,7 @@ impl Turnaround {
             answers_sequence: u64_at(b, 8),
             turnaround_ns: u64_at(b, 16),
             bridge_cost_ns: u64_at(b, 24),
+            bridge_cpu_ns: u64_at(b, 32),
         })
     }
 }
@@ -92,16 +96,20 @@ pub struct Outbound {
     pub queueing_ns: Option<u64>,
     /// The end's work on it: from the sample read to the put done, ns.
     pub cost_ns: u64,
+    /// Its thread's CPU time in that work, ns.
+    pub cpu_ns: u64,
 }
 
 impl Outbound {
     /// The outbound part of sensor sample with publish time `published_ns`, put from
-    /// `put_ns`, its work begun at `start_ns` and done at `done_ns`.
-    pub fn new(published_ns: u64, start_ns: u64, put_ns: u64, done_ns: u64) -> Self {
+    /// `put_ns`, its work begun at `start_ns` and done at `done_ns` (wall), using `cpu_ns`
+    /// of the thread's CPU time.
+    pub fn new(published_ns: u64, start_ns: u64, put_ns: u64, done_ns: u64, cpu_ns: u64) -> Self {
         Self {
             put_ns,
             queueing_ns: (published_ns != 0 && published_ns <= put_ns).then(|| put_ns - published_ns),
             cost_ns: done_ns.saturating_sub(start_ns),
+            cpu_ns,
         }
     }
 }
@@ -115,6 +123,8 @@ pub struct Inbound {
     pub republish_ns: u64,
     /// When the republication and notification were done, ns.
     pub done_ns: u64,
+    /// The thread's CPU time in the republication and notification, ns.
+    pub cpu_ns: u64,
 }
 
 /// The [`BridgeTiming`] of step `sequence`: the plant's end's outbound and inbound parts and
@@ -163,6 +173,8 @@ pub fn bridge_timing(
             .cost_ns
             .saturating_add(inbound.done_ns.saturating_sub(inbound.republish_ns)),
         remote_bridge_cost_ns: turnaround.map_or(0, |t| t.bridge_cost_ns),
+        bridge_cpu_ns: out.cpu_ns.saturating_add(inbound.cpu_ns),
+        remote_bridge_cpu_ns: turnaround.map_or(0, |t| t.bridge_cpu_ns),
     };
     (timing, error)
 }
@@ -213,11 +225,13 @@ mod tests {
             answers_sequence: 42,
             turnaround_ns: 123_456,
             bridge_cost_ns: 7_890,
+            bridge_cpu_ns: 5_000,
         };
         let b = t.to_bytes();
         assert_eq!(&b[..4], b"ACT1");
         assert_eq!(Turnaround::from_bytes(&b), Ok(t));
-        assert_eq!(Turnaround::from_bytes(&b[..31]), Err(AttachmentError::Size(31)));
+        assert_eq!(Turnaround::from_bytes(&b[..39]), Err(AttachmentError::Size(39)));
+        assert_eq!(Turnaround::from_bytes(&[0; 32]), Err(AttachmentError::Size(32)));
         assert_eq!(Turnaround::from_bytes(&[]), Err(AttachmentError::Size(0)));
         let mut other = b;
         other[0] = b'X';
@@ -228,8 +242,8 @@ mod tests {
     }
 
     fn out() -> Outbound {
-        // Published at 1000, read at 1500, put from 1600, put done at 2600.
-        Outbound::new(1_000, 1_500, 1_600, 2_600)
+        // Published at 1000, read at 1500, put from 1600, put done at 2600; 800 ns of CPU.
+        Outbound::new(1_000, 1_500, 1_600, 2_600, 800)
     }
 
     fn inbound() -> Inbound {
@@ -238,6 +252,7 @@ mod tests {
             received_ns: 101_600,
             republish_ns: 101_700,
             done_ns: 102_000,
+            cpu_ns: 250,
         }
     }
 
@@ -247,6 +262,7 @@ mod tests {
             answers_sequence: 5,
             turnaround_ns: 60_000,
             bridge_cost_ns: 900,
+            bridge_cpu_ns: 700,
         };
         let (t, err) = bridge_timing(5, out(), inbound(), Some(Ok(remote)));
         assert_eq!(err, None);
@@ -263,6 +279,7 @@ mod tests {
         assert_eq!(t.inbound_queueing_ns, 100);
         assert_eq!(t.bridge_cost_ns, 1_100 + 300);
         assert_eq!(t.remote_bridge_cost_ns, 900);
+        assert_eq!((t.bridge_cpu_ns, t.remote_bridge_cpu_ns), (800 + 250, 700));
     }
 
     #[test]
@@ -279,6 +296,7 @@ mod tests {
                     answers_sequence: 4,
                     turnaround_ns: 1,
                     bridge_cost_ns: 1,
+                    bridge_cpu_ns: 1,
                 }),
                 AttachmentError::Sequence,
             ),
@@ -287,6 +305,7 @@ mod tests {
                     answers_sequence: 5,
                     turnaround_ns: 100_001,
                     bridge_cost_ns: 1,
+                    bridge_cpu_ns: 1,
                 }),
                 AttachmentError::Implausible,
             ),
@@ -297,12 +316,12 @@ mod tests {
             assert_eq!(t.network_round_trip_ns, 100_000);
         }
         // No publish time of this host: no outbound queueing.
-        let (t, _) = bridge_timing(5, Outbound::new(0, 1_500, 1_600, 2_600), inbound(), None);
+        let (t, _) = bridge_timing(5, Outbound::new(0, 1_500, 1_600, 2_600, 800), inbound(), None);
         assert_eq!(
             (t.outbound_queueing_ns, t.flags & BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN),
             (0, 0)
         );
-        let (t, _) = bridge_timing(5, Outbound::new(5_000, 1_500, 1_600, 2_600), inbound(), None);
+        let (t, _) = bridge_timing(5, Outbound::new(5_000, 1_500, 1_600, 2_600, 800), inbound(), None);
         assert_eq!(t.outbound_queueing_ns, 0);
     }
 

@@ -32,6 +32,13 @@ pub fn realtime_ns() -> i64 {
     read_ns(libc::CLOCK_REALTIME)
 }
 
+/// CPU time the calling thread has used, ns (CLOCK_THREAD_CPUTIME_ID: no wall time in it, so
+/// a preempted thread's wait does not count; for measuring a piece of work's own cost).
+#[inline]
+pub fn thread_cpu_ns() -> u64 {
+    read_ns(libc::CLOCK_THREAD_CPUTIME_ID).max(0) as u64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -46,5 +53,12 @@ mod tests {
             last = now;
         }
         assert!(realtime_ns() > 1_600_000_000 * 1_000_000_000);
+        let cpu = thread_cpu_ns();
+        let mut x = 0u64;
+        for i in 0..100_000u64 {
+            x = x.wrapping_mul(31).wrapping_add(i);
+        }
+        std::hint::black_box(x);
+        assert!(thread_cpu_ns() > cpu, "this thread's CPU time grows with its work");
     }
 }

@@ -611,6 +611,12 @@ pub struct BridgeTiming {
     /// The controller's bridge's own work on this step, on its clock: republishing the sensor
     /// sample and notifying there, and its work on the answer up to its put, ns; 0 if unknown.
     pub remote_bridge_cost_ns: u64,
+    /// The CPU time of the plant's bridge's thread in `bridge_cost_ns` (its wall time less
+    /// any preemption; Zenoh's own I/O threads not included), ns.
+    pub bridge_cpu_ns: u64,
+    /// The same for the controller's bridge's thread in `remote_bridge_cost_ns`, ns; 0 if
+    /// unknown.
+    pub remote_bridge_cpu_ns: u64,
 }
 
 impl BridgeTiming {

@@ -149,6 +149,8 @@ fn the_document_states_every_field_where_the_code_has_it() {
             inbound_queueing_ns: u64,
             bridge_cost_ns: u64,
             remote_bridge_cost_ns: u64,
+            bridge_cpu_ns: u64,
+            remote_bridge_cpu_ns: u64,
         }),
     ];
     assert_eq!(

@@ -100,6 +100,8 @@ fn print_timing(t: &Timing) {
             ("bridge cost", &b.bridge_cost),
             ("remote turnaround", &b.remote_turnaround),
             ("remote bridge cost", &b.remote_bridge_cost),
+            ("bridge CPU", &b.bridge_cpu),
+            ("remote bridge CPU", &b.remote_bridge_cpu),
         ] {
             if let Some(line) = latency_line(label, Some(s)) {
                 println!("{line}");

@@ -117,6 +117,8 @@ pub(super) struct BridgeTally {
     bridge_cost: LatencyRecorder,
     remote_turnaround: LatencyRecorder,
     remote_bridge_cost: LatencyRecorder,
+    bridge_cpu: LatencyRecorder,
+    remote_bridge_cpu: LatencyRecorder,
 }
 
 impl BridgeTally {
@@ -130,10 +132,12 @@ impl BridgeTally {
         }
         self.inbound_queueing.record(t.inbound_queueing_ns);
         self.bridge_cost.record(t.bridge_cost_ns);
+        self.bridge_cpu.record(t.bridge_cpu_ns);
         if t.turnaround_known() {
             self.turnaround_known += 1;
             self.remote_turnaround.record(t.remote_turnaround_ns);
             self.remote_bridge_cost.record(t.remote_bridge_cost_ns);
+            self.remote_bridge_cpu.record(t.remote_bridge_cpu_ns);
         }
     }
 
@@ -149,6 +153,8 @@ impl BridgeTally {
             bridge_cost: self.bridge_cost.summary(),
             remote_turnaround: self.remote_turnaround.summary(),
             remote_bridge_cost: self.remote_bridge_cost.summary(),
+            bridge_cpu: self.bridge_cpu.summary(),
+            remote_bridge_cpu: self.remote_bridge_cpu.summary(),
         }
     }
 }
