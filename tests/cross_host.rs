@@ -757,6 +757,62 @@ fn a_python_controller_on_eclipse_zenoh_alone_runs_the_loop_across_hosts() {
 }
 
 #[test]
+fn a_foreign_controllers_turnaround_attachment_is_used_and_a_malformed_one_counted_and_ignored() {
+    let Some(h) = hosts("at") else { return };
+    let py = python::python_with("pyenv-zenoh", include_str!("support/requirements-zenoh.txt"));
+    let _q = processes::serial();
+    let t0 = Instant::now();
+    let dir = scratch("cross-attachment");
+    let cfg = cross_config(
+        "configs/scenario1_comp1.toml",
+        &dir,
+        &[("duration_s = 60.0", "duration_s = 0.2")],
+        "\n[realtime]\nmode = \"lockstep\"\nwait = \"event\"\n",
+    );
+    let mut said = Vec::new();
+    for (mode, with_turnaround, malformed) in [("turnaround", 200, 0), ("malformed", 0, 200)] {
+        let inst = processes::instance("x", &format!("attach_{mode}"));
+        let out = dir.join(mode);
+        let mut kids = Kids::default();
+        let c = kids.add(
+            h.controller
+                .command(&py)
+                .arg(processes::repo("examples/python/zenoh_controller.py"))
+                .args(["--instance", &inst, "--connect", &format!("tcp/{PLANT_ADDR}:{PORT}")])
+                .args(["--attachment", mode])
+                .stdout(Stdio::null())
+                .spawn()
+                .expect("zenoh_controller.py"),
+        );
+        let run = kids.add(plant_run(&h, &cfg, &inst, &out));
+        let log = finished(&mut kids, run, Duration::from_secs(60));
+        let st = wait(&mut kids.0[c], "zenoh_controller.py", Duration::from_secs(10));
+        assert!(st.success(), "zenoh_controller.py --attachment {mode}: {st}");
+        let s = json(&out.join("summary.json"));
+        assert_eq!(
+            s["misses"]["total"], 0,
+            "{mode}: the attachment changes nothing of the loop"
+        );
+        assert_eq!(s["steps"], 200);
+        said.push(format!("{mode}: {}", check_bridge_timing(&s, 200, with_turnaround)));
+        assert!(
+            log.contains(&format!(
+                "bridge timing: published 200 (without turnaround {}), malformed attachments {malformed}",
+                200 - with_turnaround
+            )),
+            "{mode}: {log}"
+        );
+        no_leftovers(&inst);
+    }
+    eprintln!(
+        "foreign controller's attachments: {}; {:?}",
+        said.join("; "),
+        t0.elapsed()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_bad_bridge_section_is_one_line_naming_file_and_field_and_the_help_teaches() {
     let dir = scratch("cross-config");
     let cfg = config_variant(

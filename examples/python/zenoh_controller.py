@@ -10,7 +10,11 @@ docs/wire-contract.md, "Across hosts: the Zenoh bridge":
 - it declares the liveliness token `acchil/<instance>/alive/controller` while it runs, which
   is what makes the plant's bridge bring up the `controller` node the plant waits for (after
   the subscriber, so that sample 0 finds it);
-- it ends on the sample flagged END_OF_RUN.
+- it ends on the sample flagged END_OF_RUN;
+- with `--attachment turnaround` it attaches to each answer its turnaround (receipt of the
+  sensor sample to the put of the answer, 40 bytes `ACT1`..., docs/wire-contract.md, "Timing
+  of the bridge"), so that the plant's bridge can tell the network from this host; without
+  it the plant's bridge counts this host's time in the network round trip.
 
 The control law is a discrete PD on the measured position, u = -kp (y - r) - kd (y - y_prev) / T
 (T from the samples' sim_time_s), enough to show the loop; a real controller puts its own
@@ -36,6 +40,8 @@ SENSOR_FLAG_END_OF_RUN = 1
 # docs/wire-contract.md: acc_hil_v1_SensorSample (80 bytes) and acc_hil_v1_ActuatorSample (48).
 SENSOR = struct.Struct("<IIQdQd4dd")
 ACTUATOR = struct.Struct("<IIQdQQQ")
+# The attachment of an answer: its turnaround (docs/wire-contract.md, "Timing of the bridge").
+TURNAROUND = struct.Struct("<4sIQQQQ")
 assert SENSOR.size == 80 and ACTUATOR.size == 48
 
 
@@ -79,6 +85,13 @@ def main() -> int:
     ap.add_argument("--kp", type=float, default=1.0, help="proportional gain, N/m")
     ap.add_argument("--kd", type=float, default=1.0, help="derivative gain, N s/m")
     ap.add_argument("--startup-timeout-s", type=float, default=20.0, help="how long to wait for sample 0, s")
+    ap.add_argument(
+        "--attachment",
+        choices=["none", "turnaround", "malformed"],
+        default="none",
+        help="attach to each answer nothing, its turnaround (ACT1, 40 bytes), or 7 bytes that are no "
+        "attachment the bridge knows (a test: the plant's bridge counts and ignores them)",
+    )
     args = ap.parse_args()
     if not args.connect and not args.listen:
         print("zenoh_controller: error: expected --connect or --listen", file=sys.stderr)
@@ -120,7 +133,16 @@ def main() -> int:
             if flags & SENSOR_FLAG_END_OF_RUN:
                 break
             u = law.step(sim_time_s, y, r)
-            actuator.put(ACTUATOR.pack(CONTRACT_VERSION, 0, seq, u, published_ns, received_ns, monotonic_ns()))
+            published = monotonic_ns()
+            answer = ACTUATOR.pack(CONTRACT_VERSION, 0, seq, u, published_ns, received_ns, published)
+            if args.attachment == "turnaround":
+                # No bridge here: its cost and CPU time are 0.
+                turnaround = TURNAROUND.pack(b"ACT1", 0, seq, published - received_ns, 0, 0)
+                actuator.put(answer, attachment=turnaround)
+            elif args.attachment == "malformed":
+                actuator.put(answer, attachment=b"garbage")
+            else:
+                actuator.put(answer)
             answered += 1
         token.undeclare()
     print(f"zenoh_controller {args.instance}: answered {answered} samples, refused {refused}")
