@@ -80,11 +80,18 @@ fn cross_config(base: &str, dir: &Path, replace: &[(&str, &str)], realtime: &str
 
 /// `testbench run` on the plant's host.
 fn plant_run(h: &TwoHosts, cfg: &Path, inst: &str, out: &Path) -> Child {
+    plant_run_with(h, cfg, inst, out, &["--no-monitor"])
+}
+
+/// `testbench run` on the plant's host with extra options.
+fn plant_run_with(h: &TwoHosts, cfg: &Path, inst: &str, out: &Path, extra: &[&str]) -> Child {
     h.plant
         .command(exe("testbench"))
         .arg("run")
         .arg(cfg)
-        .args(["--instance", inst, "--no-monitor", "--out"])
+        .args(["--instance", inst])
+        .args(extra)
+        .arg("--out")
         .arg(out)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -784,10 +791,28 @@ fn a_foreign_controllers_turnaround_attachment_is_used_and_a_malformed_one_count
                 .spawn()
                 .expect("zenoh_controller.py"),
         );
-        let run = kids.add(plant_run(&h, &cfg, &inst, &out));
+        // The first run with the monitor: the recording has the bridge's timing too.
+        let recorded = mode == "turnaround";
+        let extra: &[&str] = if recorded { &[] } else { &["--no-monitor"] };
+        let run = kids.add(plant_run_with(&h, &cfg, &inst, &out, extra));
         let log = finished(&mut kids, run, Duration::from_secs(60));
         let st = wait(&mut kids.0[c], "zenoh_controller.py", Duration::from_secs(10));
         assert!(st.success(), "zenoh_controller.py --attachment {mode}: {st}");
+        if recorded {
+            let rb = monitor::readback::read(&out.join("recording.rrd")).expect("the run's recording");
+            let one_way = rb.scalar_by_step("timing/bridge/one_way_us");
+            let rtt = rb.scalar_by_step("timing/bridge/network_round_trip_us");
+            let turn = rb.scalar_by_step("timing/bridge/remote_turnaround_us");
+            assert_eq!(one_way.len(), 200, "one row per step in the recording");
+            for (k, v) in &one_way {
+                assert!(
+                    *v > 0.0 && (v - rtt[k] / 2.0).abs() <= 0.000_51,
+                    "step {k}: {v} vs {}",
+                    rtt[k]
+                );
+                assert!(turn[k] > 0.0, "step {k}: the turnaround is recorded");
+            }
+        }
         let s = json(&out.join("summary.json"));
         assert_eq!(
             s["misses"]["total"], 0,
