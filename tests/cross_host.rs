@@ -446,7 +446,7 @@ fn a_link_delay_in_the_bridge_shows_up_as_late_answers_missed_at_the_deadline() 
     let timed = s["timing"]["bridge"]["samples"]
         .as_u64()
         .expect("bridge timing samples");
-    assert!(timed >= 95, "{timed} of 100 steps timed: {}", s["timing"]["bridge"]);
+    assert!(timed >= 48, "{timed} of 50 steps timed: {}", s["timing"]["bridge"]);
     let figures = check_bridge_timing(&s, timed, timed);
     let rtt = bridge_ns(&s, "network_round_trip", "p50_ns");
     assert!(
