@@ -145,7 +145,7 @@ pub fn settings(args: &BridgeArgs) -> anyhow::Result<BridgeSettings> {
 pub fn run(args: &BridgeArgs) -> anyhow::Result<ExitCode> {
     let stop = hil_runtime::os::stop_flag()?;
     let settings = settings(args)?;
-    wire_bridge::init_zenoh_log();
+    wire_bridge::init_log();
     wire_bridge::run(&settings, &stop)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -711,6 +711,12 @@ fn with_mutual_tls_a_certified_controller_runs_and_one_without_the_certificate_c
         !st.success(),
         "the plant must not run with a controller it cannot trust"
     );
+    // ... and the plant's bridge reported each refused handshake.
+    let mut plant_said = String::new();
+    if let Some(mut e) = kids.0[run].stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut plant_said);
+    }
+    assert!(plant_said.contains("refused a TLS peer"), "{plant_said}");
     stop_bridge(&mut kids, b);
     let rogue_log = processes::read(&log);
     assert!(!rogue_log.contains("remote plant alive"), "{rogue_log}");
@@ -995,7 +1001,9 @@ fn a_second_controller_on_the_key_expressions_gets_no_session_and_changes_nothin
     let cfg = cross_config(
         "configs/scenario1_comp1.toml",
         &dir,
-        &[("duration_s = 60.0", "duration_s = 2.0")],
+        // Long enough (4000 lockstep steps over the bridge) for the second controller, a
+        // Python process, to start and try before the run ends.
+        &[("duration_s = 60.0", "duration_s = 4.0")],
         "\n[realtime]\nmode = \"lockstep\"\nwait = \"event\"\n",
     );
     processes::simulate(&cfg, &dir.join("sim"));
@@ -1037,9 +1045,20 @@ fn a_second_controller_on_the_key_expressions_gets_no_session_and_changes_nothin
     assert!(got == expected, "the second controller changed the run\n{run_log}");
     let s = json(&out.join("summary.json"));
     assert_eq!(s["misses"]["total"], 0);
+    // Refused and reported: the plant's bridge saw Zenoh deny the second session and said
+    // so on `events` (in summary.json) and in its log.
+    let refused = events(&s)
+        .iter()
+        .filter(|e| e.0 == u64::from(event_kind::PEER_REFUSED))
+        .count();
+    assert!(refused >= 1, "no PEER_REFUSED event\n{run_log}");
+    assert!(
+        run_log.contains("refused zenoh peer") && run_log.contains("the session is taken"),
+        "{run_log}"
+    );
     no_leftovers(&inst);
     eprintln!(
-        "a second controller got no session; the run equals simulate; {:?}",
+        "a second controller got no session ({refused} PEER_REFUSED); the run equals simulate; {:?}",
         t0.elapsed()
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -1012,6 +1012,7 @@ pub fn event_label(kind: u32) -> (&'static str, &'static str) {
         EventKind::PeerSilent => ("peer silent", TextLogLevel::WARN),
         EventKind::FaultCleared => ("fault cleared", TextLogLevel::INFO),
         EventKind::ProcessRestarted => ("process restarted", TextLogLevel::WARN),
+        EventKind::PeerRefused => ("peer refused", TextLogLevel::WARN),
     }
 }
 

@@ -94,6 +94,10 @@ pub struct BridgeReport {
     pub unmatched_answers: u64,
     /// The controller's end: answers sent with their turnaround attached.
     pub turnarounds_sent: u64,
+    /// Network peers Zenoh refused a session (a second controller, a certificate of
+    /// another authority), each reported as `PEER_REFUSED` (the first 64 between two
+    /// passes of the loop; the rest only counted).
+    pub peers_refused: u64,
 }
 
 impl std::fmt::Display for BridgeReport {
@@ -123,6 +127,9 @@ impl std::fmt::Display for BridgeReport {
         }
         if self.turnarounds_sent > 0 {
             write!(f, "; turnarounds sent {}", self.turnarounds_sent)?;
+        }
+        if self.peers_refused > 0 {
+            write!(f, "; peers refused {}", self.peers_refused)?;
         }
         write!(f, "; errors {}", self.errors)
     }
@@ -416,7 +423,30 @@ impl<'a> Bridge<'a> {
             }
         }
         self.liveness(Instant::now())?;
+        self.report_refused_peers();
         Ok(busy)
+    }
+
+    /// Reports the network peers Zenoh refused since the last pass, on `events`
+    /// (`PEER_REFUSED`, value: refused so far) and in the log.
+    fn report_refused_peers(&mut self) {
+        let (refused, not_kept) = crate::peer_refusals::take();
+        for r in refused {
+            self.report.peers_refused += 1;
+            let text = r.text();
+            log(self.s, &text);
+            let e = Event::new(
+                EventKind::PeerRefused,
+                0,
+                wire_contract::clock::monotonic_ns(),
+                self.report.peers_refused as f64,
+                &format!("bridge: {text}"),
+            );
+            if self.refusals.send_copy(e).is_err() {
+                self.report.errors += 1;
+            }
+        }
+        self.report.peers_refused += not_kept;
     }
 
     /// Republishes one sample from the network (arrived at `arrived_ns`) through the proxy,

@@ -23,20 +23,14 @@
 #![warn(missing_docs)]
 
 mod bridge;
+pub mod peer_refusals;
 pub mod routes;
 mod session;
 pub mod timing;
 
 pub use bridge::{BridgeReport, run};
+pub use peer_refusals::init_log;
 pub use session::zenoh_config;
-
-/// Zenoh's own log on stdout (zenoh's formatter writes there; the plant's bridge's stdout
-/// is `bridge.log` in the run folder), as `RUST_LOG` asks: e.g.
-/// `RUST_LOG=zenoh_transport=debug` says why a link closed (`TX task failed`, `RX task
-/// failed`, a lease that expired). Nothing without `RUST_LOG`. Call once, before [`run`].
-pub fn init_zenoh_log() {
-    zenoh::try_init_log_from_env();
-}
 
 use std::time::Duration;
 use wire_contract::ports::{NODE_CONTROLLER, NODE_PLANT, PortError};

@@ -311,11 +311,16 @@ pub enum EventKind {
     FaultCleared = 10,
     /// The launcher restarted a process (supervision); `value`: restarts of that role so far.
     ProcessRestarted = 11,
+    /// A bridge refused a network peer a session (docs/cross-host.md): a second controller
+    /// while the configured one has the session, or a peer whose certificate the configured
+    /// authority did not sign; `value`: peers refused by this bridge so far, the text says
+    /// which and why.
+    PeerRefused = 12,
 }
 
 impl EventKind {
     /// Every kind, in code order.
-    pub const ALL: [EventKind; 11] = [
+    pub const ALL: [EventKind; 12] = [
         EventKind::DeadlineMiss,
         EventKind::FaultInjected,
         EventKind::PeerDead,
@@ -327,6 +332,7 @@ impl EventKind {
         EventKind::PeerSilent,
         EventKind::FaultCleared,
         EventKind::ProcessRestarted,
+        EventKind::PeerRefused,
     ];
 
     /// The code on the wire.
@@ -353,6 +359,7 @@ impl EventKind {
             EventKind::PeerSilent => "PEER_SILENT",
             EventKind::FaultCleared => "FAULT_CLEARED",
             EventKind::ProcessRestarted => "PROCESS_RESTARTED",
+            EventKind::PeerRefused => "PEER_REFUSED",
         }
     }
 }
@@ -382,6 +389,8 @@ pub mod event_kind {
     pub const FAULT_CLEARED: u32 = EventKind::FaultCleared.code();
     /// [`EventKind::ProcessRestarted`].
     pub const PROCESS_RESTARTED: u32 = EventKind::ProcessRestarted.code();
+    /// [`EventKind::PeerRefused`].
+    pub const PEER_REFUSED: u32 = EventKind::PeerRefused.code();
 }
 
 /// Anyone to monitor: something happened at a step.
@@ -680,8 +689,9 @@ mod tests {
             assert_eq!(EventKind::from_code(k.code()), Some(k));
         }
         assert_eq!(EventKind::from_code(0), None);
-        assert_eq!(EventKind::from_code(12), None);
+        assert_eq!(EventKind::from_code(13), None);
         assert_eq!(event_kind::PROCESS_RESTARTED, 11);
+        assert_eq!(event_kind::PEER_REFUSED, 12);
     }
 
     #[test]
