@@ -50,6 +50,10 @@ const CONTROLLER_SIDE_LINGER: Duration = Duration::from_secs(1);
 /// Queue of a Zenoh subscriber (samples from the network not yet republished).
 const INWARD_QUEUE: usize = 4096;
 
+/// How long a stopping bridge goes on carrying what is still queued (within the launcher's
+/// 3 s grace for the bridge).
+const STOP_DRAIN_LIMIT: Duration = Duration::from_secs(1);
+
 /// A sample from the network and when it arrived (CLOCK_MONOTONIC, ns; stamped in Zenoh's
 /// callback, so the bridge's own queueing after it is measured).
 type Arrived = (u64, Sample);
@@ -218,6 +222,13 @@ pub fn run(s: &BridgeSettings, stop: &AtomicBool) -> Result<BridgeReport, Bridge
             std::thread::sleep(s.poll_interval);
         }
     }
+    // What the local peers published before the stop still goes out: the launcher stops the
+    // plant's bridge right after plant-rt ended, and a bridge that lags behind (a loaded
+    // machine) still holds the plant's last samples, END_OF_RUN among them. Without this,
+    // at load average 4 the remote controller never got END_OF_RUN and ended as if its
+    // plant had vanished.
+    let until = Instant::now() + STOP_DRAIN_LIMIT;
+    while Instant::now() < until && b.step()? {}
     b.proxy_down("bridge stopping");
     b.token = None;
     b.report.streams = b.counts.clone();
