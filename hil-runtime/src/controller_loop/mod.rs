@@ -414,13 +414,16 @@ pub fn run(
         .map_err(|e| ControllerRunError::Controller(e.to_string()))?;
     let mut rule_names = controller.rule_names();
     rule_names.truncate(MAX_RULES);
+    // Scheduling and locked memory before the ports: the actuator publisher tells the plant
+    // that the controller is ready, and mlockall of a process that has mapped the contract's
+    // segments takes tens of milliseconds (65 ms measured), long enough to miss the first
+    // samples of a 10 kHz run; mapped after it, the segments are locked as they are opened.
+    let scheduling = os::prepare("controller-rt", opts.rt, rt.rt_priority, rt.controller_cpu);
     let node = ports::create_node(instance, NODE_CONTROLLER)?;
     let iox_config = node.config().clone();
     let realtime = rt.mode == LoopMode::Realtime;
     let info = ControllerInfo::new(cfg.controller.kind(), &rule_names, monotonic_ns());
     let (ports, info_sent) = Ports::open(&node, instance, cfg, &info)?;
-
-    let scheduling = os::prepare("controller-rt", opts.rt, rt.rt_priority, rt.controller_cpu);
     // Silence longer than this makes the controller check the plant's liveness: the event
     // service's deadline in real-time mode, the liveness interval in lockstep.
     let silence_ns = if realtime {
