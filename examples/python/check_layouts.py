@@ -75,11 +75,16 @@ def main() -> int:
         "DEADLINE_MISS": w.DEADLINE_MISS, "FAULT_INJECTED": w.FAULT_INJECTED, "PEER_DEAD": w.PEER_DEAD,
         "PEER_JOINED": w.PEER_JOINED, "SAFE_STOP": w.SAFE_STOP, "SAMPLE_REFUSED": w.SAMPLE_REFUSED,
         "RUN_STARTED": w.RUN_STARTED, "RUN_ENDED": w.RUN_ENDED, "PEER_SILENT": w.PEER_SILENT,
+        "FAULT_CLEARED": w.FAULT_CLEARED, "PROCESS_RESTARTED": w.PROCESS_RESTARTED,
+        "PEER_REFUSED": w.PEER_REFUSED,
     }
     documented = {name: int(v) for v, name in re.findall(r"(\d+),?\s+`([A-Z_]+)`", text)}
     for name, value in codes.items():
         if documented.get(name) != value:
             problems.append(f"code {name} = {value} in acc_wire, {documented.get(name)} in the document")
+    for name, value in documented.items():
+        if name not in codes:
+            problems.append(f"code {name} = {value} in the document, not in acc_wire")
     for p in problems:
         print("MISMATCH:", p, file=sys.stderr)
     if not problems:
