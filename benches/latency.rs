@@ -136,6 +136,7 @@ fn cyclictest_floor(seconds: u64) -> Option<LatencySummary> {
         seconds: seconds as f64,
         fifo_priority: Some(80),
         cpu: Some(1),
+        controller_cpu: None,
         deadline_ns: 500_000,
     };
     match floor::measure(&spec).ok()? {

@@ -4,6 +4,11 @@
 //! `t0 + n T` on CLOCK_MONOTONIC, the wake-up minus the due time recorded at every period, at
 //! the scheduling the loop's plant gets (SCHED_FIFO at its priority and on its CPU with
 //! `--rt`, with locked memory), as `cyclictest -m -p PRIO -a CPU -i T -t 1` does.
+//!
+//! A loop whose plant and controller are pinned to two CPUs is on time only if both CPUs
+//! are: the floor is then measured on both at once (`cyclictest -t 2 -a A,B`, or two own
+//! threads). The plant's CPU gives the floor of the plant's wake-up error; the wake-ups
+//! beyond the deadline are counted on each CPU and summed.
 
 use hil_runtime::clock::{monotonic_ns, sleep_until_ns};
 use hil_runtime::stats::{LatencyRecorder, LatencySummary};
@@ -21,6 +26,9 @@ pub struct FloorSpec {
     pub fifo_priority: Option<i32>,
     /// The CPU the plant runs on, if pinned.
     pub cpu: Option<usize>,
+    /// The CPU the controller runs on, if pinned to another CPU than the plant: measured
+    /// at the same time.
+    pub controller_cpu: Option<usize>,
     /// Wake-ups later than this count as "beyond the deadline", ns.
     pub deadline_ns: u64,
 }
@@ -47,10 +55,75 @@ pub struct Floor {
     /// How it was measured.
     #[serde(flatten)]
     pub method: FloorMethod,
+    /// Wake-up latency on the plant's CPU, ns.
+    pub latency: LatencySummary,
+    /// Wake-ups later than the loop's deadline after their due time, on every CPU measured
+    /// (the plant's, plus the controller's when it has its own).
+    pub beyond_deadline: u64,
+    /// The controller's CPU, measured at the same time, when it is not the plant's.
+    pub controller_cpu: Option<CpuFloor>,
+}
+
+/// The floor of one more CPU.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CpuFloor {
+    /// The CPU.
+    pub cpu: usize,
     /// Wake-up latency, ns.
     pub latency: LatencySummary,
-    /// Wake-ups later than the loop's deadline after their due time.
+    /// Wake-ups later than the loop's deadline.
     pub beyond_deadline: u64,
+}
+
+impl FloorSpec {
+    /// The CPUs measured, in the order of cyclictest's threads (ascending, as `-a` assigns
+    /// them), when the controller has a CPU of its own.
+    fn two_cpus(&self) -> Option<[usize; 2]> {
+        match (self.cpu, self.controller_cpu) {
+            (Some(p), Some(c)) if p != c => Some([p.min(c), p.max(c)]),
+            _ => None,
+        }
+    }
+}
+
+/// One CPU's histogram: its summary and its count beyond the deadline.
+type Column = (LatencySummary, u64);
+
+/// The floor from the plant's CPU's column and, when measured, the controller's.
+fn assemble(spec: &FloorSpec, method: FloorMethod, mut columns: Vec<Column>) -> Result<Floor, String> {
+    let (plant, controller) = match spec.two_cpus() {
+        Some(cpus) => {
+            if columns.len() < 2 {
+                return Err("cyclictest printed one histogram for two threads".into());
+            }
+            let second = columns.swap_remove(1);
+            let first = columns.swap_remove(0);
+            let (plant_col, ctrl_col) = if spec.cpu == Some(cpus[0]) {
+                (first, second)
+            } else {
+                (second, first)
+            };
+            let ctrl_cpu = if spec.cpu == Some(cpus[0]) { cpus[1] } else { cpus[0] };
+            (
+                plant_col,
+                Some(CpuFloor {
+                    cpu: ctrl_cpu,
+                    latency: ctrl_col.0,
+                    beyond_deadline: ctrl_col.1,
+                }),
+            )
+        }
+        None => match columns.into_iter().next() {
+            Some(c) => (c, None),
+            None => return Err("cyclictest printed no histogram".into()),
+        },
+    };
+    Ok(Floor {
+        method,
+        beyond_deadline: plant.1 + controller.as_ref().map_or(0, |c| c.beyond_deadline),
+        latency: plant.0,
+        controller_cpu: controller,
+    })
 }
 
 /// Measures the floor: cyclictest if it runs, else the own thread.
@@ -63,14 +136,18 @@ pub fn measure(spec: &FloorSpec) -> anyhow::Result<Floor> {
 
 /// cyclictest's arguments for `spec` (histogram in 1 us buckets up to 10 ms, quiet).
 pub fn cyclictest_args(spec: &FloorSpec) -> Vec<String> {
-    let mut args: Vec<String> = vec!["-q".into(), "-t".into(), "1".into()];
+    let two = spec.two_cpus();
+    let threads = if two.is_some() { "2" } else { "1" };
+    let mut args: Vec<String> = vec!["-q".into(), "-t".into(), threads.into()];
     args.extend(["-i".into(), (spec.period_ns / 1000).max(1).to_string()]);
     match spec.fifo_priority {
         Some(p) => args.extend(["-m".into(), "-p".into(), p.to_string()]),
         None => args.extend(["-p".into(), "0".into()]),
     }
-    if let Some(c) = spec.cpu {
-        args.extend(["-a".into(), c.to_string()]);
+    match (two, spec.cpu) {
+        (Some([a, b]), _) => args.extend(["-a".into(), format!("{a},{b}")]),
+        (None, Some(c)) => args.extend(["-a".into(), c.to_string()]),
+        (None, None) => {}
     }
     let loops = (spec.seconds * 1e9 / spec.period_ns as f64).round().max(1.0) as u64;
     args.extend(["-l".into(), loops.to_string(), "-h".into(), "10000".into()]);
@@ -90,86 +167,110 @@ fn cyclictest(spec: &FloorSpec) -> Result<Floor, String> {
         return Err(format!("cyclictest failed ({}: {first})", out.status));
     }
     let text = String::from_utf8_lossy(&out.stdout);
-    let parsed = parse_histogram(&text, spec.deadline_ns)?;
-    Ok(Floor {
-        method: FloorMethod::Cyclictest {
-            command: format!("cyclictest {}", args.join(" ")),
-        },
-        latency: parsed.0,
-        beyond_deadline: parsed.1,
-    })
+    let columns = parse_histograms(&text, spec.deadline_ns)?;
+    let method = FloorMethod::Cyclictest {
+        command: format!("cyclictest {}", args.join(" ")),
+    };
+    assemble(spec, method, columns)
 }
 
-/// cyclictest's `-h` output: lines `USEC COUNT` (1 us buckets, `USEC <= v < USEC + 1`), then
-/// `# Max Latencies: N` and `# Histogram Overflows: N` (values beyond the histogram, recorded
-/// at the maximum). Values are recorded at the middle of their bucket. Returns the summary and
-/// the count later than `deadline_ns`.
+/// cyclictest's `-h` output for one thread: the summary and the count later than
+/// `deadline_ns` ([`parse_histograms`]).
 pub fn parse_histogram(text: &str, deadline_ns: u64) -> Result<(LatencySummary, u64), String> {
-    let mut rec = LatencyRecorder::new();
-    let mut beyond = 0u64;
-    let mut max_us: Option<u64> = None;
-    let mut overflows = 0u64;
+    parse_histograms(text, deadline_ns)?
+        .into_iter()
+        .next()
+        .ok_or_else(|| "cyclictest printed no histogram".into())
+}
+
+/// cyclictest's `-h` output: lines `USEC COUNT...` (1 us buckets, `USEC <= v < USEC + 1`, a
+/// column per thread), then `# Max Latencies: N...` and `# Histogram Overflows: N...`
+/// (values beyond the histogram, recorded at the maximum). Values are recorded at the middle
+/// of their bucket. Returns each thread's summary and its count later than `deadline_ns`.
+pub fn parse_histograms(text: &str, deadline_ns: u64) -> Result<Vec<Column>, String> {
+    let numbers = |v: &str| -> Vec<u64> { v.split_whitespace().filter_map(|v| v.parse().ok()).collect() };
+    let mut recs: Vec<LatencyRecorder> = Vec::new();
+    let mut beyond: Vec<u64> = Vec::new();
+    let mut max_us: Vec<u64> = Vec::new();
+    let mut overflows: Vec<u64> = Vec::new();
     for line in text.lines() {
         if let Some(v) = line.strip_prefix("# Max Latencies:") {
-            max_us = v.split_whitespace().next().and_then(|v| v.parse().ok());
+            max_us = numbers(v);
         } else if let Some(v) = line.strip_prefix("# Histogram Overflows:") {
-            overflows = v.split_whitespace().next().and_then(|v| v.parse().ok()).unwrap_or(0);
+            overflows = numbers(v);
         } else if !line.starts_with('#') {
-            let mut f = line.split_whitespace();
-            if let (Some(Ok(us)), Some(Ok(n))) = (f.next().map(str::parse::<u64>), f.next().map(str::parse::<u64>)) {
-                let ns = us * 1000 + 500;
-                for _ in 0..n {
-                    rec.record(ns);
+            let f: Vec<Option<u64>> = line.split_whitespace().map(|v| v.parse().ok()).collect();
+            let Some((Some(us), counts)) = f.split_first() else {
+                continue;
+            };
+            if counts.is_empty() || counts.iter().any(Option::is_none) {
+                continue;
+            }
+            let ns = us * 1000 + 500;
+            for (i, n) in counts.iter().flatten().enumerate() {
+                if recs.len() <= i {
+                    recs.resize_with(i + 1, LatencyRecorder::new);
+                    beyond.resize(i + 1, 0);
+                }
+                for _ in 0..*n {
+                    recs[i].record(ns);
                 }
                 if ns > deadline_ns {
-                    beyond += n;
+                    beyond[i] += n;
                 }
             }
         }
     }
-    if overflows > 0 {
-        let ns = max_us.unwrap_or(10_000) * 1000;
-        for _ in 0..overflows {
+    for (i, rec) in recs.iter_mut().enumerate() {
+        let n = overflows.get(i).copied().unwrap_or(0);
+        let ns = max_us.get(i).copied().unwrap_or(10_000) * 1000;
+        for _ in 0..n {
             rec.record(ns);
         }
         if ns > deadline_ns {
-            beyond += overflows;
+            beyond[i] += n;
         }
     }
-    if rec.count() == 0 {
+    if recs.iter().all(|r| r.count() == 0) {
         return Err("cyclictest printed no histogram".into());
     }
-    Ok((rec.summary(), beyond))
+    Ok(recs.iter().map(LatencyRecorder::summary).zip(beyond).collect())
 }
 
 fn own_thread(spec: &FloorSpec, why: String) -> anyhow::Result<Floor> {
-    let spec = *spec;
-    let handle = std::thread::Builder::new().name("floor".into()).spawn(move || {
-        let rt = spec.fifo_priority.is_some();
-        let _sched = hil_runtime::os::prepare("floor", rt, spec.fifo_priority.unwrap_or(1), spec.cpu);
-        let n = (spec.seconds * 1e9 / spec.period_ns as f64).round().max(1.0) as u64;
-        let mut rec = LatencyRecorder::new();
-        let mut beyond = 0u64;
-        let t0 = monotonic_ns() + spec.period_ns;
-        for i in 0..n {
-            let due = t0 + i * spec.period_ns;
-            sleep_until_ns(due);
-            let late = monotonic_ns().saturating_sub(due);
-            rec.record(late);
-            if late > spec.deadline_ns {
-                beyond += 1;
-            }
-        }
-        (rec.summary(), beyond)
-    })?;
-    let (latency, beyond_deadline) = handle
-        .join()
-        .map_err(|_| anyhow::anyhow!("the floor thread panicked"))?;
-    Ok(Floor {
-        method: FloorMethod::OwnThread { why },
-        latency,
-        beyond_deadline,
-    })
+    let cpus: Vec<Option<usize>> = match spec.two_cpus() {
+        Some([a, b]) => vec![Some(a), Some(b)],
+        None => vec![spec.cpu],
+    };
+    let handles = cpus
+        .into_iter()
+        .map(|cpu| {
+            let spec = *spec;
+            std::thread::Builder::new().name("floor".into()).spawn(move || {
+                let rt = spec.fifo_priority.is_some();
+                let _sched = hil_runtime::os::prepare("floor", rt, spec.fifo_priority.unwrap_or(1), cpu);
+                let n = (spec.seconds * 1e9 / spec.period_ns as f64).round().max(1.0) as u64;
+                let mut rec = LatencyRecorder::new();
+                let mut beyond = 0u64;
+                let t0 = monotonic_ns() + spec.period_ns;
+                for i in 0..n {
+                    let due = t0 + i * spec.period_ns;
+                    sleep_until_ns(due);
+                    let late = monotonic_ns().saturating_sub(due);
+                    rec.record(late);
+                    if late > spec.deadline_ns {
+                        beyond += 1;
+                    }
+                }
+                (rec.summary(), beyond)
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut columns = Vec::new();
+    for h in handles {
+        columns.push(h.join().map_err(|_| anyhow::anyhow!("the floor thread panicked"))?);
+    }
+    assemble(spec, FloorMethod::OwnThread { why }, columns).map_err(anyhow::Error::msg)
 }
 
 #[cfg(test)]
@@ -201,6 +302,7 @@ mod tests {
             seconds: 2.0,
             fifo_priority: Some(80),
             cpu: Some(1),
+            controller_cpu: None,
             deadline_ns: 50_000,
         };
         assert_eq!(
@@ -220,16 +322,93 @@ mod tests {
     }
 
     #[test]
+    fn a_loop_on_two_cpus_gets_the_floor_of_both_and_their_late_wake_ups_summed() {
+        let spec = FloorSpec {
+            period_ns: 100_000,
+            seconds: 1.0,
+            fifo_priority: Some(80),
+            cpu: Some(1),
+            controller_cpu: Some(0),
+            deadline_ns: 50_000,
+        };
+        assert_eq!(
+            cyclictest_args(&spec).join(" "),
+            "-q -t 2 -i 100 -m -p 80 -a 0,1 -l 10000 -h 10000",
+            "threads take the CPUs in ascending order"
+        );
+        // Thread 0 (CPU 0, the controller's): 3 wake-ups at 5 us, one at 70 us, one overflow.
+        // Thread 1 (CPU 1, the plant's): 4 at 6 us, 2 at 60 us.
+        let text = "000005 000003 000000\n000006 000000 000004\n000060 000000 000002\n000070 000001 000000\n\
+                    # Max Latencies: 12000 00060\n# Histogram Overflows: 00001 00000\n";
+        let columns = parse_histograms(text, spec.deadline_ns).expect("parsed");
+        assert_eq!(columns.len(), 2);
+        let f = assemble(&spec, FloorMethod::OwnThread { why: "test".into() }, columns).expect("floor");
+        assert_eq!(f.latency.count, 6, "the plant's CPU is the second column");
+        let c = f.controller_cpu.as_ref().expect("the controller's CPU");
+        assert_eq!((c.cpu, c.latency.count, c.beyond_deadline), (0, 5, 2));
+        assert_eq!(f.beyond_deadline, 2 + 2, "both CPUs' late wake-ups");
+        // The same CPU for both, or an unpinned controller: one thread, as before.
+        for controller_cpu in [Some(1), None] {
+            let one = FloorSpec { controller_cpu, ..spec };
+            assert!(cyclictest_args(&one).join(" ").starts_with("-q -t 1 "));
+        }
+        let short = assemble(
+            &spec,
+            FloorMethod::OwnThread { why: "t".into() },
+            vec![(f.latency.clone(), 0)],
+        );
+        assert!(short.is_err(), "one histogram for two threads is an error, not a guess");
+    }
+
+    #[test]
+    fn cyclictest_measures_both_cpus_where_it_is_installed() {
+        if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
+            eprintln!("skipped: one CPU");
+            return;
+        }
+        let spec = FloorSpec {
+            period_ns: 1_000_000,
+            seconds: 0.05,
+            fifo_priority: None,
+            cpu: Some(1),
+            controller_cpu: Some(0),
+            deadline_ns: 500_000,
+        };
+        match cyclictest(&spec) {
+            Ok(f) => {
+                assert_eq!(f.latency.count, 50);
+                let c = f.controller_cpu.as_ref().expect("the controller's CPU");
+                assert_eq!((c.cpu, c.latency.count), (0, 50));
+            }
+            Err(why) => eprintln!("skipped: {why}"),
+        }
+    }
+
+    #[test]
     fn the_own_thread_measures_every_period() {
         let spec = FloorSpec {
             period_ns: 1_000_000,
             seconds: 0.05,
             fifo_priority: None,
             cpu: None,
+            controller_cpu: None,
             deadline_ns: 500_000,
         };
         let f = own_thread(&spec, "test".into()).expect("measured");
         assert_eq!(f.latency.count, 50);
         assert!(f.beyond_deadline <= 50);
+        assert!(f.controller_cpu.is_none());
+        if std::thread::available_parallelism().map_or(1, |n| n.get()) >= 2 {
+            let two = FloorSpec {
+                cpu: Some(1),
+                controller_cpu: Some(0),
+                ..spec
+            };
+            let f = own_thread(&two, "test".into()).expect("measured");
+            assert_eq!(f.latency.count, 50);
+            let c = f.controller_cpu.as_ref().expect("the controller's CPU measured too");
+            assert_eq!((c.cpu, c.latency.count), (0, 50));
+            assert!(f.beyond_deadline <= 100);
+        }
     }
 }

@@ -349,6 +349,7 @@ pub fn latency(args: &LatencyArgs) -> anyhow::Result<u8> {
         seconds: s.segment_s,
         fifo_priority: s.fifo_priority,
         cpu: s.cpus.0,
+        controller_cpu: s.cpus.1,
         deadline_ns: ns(s.deadline_s),
     };
     let tag = format!("lat{}", std::process::id());

@@ -193,6 +193,9 @@ impl Report {
                 super::floor::FloorMethod::OwnThread { .. } => "floor (own sleeping thread)",
             };
             row(&format!("{} {floor_name}", i + 1), &r.floor.latency);
+            if let Some(c) = &r.floor.controller_cpu {
+                row(&format!("{} floor, controller's CPU {}", i + 1, c.cpu), &c.latency);
+            }
             for l in &r.loops {
                 if let Some(w) = &l.timing.wakeup_error {
                     row(&format!("{} {} plant wake-up", i + 1, segment_name(l)), w);
@@ -226,9 +229,19 @@ impl Report {
             );
         }
         println!();
+        let controller_cpu: Option<(usize, u64)> = self.rounds.iter().try_fold((0, 0), |(_, n), r| {
+            r.floor.controller_cpu.as_ref().map(|c| (c.cpu, n + c.beyond_deadline))
+        });
+        let split = match (controller_cpu, s.cpus.0) {
+            (Some((cpu, n)), Some(plant)) => format!(
+                " ({} on the plant's CPU {plant}, {n} on the controller's CPU {cpu})",
+                self.floor_beyond_deadline.saturating_sub(n)
+            ),
+            _ => String::new(),
+        };
         for seg in &self.segments {
             println!(
-                "{}: {} misses in {} round(s); the floor's wake-ups beyond the {:.0} us deadline: {}",
+                "{}: {} misses in {} round(s); the floor's wake-ups beyond the {:.0} us deadline: {}{split}",
                 seg.name,
                 seg.misses,
                 self.rounds.len(),
