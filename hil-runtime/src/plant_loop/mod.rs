@@ -567,6 +567,7 @@ fn run_on<R: Rig, C: Clock>(
     };
     // A settling time before tick 0, so that the controller's subscriber connects to the
     // sensor publisher (and maps its segment) before the first sample is due.
+    lp.peer.learn_before_start();
     let period_ns = s_to_ns(period_s);
     let t0 = lp.clock.now_ns() + (2 * period_ns).max(STARTUP_SETTLE_NS);
     lp.event(EventKind::RunStarted, 0, t0, 0.0, "plant-rt started the run");

@@ -84,6 +84,16 @@ impl<P: PeerProbe> PeerTracker<P> {
         }
     }
 
+    /// Before the first tick, with the controller present: learns its process now, so that
+    /// the first answer does not pay for the full check inside the loop (a node listing:
+    /// 0.67 ms measured, seven ticks at 10 kHz). Not counted in [`Self::cost`], which is
+    /// the checks made inside the loop.
+    pub fn learn_before_start(&mut self) {
+        if self.probe.process_running() != Some(true) && self.probe.refresh().is_err() {
+            self.liveness_errors += 1;
+        }
+    }
+
     /// A valid answer arrived at `answered_ns`. A (re)joining controller's process is
     /// learned now, once per join, so that its death is seen by the cheap kernel check at the
     /// first miss after it.
@@ -194,6 +204,8 @@ mod tests {
         running: Option<bool>,
         status: Option<PeerStatus>,
         refreshes: Cell<u32>,
+        /// A full check of a live peer learns its process (as `PeerWatch` does).
+        learns: bool,
     }
 
     impl PeerProbe for &mut Scripted {
@@ -202,6 +214,9 @@ mod tests {
         }
         fn refresh(&mut self) -> Result<PeerStatus, PortError> {
             self.refreshes.set(self.refreshes.get() + 1);
+            if self.learns && self.status == Some(PeerStatus::Alive) {
+                self.running = Some(true);
+            }
             self.status.ok_or(PortError::Iceoryx {
                 what: "listing nodes for",
                 service: "controller".into(),
@@ -239,6 +254,32 @@ mod tests {
         assert!(t.missed(&clock).is_none(), "the next full check is an interval away");
         let back = t.answered(clock.now_ns(), &clock).expect("rejoin");
         assert_eq!(back.text, "controller rejoined");
+    }
+
+    #[test]
+    fn the_controller_learnt_before_the_first_tick_costs_the_first_answer_no_node_listing() {
+        let clock = ManualClock::new(MS, MS / 2);
+        let mut peer = Scripted {
+            status: Some(PeerStatus::Alive),
+            learns: true,
+            ..Scripted::default()
+        };
+        let mut t = PeerTracker::new(&mut peer, 500 * MS);
+        t.learn_before_start();
+        assert_eq!(t.probe.refreshes.get(), 1);
+        let first = t.answered(MS, &clock).expect("join");
+        assert_eq!(first.text, "controller answering");
+        assert_eq!(t.probe.refreshes.get(), 1, "no full check inside the loop");
+        assert_eq!(t.cost.count(), 0);
+        // Without it, the first answer makes the full check.
+        let mut late = Scripted {
+            status: Some(PeerStatus::Alive),
+            learns: true,
+            ..Scripted::default()
+        };
+        let mut u = PeerTracker::new(&mut late, 500 * MS);
+        u.answered(MS, &clock);
+        assert_eq!((u.probe.refreshes.get(), u.cost.count()), (1, 1));
     }
 
     #[test]
