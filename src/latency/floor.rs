@@ -90,26 +90,25 @@ impl FloorSpec {
 type Column = (LatencySummary, u64);
 
 /// The floor from the plant's CPU's column and, when measured, the controller's.
-fn assemble(spec: &FloorSpec, method: FloorMethod, mut columns: Vec<Column>) -> Result<Floor, String> {
+fn assemble(spec: &FloorSpec, method: FloorMethod, columns: Vec<Column>) -> Result<Floor, String> {
     let (plant, controller) = match spec.two_cpus() {
         Some(cpus) => {
-            if columns.len() < 2 {
-                return Err("cyclictest printed one histogram for two threads".into());
-            }
-            let second = columns.swap_remove(1);
-            let first = columns.swap_remove(0);
-            let (plant_col, ctrl_col) = if spec.cpu == Some(cpus[0]) {
-                (first, second)
-            } else {
-                (second, first)
+            let n = columns.len();
+            let Ok([first, second]) = <[Column; 2]>::try_from(columns) else {
+                return Err(format!("cyclictest printed {n} histogram(s) for two threads"));
             };
-            let ctrl_cpu = if spec.cpu == Some(cpus[0]) { cpus[1] } else { cpus[0] };
+            let (plant, (cpu, other)) = if spec.cpu == Some(cpus[0]) {
+                (first, (cpus[1], second))
+            } else {
+                (second, (cpus[0], first))
+            };
+            let (latency, beyond_deadline) = other;
             (
-                plant_col,
+                plant,
                 Some(CpuFloor {
-                    cpu: ctrl_cpu,
-                    latency: ctrl_col.0,
-                    beyond_deadline: ctrl_col.1,
+                    cpu,
+                    latency,
+                    beyond_deadline,
                 }),
             )
         }
