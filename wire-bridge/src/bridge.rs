@@ -180,8 +180,9 @@ struct Bridge<'a> {
     token: Option<LivelinessToken>,
     local_alive: bool,
     next_local_check: Instant,
-    /// Samples held by an injected delay: (due, slot, arrival), due on CLOCK_MONOTONIC, ns.
-    delayed: VecDeque<(u64, usize, Arrived)>,
+    /// Samples held by an injected delay: (slot, arrival), the arrival stamped with the time
+    /// the delay is over (CLOCK_MONOTONIC, ns).
+    delayed: VecDeque<(usize, Arrived)>,
     report: BridgeReport,
     /// The plant's end: its publisher of `bridge_timing`.
     timing_pub: Option<Publisher<Ipc, BridgeTiming, ()>>,
@@ -227,8 +228,16 @@ pub fn run(s: &BridgeSettings, stop: &AtomicBool) -> Result<BridgeReport, Bridge
     // machine) still holds the plant's last samples, END_OF_RUN among them. Without this,
     // at load average 4 the remote controller never got END_OF_RUN and ended as if its
     // plant had vanished.
+    // Samples still held by an injected delay are waited for too.
     let until = Instant::now() + STOP_DRAIN_LIMIT;
-    while Instant::now() < until && b.step()? {}
+    while Instant::now() < until {
+        if !b.step()? {
+            if b.delayed.is_empty() {
+                break;
+            }
+            std::thread::sleep(s.poll_interval);
+        }
+    }
     b.proxy_down("bridge stopping");
     b.token = None;
     b.report.streams = b.counts.clone();
@@ -359,25 +368,28 @@ impl<'a> Bridge<'a> {
             let stream = slot.route.stream;
             let (sent, arrivals) = (&mut self.sent, &mut self.arrivals);
             let drained = slot.sub.drain(&self.own, &mut |bytes| {
-                let start_ns = monotonic_ns();
-                let start_cpu = thread_cpu_ns();
+                // Only the two timed streams read the clocks (the thread's CPU clock is a
+                // system call, not the vDSO).
                 let ok = match (side, stream) {
                     // The plant's end keeps when it put each sensor sample (the step's start
                     // on the link) and its work on it.
                     (Side::Plant, Stream::Sensor) => {
-                        let put_ns = monotonic_ns();
+                        let start_ns = monotonic_ns();
+                        let start_cpu = thread_cpu_ns();
                         let ok = publisher.put(bytes).wait().is_ok();
                         if let Some(s) = decode::<SensorSample>(bytes)
                             && s.flags & SENSOR_FLAG_END_OF_RUN == 0
                         {
                             let cpu = thread_cpu_ns().saturating_sub(start_cpu);
-                            let out = Outbound::new(s.published_monotonic_ns, start_ns, put_ns, monotonic_ns(), cpu);
+                            let out = Outbound::new(s.published_monotonic_ns, start_ns, start_ns, monotonic_ns(), cpu);
                             sent.put(s.sequence, out);
                         }
                         ok
                     }
                     // The controller's end attaches its turnaround to the answer.
                     (Side::Controller, Stream::Actuator) => {
+                        let start_ns = monotonic_ns();
+                        let start_cpu = thread_cpu_ns();
                         let turnaround = decode::<ActuatorSample>(bytes).and_then(|a| {
                             let (arrived_ns, cost_ns, cpu_ns) = arrivals.take(a.answers_sequence)?;
                             let cpu = thread_cpu_ns().saturating_sub(start_cpu);
@@ -419,15 +431,15 @@ impl<'a> Bridge<'a> {
                 if delay_ns == 0 {
                     self.deliver(i, arrived_ns, &sample);
                 } else {
-                    let due = arrived_ns.saturating_add(delay_ns);
-                    self.delayed.push_back((due, i, (due, sample)));
+                    self.delayed
+                        .push_back((i, (arrived_ns.saturating_add(delay_ns), sample)));
                 }
             }
         }
         if !self.delayed.is_empty() {
             let now_ns = monotonic_ns();
-            while self.delayed.front().is_some_and(|(due, _, _)| *due <= now_ns) {
-                if let Some((_, i, (arrived_ns, sample))) = self.delayed.pop_front() {
+            while self.delayed.front().is_some_and(|(_, (due, _))| *due <= now_ns) {
+                if let Some((i, (arrived_ns, sample))) = self.delayed.pop_front() {
                     self.deliver(i, arrived_ns, &sample);
                     busy = true;
                 }
@@ -463,10 +475,11 @@ impl<'a> Bridge<'a> {
     /// Republishes one sample from the network (arrived at `arrived_ns`) through the proxy,
     /// then notifies the event service that announces it, and keeps the bridge's timing.
     fn deliver(&mut self, i: usize, arrived_ns: u64, sample: &Sample) {
-        let start_ns = monotonic_ns();
-        let start_cpu = thread_cpu_ns();
-        let bytes = sample.payload().to_bytes();
         let stream = self.ins[i].route.stream;
+        let timed = self.timed_inward(stream);
+        let start_ns = monotonic_ns();
+        let start_cpu = if timed { thread_cpu_ns() } else { 0 };
+        let bytes = sample.payload().to_bytes();
         let history = ports::history_size(stream) > 0;
         if history {
             self.ins[i].last = Some(bytes.to_vec());
@@ -490,18 +503,18 @@ impl<'a> Bridge<'a> {
                     let _ = notifier.notify();
                     notified = 1;
                 }
-                let done_ns = monotonic_ns();
-                let cpu_ns = thread_cpu_ns().saturating_sub(start_cpu);
                 let c = self.count(stream);
                 c.delivered += 1;
                 c.notified += notified;
-                let inbound = Inbound {
-                    received_ns: arrived_ns,
-                    republish_ns: start_ns,
-                    done_ns,
-                    cpu_ns,
-                };
-                self.keep_timing(stream, &bytes, sample, inbound);
+                if timed {
+                    let inbound = Inbound {
+                        received_ns: arrived_ns,
+                        republish_ns: start_ns,
+                        done_ns: monotonic_ns(),
+                        cpu_ns: thread_cpu_ns().saturating_sub(start_cpu),
+                    };
+                    self.keep_timing(stream, &bytes, sample, inbound);
+                }
             }
             Err(crate::routes::Refusal::WrongSize { got, expected }) => {
                 self.count(stream).refused += 1;
@@ -523,6 +536,15 @@ impl<'a> Bridge<'a> {
 
     /// The bridge's timing of a delivered sample: on the controller's end, the arrival of a
     /// sensor sample; on the plant's end, the `bridge_timing` sample of an answer.
+    /// Whether this end keeps timing of the samples of `stream` it delivers: the sensor
+    /// samples at the controller's end, the answers at the plant's ([`Self::keep_timing`]).
+    fn timed_inward(&self, stream: Stream) -> bool {
+        matches!(
+            (self.s.side, stream),
+            (Side::Controller, Stream::Sensor) | (Side::Plant, Stream::Actuator)
+        )
+    }
+
     fn keep_timing(&mut self, stream: Stream, bytes: &[u8], sample: &Sample, inbound: Inbound) {
         match (self.s.side, stream) {
             (Side::Controller, Stream::Sensor) => {

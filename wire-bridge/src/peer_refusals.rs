@@ -14,6 +14,7 @@
 
 use std::collections::VecDeque;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 use tracing::field::{Field, Visit};
 use tracing_subscriber::Layer;
 use tracing_subscriber::filter::{EnvFilter, Targets};
@@ -76,8 +77,15 @@ static QUEUED: Mutex<Queue> = Mutex::new(Queue {
     overflowed: 0,
 });
 
+/// Whether a refusal was queued since the last [`take`]: the bridge looks at every pass, and
+/// a refusal is rare, so the pass reads this flag and takes the lock only when it is set.
+static PENDING: AtomicBool = AtomicBool::new(false);
+
 /// The refusals seen since the last call, and how many more were seen but not kept.
 pub(crate) fn take() -> (Vec<PeerRefusal>, u64) {
+    if !PENDING.swap(false, Ordering::Acquire) {
+        return (Vec::new(), 0);
+    }
     match QUEUED.lock() {
         Ok(mut q) => {
             let overflowed = std::mem::take(&mut q.overflowed);
@@ -95,6 +103,7 @@ fn push(r: PeerRefusal) {
             q.overflowed += 1;
         }
     }
+    PENDING.store(true, Ordering::Release);
 }
 
 /// The `message` field of a log event.

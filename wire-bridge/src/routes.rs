@@ -242,16 +242,10 @@ impl<T: WirePayload> Inward for In<T> {
     }
 
     fn publish(&mut self, bytes: &[u8]) -> Result<(), Refusal> {
-        let expected = std::mem::size_of::<T>();
-        if bytes.len() != expected {
-            return Err(Refusal::WrongSize {
-                got: bytes.len(),
-                expected,
-            });
-        }
-        // SAFETY: exactly `size_of::<T>()` bytes, read unaligned; every bit pattern is a value
-        // of the contract's payloads (module header).
-        let value: T = unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) };
+        let value: T = decode(bytes).ok_or(Refusal::WrongSize {
+            got: bytes.len(),
+            expected: std::mem::size_of::<T>(),
+        })?;
         self.publisher
             .send_copy(value)
             .map(|_| ())
