@@ -379,9 +379,6 @@ pub struct PidSearch {
     pub with_actuator_lag: bool,
 }
 
-/// Random search over PID gains: magnitudes log-uniform in [1e-3, 1e3] with random signs,
-/// derivative filter time constant log-uniform in [1e-3, 1] s, seeded.
-/// `plant` is `base`'s benchmark plant; its actuator is replaced (a 40 rad/s lag or none, no
 /// The benchmark plant of a reference config (`file` names it in the error).
 fn benchmark_of(config: &RunConfig, file: &str) -> anyhow::Result<PlantConfig> {
     config
@@ -391,6 +388,9 @@ fn benchmark_of(config: &RunConfig, file: &str) -> anyhow::Result<PlantConfig> {
         .map_err(|e| anyhow::anyhow!("{file}: {}: {}", e.field, e.message))
 }
 
+/// Random search over PID gains: magnitudes log-uniform in [1e-3, 1e3] with random signs,
+/// derivative filter time constant log-uniform in [1e-3, 1] s, seeded.
+/// `plant` is `base`'s benchmark plant; its actuator is replaced (a 40 rad/s lag or none, no
 /// saturation).
 pub fn pid_search(
     base: &RunConfig,

@@ -57,11 +57,18 @@ pub struct Floor {
     pub method: FloorMethod,
     /// Wake-up latency on the plant's CPU, ns.
     pub latency: LatencySummary,
-    /// Wake-ups later than the loop's deadline after their due time, on every CPU measured
-    /// (the plant's, plus the controller's when it has its own).
+    /// Wake-ups on the plant's CPU later than the loop's deadline after their due time.
     pub beyond_deadline: u64,
     /// The controller's CPU, measured at the same time, when it is not the plant's.
     pub controller_cpu: Option<CpuFloor>,
+}
+
+impl Floor {
+    /// Wake-ups later than the deadline on every CPU the loop runs on: a loop on two CPUs is
+    /// late when either is.
+    pub fn beyond_deadline_on_every_cpu(&self) -> u64 {
+        self.beyond_deadline + self.controller_cpu.as_ref().map_or(0, |c| c.beyond_deadline)
+    }
 }
 
 /// The floor of one more CPU.
@@ -97,20 +104,18 @@ fn assemble(spec: &FloorSpec, method: FloorMethod, columns: Vec<Column>) -> Resu
             let Ok([first, second]) = <[Column; 2]>::try_from(columns) else {
                 return Err(format!("cyclictest printed {n} histogram(s) for two threads"));
             };
-            let (plant, (cpu, other)) = if spec.cpu == Some(cpus[0]) {
-                (first, (cpus[1], second))
+            // cyclictest's threads take the CPUs in ascending order.
+            let (plant, (latency, beyond_deadline)) = if spec.cpu == Some(cpus[0]) {
+                (first, second)
             } else {
-                (second, (cpus[0], first))
+                (second, first)
             };
-            let (latency, beyond_deadline) = other;
-            (
-                plant,
-                Some(CpuFloor {
-                    cpu,
-                    latency,
-                    beyond_deadline,
-                }),
-            )
+            let controller = spec.controller_cpu.map(|cpu| CpuFloor {
+                cpu,
+                latency,
+                beyond_deadline,
+            });
+            (plant, controller)
         }
         None => match columns.into_iter().next() {
             Some(c) => (c, None),
@@ -119,8 +124,8 @@ fn assemble(spec: &FloorSpec, method: FloorMethod, columns: Vec<Column>) -> Resu
     };
     Ok(Floor {
         method,
-        beyond_deadline: plant.1 + controller.as_ref().map_or(0, |c| c.beyond_deadline),
         latency: plant.0,
+        beyond_deadline: plant.1,
         controller_cpu: controller,
     })
 }
@@ -173,40 +178,28 @@ fn cyclictest(spec: &FloorSpec) -> Result<Floor, String> {
     assemble(spec, method, columns)
 }
 
-/// cyclictest's `-h` output for one thread: the summary and the count later than
-/// `deadline_ns` ([`parse_histograms`]).
-pub fn parse_histogram(text: &str, deadline_ns: u64) -> Result<(LatencySummary, u64), String> {
-    parse_histograms(text, deadline_ns)?
-        .into_iter()
-        .next()
-        .ok_or_else(|| "cyclictest printed no histogram".into())
-}
-
 /// cyclictest's `-h` output: lines `USEC COUNT...` (1 us buckets, `USEC <= v < USEC + 1`, a
 /// column per thread), then `# Max Latencies: N...` and `# Histogram Overflows: N...`
 /// (values beyond the histogram, recorded at the maximum). Values are recorded at the middle
 /// of their bucket. Returns each thread's summary and its count later than `deadline_ns`.
 pub fn parse_histograms(text: &str, deadline_ns: u64) -> Result<Vec<Column>, String> {
-    let numbers = |v: &str| -> Vec<u64> { v.split_whitespace().filter_map(|v| v.parse().ok()).collect() };
+    // A line with a token that is not a number is not one of these lines (all or nothing,
+    // so that the columns never shift).
+    let numbers = |v: &str| -> Option<Vec<u64>> { v.split_whitespace().map(|v| v.parse().ok()).collect() };
     let mut recs: Vec<LatencyRecorder> = Vec::new();
     let mut beyond: Vec<u64> = Vec::new();
     let mut max_us: Vec<u64> = Vec::new();
     let mut overflows: Vec<u64> = Vec::new();
     for line in text.lines() {
         if let Some(v) = line.strip_prefix("# Max Latencies:") {
-            max_us = numbers(v);
+            max_us = numbers(v).unwrap_or_default();
         } else if let Some(v) = line.strip_prefix("# Histogram Overflows:") {
-            overflows = numbers(v);
+            overflows = numbers(v).unwrap_or_default();
         } else if !line.starts_with('#') {
-            let f: Vec<Option<u64>> = line.split_whitespace().map(|v| v.parse().ok()).collect();
-            let Some((Some(us), counts)) = f.split_first() else {
-                continue;
-            };
-            if counts.is_empty() || counts.iter().any(Option::is_none) {
-                continue;
-            }
+            let Some(f) = numbers(line) else { continue };
+            let Some((us, counts)) = f.split_first() else { continue };
             let ns = us * 1000 + 500;
-            for (i, n) in counts.iter().flatten().enumerate() {
+            for (i, n) in counts.iter().enumerate() {
                 if recs.len() <= i {
                     recs.resize_with(i + 1, LatencyRecorder::new);
                     beyond.resize(i + 1, 0);
@@ -281,7 +274,9 @@ mod tests {
         let text = "# /dev/cpu_dma_latency set to 0us\n000000 000000\n000003 000010\n000004 000005\n\
                     000600 000001\n# Total: 000000017\n# Min Latencies: 00003\n# Avg Latencies: 00004\n\
                     # Max Latencies: 12000\n# Histogram Overflows: 00001\n";
-        let (s, beyond) = parse_histogram(text, 500_000).expect("parsed");
+        let columns = parse_histograms(text, 500_000).expect("parsed");
+        assert_eq!(columns.len(), 1);
+        let (s, beyond) = columns[0].clone();
         assert_eq!(s.count, 17);
         // 3.5 us is recorded for the bucket `3` (hdrhistogram keeps 3 digits).
         assert!((3_490..=3_510).contains(&s.min_ns), "{}", s.min_ns);
@@ -291,7 +286,7 @@ mod tests {
             s.max_ns
         );
         assert_eq!(beyond, 2, "600 us and the overflow are beyond a 500 us deadline");
-        assert!(parse_histogram("# nothing\n", 1).is_err());
+        assert!(parse_histograms("# nothing\n", 1).is_err());
     }
 
     #[test]
@@ -345,7 +340,8 @@ mod tests {
         assert_eq!(f.latency.count, 6, "the plant's CPU is the second column");
         let c = f.controller_cpu.as_ref().expect("the controller's CPU");
         assert_eq!((c.cpu, c.latency.count, c.beyond_deadline), (0, 5, 2));
-        assert_eq!(f.beyond_deadline, 2 + 2, "both CPUs' late wake-ups");
+        assert_eq!(f.beyond_deadline, 2, "the plant's CPU: 60 us twice");
+        assert_eq!(f.beyond_deadline_on_every_cpu(), 2 + 2, "both CPUs' late wake-ups");
         // The same CPU for both, or an unpinned controller: one thread, as before.
         for controller_cpu in [Some(1), None] {
             let one = FloorSpec { controller_cpu, ..spec };
@@ -379,7 +375,10 @@ mod tests {
                 let c = f.controller_cpu.as_ref().expect("the controller's CPU");
                 assert_eq!((c.cpu, c.latency.count), (0, 50));
             }
-            Err(why) => eprintln!("skipped: {why}"),
+            // Only a missing cyclictest skips (CI installs it): a two-thread run it cannot
+            // read is a failure.
+            Err(why) if why.starts_with("cyclictest not run") => eprintln!("skipped: {why}"),
+            Err(why) => panic!("{why}"),
         }
     }
 

@@ -133,7 +133,7 @@ impl Measured for KindView<'_> {
 impl Report {
     /// The report of a run; with `check`, its verdicts on every kind of loop segment.
     pub fn new(setup: Setup, rounds: Vec<Round>, check: Option<&Check>) -> Self {
-        let floor_beyond_deadline = rounds.iter().map(|r| r.floor.beyond_deadline).sum();
+        let floor_beyond_deadline = rounds.iter().map(|r| r.floor.beyond_deadline_on_every_cpu()).sum();
         let kinds = rounds.iter().map(|r| r.loops.len()).max().unwrap_or(0);
         let mut segments = Vec::new();
         for k in 0..kinds {
@@ -229,13 +229,17 @@ impl Report {
             );
         }
         println!();
-        let controller_cpu: Option<(usize, u64)> = self.rounds.iter().try_fold((0, 0), |(_, n), r| {
-            r.floor.controller_cpu.as_ref().map(|c| (c.cpu, n + c.beyond_deadline))
-        });
-        let split = match (controller_cpu, s.cpus.0) {
-            (Some((cpu, n)), Some(plant)) => format!(
-                " ({} on the plant's CPU {plant}, {n} on the controller's CPU {cpu})",
-                self.floor_beyond_deadline.saturating_sub(n)
+        let on_controller_cpu: u64 = self
+            .rounds
+            .iter()
+            .filter_map(|r| r.floor.controller_cpu.as_ref())
+            .map(|c| c.beyond_deadline)
+            .sum();
+        let on_plant_cpu: u64 = self.rounds.iter().map(|r| r.floor.beyond_deadline).sum();
+        let measured_both = self.rounds.iter().all(|r| r.floor.controller_cpu.is_some());
+        let split = match s.cpus {
+            (Some(plant), Some(controller)) if measured_both => format!(
+                " ({on_plant_cpu} on the plant's CPU {plant}, {on_controller_cpu} on the controller's CPU {controller})"
             ),
             _ => String::new(),
         };
