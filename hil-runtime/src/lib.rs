@@ -42,3 +42,8 @@ pub mod stats;
 pub mod timeseries;
 
 pub use realtime_config::{LoopMode, MissPolicy, RealtimeConfig, WaitStrategy};
+
+/// Steps (plant-rt) or answers (controller-rt) between two hand-overs of the kept info sample
+/// (`plant_info`, `controller_info`) to recorders that subscribed since
+/// (`update_connections`).
+pub(crate) const INFO_CONNECT_EVERY: u64 = 64;

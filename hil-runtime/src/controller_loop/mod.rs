@@ -47,9 +47,6 @@ use wire_contract::{
     SENSOR_FLAG_END_OF_RUN, SensorSample, Stream,
 };
 
-/// Answers between two deliveries of the controller info to new subscribers.
-const INFO_CONNECT_EVERY: u64 = 64;
-
 /// A loaned, not yet written actuator sample.
 type AnswerSlot = iceoryx2::sample_mut_uninit::SampleMutUninit<Ipc, std::mem::MaybeUninit<ActuatorSample>, ()>;
 
@@ -365,7 +362,7 @@ impl Loop<'_> {
         if self.ports.next_answer.is_none() {
             self.ports.next_answer = self.ports.actuator.loan_uninit().ok();
         }
-        if self.answered % INFO_CONNECT_EVERY == 1 && self.ports.info.update_connections().is_err() {
+        if self.answered % crate::INFO_CONNECT_EVERY == 1 && self.ports.info.update_connections().is_err() {
             // Hands the kept info sample to recorders that subscribed since.
             self.port_errors += 1;
         }

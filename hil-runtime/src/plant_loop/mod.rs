@@ -82,9 +82,6 @@ const STARTUP_SETTLE_NS: u64 = 50_000_000;
 /// A controller node alive this long without an actuator publisher was refused (or is
 /// stuck): said once, while the plant goes on waiting.
 const REFUSED_PEER_AFTER_NS: u64 = 1_000_000_000;
-/// Steps between two hand-overs of the kept `plant_info` sample to recorders that subscribed
-/// since (`update_connections`), as controller-rt does for `controller_info`.
-const INFO_CONNECT_EVERY: u64 = 64;
 
 /// The text of a miss event.
 fn miss_text(code: Answer) -> &'static str {
@@ -185,7 +182,7 @@ impl<C: Clock> Loop<'_, C> {
         if self.ports.publish_outputs(t.step, t.time_s, outputs) {
             self.publish_errors += 1;
         }
-        if t.step % INFO_CONNECT_EVERY == 1 && self.ports.connect_plant_info() {
+        if t.step % crate::INFO_CONNECT_EVERY == 1 && self.ports.connect_plant_info() {
             self.publish_errors += 1;
         }
     }

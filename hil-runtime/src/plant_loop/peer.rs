@@ -89,9 +89,18 @@ impl<P: PeerProbe> PeerTracker<P> {
     /// 0.67 ms measured, seven ticks at 10 kHz). Not counted in [`Self::cost`], which is
     /// the checks made inside the loop.
     pub fn learn_before_start(&mut self) {
-        if self.probe.process_running() != Some(true) && self.probe.refresh().is_err() {
+        self.learn();
+    }
+
+    /// Learns the live process unless one is known; whether it had to (the full check ran).
+    fn learn(&mut self) -> bool {
+        if self.probe.process_running() == Some(true) {
+            return false;
+        }
+        if self.probe.refresh().is_err() {
             self.liveness_errors += 1;
         }
+        true
     }
 
     /// A valid answer arrived at `answered_ns`. A (re)joining controller's process is
@@ -105,11 +114,8 @@ impl<P: PeerProbe> PeerTracker<P> {
         }
         let first = self.peer == Peer::Unknown;
         self.peer = Peer::Connected;
-        if self.probe.process_running() != Some(true) {
-            let t0 = clock.now_ns();
-            if self.probe.refresh().is_err() {
-                self.liveness_errors += 1;
-            }
+        let t0 = clock.now_ns();
+        if self.learn() {
             self.cost.record(clock.now_ns().saturating_sub(t0));
         }
         Some(PeerNews {
