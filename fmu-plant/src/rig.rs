@@ -21,6 +21,11 @@ struct Mapping {
     outputs: Vec<u32>,
     /// Their names, in the same order.
     names: Vec<String>,
+    /// Where the mapped outputs (`y`, `state`, `spring_length`, `force`) sit in `outputs`,
+    /// each once, and their value references: read after every internal step, since the
+    /// metrics and the divergence check need them; the others only once per sample.
+    mapped: Vec<usize>,
+    mapped_vrs: Vec<u32>,
     y: usize,
     state: Option<[usize; 4]>,
     spring_length: Option<usize>,
@@ -69,6 +74,9 @@ impl Mapping {
             outputs.push(d.real("plant.outputs.record", name, OUTPUTS)?);
         }
         let at = |name: &str| names.iter().position(|n| n == name).unwrap_or(0);
+        // `all()` names each mapped output once.
+        let mapped_at: Vec<usize> = mapped.iter().map(|n| at(n)).collect();
+        let mapped_vrs = mapped_at.iter().map(|&i| outputs[i]).collect();
         let state = cfg
             .outputs
             .state
@@ -103,6 +111,8 @@ impl Mapping {
             spring_length: cfg.outputs.spring_length.as_deref().map(at),
             force: cfg.outputs.force.as_deref().map(at),
             names,
+            mapped: mapped_at,
+            mapped_vrs,
             start_values,
             impulse,
         })
@@ -160,6 +170,8 @@ pub struct FmuRig {
     unpacked: Unpacked,
     map: Mapping,
     values: Vec<f64>,
+    /// The mapped outputs as read after an internal step (scattered into `values`).
+    mapped_values: Vec<f64>,
     noise: MeasurementNoise,
     scenario: Scenario,
     metrics: MetricsAccumulator,
@@ -227,6 +239,7 @@ impl FmuRig {
         Ok(Self {
             instance,
             unpacked,
+            mapped_values: vec![0.0; map.mapped.len()],
             map,
             values,
             noise,
@@ -288,7 +301,10 @@ impl FmuRig {
     fn step_once(&mut self, command_n: f64, t: f64) -> Result<f64, crate::fmu::CallError> {
         let force_start = self.force_now(command_n)?;
         self.instance.do_step(t, self.plant_step_s)?;
-        self.instance.get_reals(&self.map.outputs, &mut self.values)?;
+        self.instance.get_reals(&self.map.mapped_vrs, &mut self.mapped_values)?;
+        for (&i, &v) in self.map.mapped.iter().zip(&self.mapped_values) {
+            self.values[i] = v;
+        }
         Ok(force_start)
     }
 }
@@ -360,20 +376,28 @@ impl Rig for FmuRig {
                 force_end_n: force_end,
                 step_s: h,
             });
-            if let Some(i) = self.values.iter().position(|v| v.is_nan()) {
+            if let Some(&i) = self.map.mapped.iter().find(|&&i| self.values[i].is_nan()) {
                 // Not a plant state the loop can judge: refused like any sample that is not
                 // a number, and the run ends (a NaN sensor reading would reach the controller).
+                // Outputs that are only recorded are recorded as they are.
                 self.fault = Some(format!(
                     "t = {ts} s: the FMU's output {:?} is not a number",
                     self.map.names[i]
                 ));
                 return;
             }
-            if self.values.iter().any(|v| v.abs() > limit) {
+            if self.map.mapped.iter().any(|&i| self.values[i].abs() > limit) {
                 self.metrics.diverged(ts);
                 self.diverged = true;
                 break;
             }
+        }
+        // The outputs that are only recorded, once per sample.
+        if self.map.mapped.len() < self.map.outputs.len()
+            && let Err(e) = self.instance.get_reals(&self.map.outputs, &mut self.values)
+        {
+            self.fault = Some(format!("t = {} s: {}", self.time_s(), e.0));
+            return;
         }
         self.sample += 1;
     }
