@@ -271,7 +271,6 @@ pub struct Recorder {
     /// The bridge's timing ([`paths::BRIDGE_SERIES`]); its series styled at its first sample,
     /// so that a run without a bridge has no such entities.
     bridge: StreamBuf,
-    bridge_announced: bool,
     /// The plant's named outputs: one column per output, built by the first sample or info.
     outputs: StreamBuf,
     /// Their names from `plant_info` (empty before it; missing ones are `output_NN`).
@@ -396,7 +395,6 @@ impl Recorder {
             telemetry: StreamBuf::new(telemetry_cols, rows),
             timing: StreamBuf::new(timing_cols, rows),
             bridge: StreamBuf::new(dense(&paths::BRIDGE_SERIES), rows),
-            bridge_announced: false,
             outputs: StreamBuf::new(Vec::new(), rows),
             output_names: Vec::new(),
             events: EventBuf::new(),
@@ -766,8 +764,7 @@ impl Recorder {
     /// its step and the wall time of the answer's arrival at the plant's bridge.
     #[inline]
     pub fn bridge_timing(&mut self, t: &BridgeTiming) -> Result<(), RecorderError> {
-        if !self.bridge_announced {
-            self.bridge_announced = true;
+        if self.stats.bridge_timing == 0 {
             for s in &paths::BRIDGE_SERIES {
                 self.log_series_style(s.path, &[s.name], &[s.rgb])?;
             }
@@ -778,20 +775,23 @@ impl Recorder {
             sim_ns: self.sim_ns_of(seq),
             wall_ns: self.wall_of_monotonic(t.actuator_received_monotonic_ns),
         };
+        // A value the step does not know is a gap (NaN), not a zero: the run summary
+        // leaves those steps out of its figures too.
+        let (outbound, remote) = (t.outbound_known(), t.turnaround_known());
         let b = &mut self.bridge;
         b.times.push(at);
-        for (c, ns) in b.columns.iter_mut().zip([
-            t.one_way_latency_ns,
-            t.network_round_trip_ns,
-            t.outbound_queueing_ns,
-            t.inbound_queueing_ns,
-            t.bridge_cost_ns,
-            t.remote_turnaround_ns,
-            t.remote_bridge_cost_ns,
-            t.bridge_cpu_ns,
-            t.remote_bridge_cpu_ns,
+        for (c, (ns, known)) in b.columns.iter_mut().zip([
+            (t.one_way_latency_ns, true),
+            (t.network_round_trip_ns, true),
+            (t.outbound_queueing_ns, outbound),
+            (t.inbound_queueing_ns, true),
+            (t.bridge_cost_ns, true),
+            (t.remote_turnaround_ns, remote),
+            (t.remote_bridge_cost_ns, remote),
+            (t.bridge_cpu_ns, true),
+            (t.remote_bridge_cpu_ns, remote),
         ]) {
-            c.values.push(ns as f64 / 1e3);
+            c.values.push(if known { ns as f64 / 1e3 } else { f64::NAN });
         }
         self.stats.bridge_timing += 1;
         self.after_push(StreamId::Bridge)

@@ -633,6 +633,12 @@ impl BridgeTiming {
     pub fn turnaround_known(&self) -> bool {
         self.flags & BRIDGE_TIMING_FLAG_TURNAROUND_KNOWN != 0
     }
+
+    /// Whether `outbound_queueing_ns` is known (the sensor sample had a publish time of this
+    /// host).
+    pub fn outbound_known(&self) -> bool {
+        self.flags & BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN != 0
+    }
 }
 
 #[cfg(test)]

@@ -127,7 +127,7 @@ impl BridgeTally {
         self.samples += 1;
         self.one_way.record(t.one_way_latency_ns);
         self.network_round_trip.record(t.network_round_trip_ns);
-        if t.flags & wire_contract::BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN != 0 {
+        if t.outbound_known() {
             self.outbound_queueing.record(t.outbound_queueing_ns);
         }
         self.inbound_queueing.record(t.inbound_queueing_ns);
