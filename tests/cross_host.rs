@@ -765,18 +765,7 @@ fn lockstep_with_mutual_tls_equals_simulate_bit_for_bit_without_a_single_drop() 
     let blog = dir.join("cbridge.log");
     let b = kids.add(tls_controller_bridge(&h, &cfg, &inst, &blog, &pki.ca_file(), &cert));
     let c = kids.add(controller(&h, &cfg, &inst, &[]));
-    let run = kids.add(
-        h.plant
-            .command(exe("testbench"))
-            .arg("run")
-            .arg(&cfg)
-            .args(["--instance", &inst, "--no-monitor", "--out"])
-            .arg(&out)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("testbench run"),
-    );
+    let run = kids.add(plant_run(&h, &cfg, &inst, &out));
     let log = finished(&mut kids, run, Duration::from_secs(300));
     let st = wait(&mut kids.0[c], "controller-rt", Duration::from_secs(10));
     assert!(st.success(), "controller-rt ends with the run: {st}");
@@ -821,7 +810,7 @@ mod python;
 #[test]
 fn a_python_controller_on_eclipse_zenoh_alone_runs_the_loop_across_hosts() {
     let Some(h) = hosts("py") else { return };
-    let py = python::python_with("pyenv-zenoh", include_str!("support/requirements-zenoh.txt"));
+    let py = python::python_with("pyenv-zenoh", python::ZENOH_REQUIREMENTS);
     let _q = processes::serial();
     let t0 = Instant::now();
     let dir = scratch("cross-python");
@@ -872,7 +861,7 @@ fn a_python_controller_on_eclipse_zenoh_alone_runs_the_loop_across_hosts() {
 #[test]
 fn a_foreign_controllers_turnaround_attachment_is_used_and_a_malformed_one_counted_and_ignored() {
     let Some(h) = hosts("at") else { return };
-    let py = python::python_with("pyenv-zenoh", include_str!("support/requirements-zenoh.txt"));
+    let py = python::python_with("pyenv-zenoh", python::ZENOH_REQUIREMENTS);
     let _q = processes::serial();
     let t0 = Instant::now();
     let dir = scratch("cross-attachment");
@@ -993,7 +982,7 @@ fn a_bad_bridge_section_is_one_line_naming_file_and_field_and_the_help_teaches()
 #[test]
 fn a_second_controller_on_the_key_expressions_gets_no_session_and_changes_nothing() {
     let Some(h) = hosts("sc") else { return };
-    let py = python::python_with("pyenv-zenoh", include_str!("support/requirements-zenoh.txt"));
+    let py = python::python_with("pyenv-zenoh", python::ZENOH_REQUIREMENTS);
     let _q = processes::serial();
     let t0 = Instant::now();
     let dir = scratch("cross-second");

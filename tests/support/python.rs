@@ -45,6 +45,8 @@ pub const FUZZY_REQUIREMENTS: &str = include_str!("requirements-fuzzy.txt");
 
 /// FMPy and pythonfmu of the FMU plant tests, in a venv of their own (`target/pyenv-fmu`).
 pub const FMU_REQUIREMENTS: &str = include_str!("requirements-fmu.txt");
+/// The zenoh venv's pinned packages (`eclipse-zenoh`, for the cross-host tests' Python peers).
+pub const ZENOH_REQUIREMENTS: &str = include_str!("requirements-zenoh.txt");
 
 /// Python of the venv `target/<name>` with the pinned `requirements`, created or updated
 /// first if needed (the same locking and stamp as [`python`]).
