@@ -50,7 +50,8 @@ const CONTROLLER_SIDE_LINGER: Duration = Duration::from_secs(1);
 /// Queue of a Zenoh subscriber (samples from the network not yet republished).
 const INWARD_QUEUE: usize = 4096;
 
-/// How long a stopping bridge goes on carrying what is still queued (within the launcher's
+/// How long a stopping bridge goes on carrying what is still queued, and then how long the
+/// plant's end waits for the remote controller to be done (both within the launcher's
 /// 3 s grace for the bridge).
 const STOP_DRAIN_LIMIT: Duration = Duration::from_secs(1);
 
@@ -236,6 +237,19 @@ pub fn run(s: &BridgeSettings, stop: &AtomicBool) -> Result<BridgeReport, Bridge
                 break;
             }
             std::thread::sleep(s.poll_interval);
+        }
+    }
+    // Zenoh sends what was put in the background, and closing the session drops what it
+    // still queues: at load average 2, 235 of the plant's last samples (END_OF_RUN among
+    // them) were put here and never reached the controller's host. The remote controller's
+    // token goes once it has read the run's end (or given its plant up), so the plant's end
+    // keeps its session until then, within the limit.
+    if s.side == Side::Plant {
+        let until = Instant::now() + STOP_DRAIN_LIMIT;
+        while b.remote_seen && Instant::now() < until {
+            if !b.step()? {
+                std::thread::sleep(s.poll_interval);
+            }
         }
     }
     b.proxy_down("bridge stopping");
