@@ -5,6 +5,15 @@
 //! the scheduling the loop's plant gets (SCHED_FIFO at its priority and on its CPU with
 //! `--rt`, with locked memory), as `cyclictest -m -p PRIO -a CPU -i T -t 1` does.
 //!
+//! cyclictest and a fixed-step loop meet a stall differently. After a wake-up `L` late,
+//! cyclictest moves its next due time past the present, so a stall of many periods gives it
+//! one late sample. A fixed-step loop (the plant, and the own thread here) runs every period,
+//! each late: the periods the stall covered give the samples `L - P, L - 2P, ...`. At 1 kHz a
+//! stall rarely covers a period; at 10 kHz a 1 ms stall is one cyclictest sample and ten late
+//! ticks. The floor is the host as a fixed-step loop meets it, so cyclictest's histogram is
+//! read with those samples added (`catch_up_samples`), and its wake-up quantiles and its
+//! count beyond the deadline are those of a thread that runs every period.
+//!
 //! A loop whose plant and controller are pinned to two CPUs is on time only if both CPUs
 //! are: the floor is then measured on both at once (`cyclictest -t 2 -a A,B`, or two own
 //! threads). The plant's CPU gives the floor of the plant's wake-up error; the wake-ups
@@ -59,6 +68,9 @@ pub struct Floor {
     pub latency: LatencySummary,
     /// Wake-ups on the plant's CPU later than the loop's deadline after their due time.
     pub beyond_deadline: u64,
+    /// Of `latency`'s samples, those added for the periods cyclictest skipped after a late
+    /// wake-up (0 for the own thread, which runs every period).
+    pub catch_up_samples: u64,
     /// The controller's CPU, measured at the same time, when it is not the plant's.
     pub controller_cpu: Option<CpuFloor>,
 }
@@ -80,6 +92,8 @@ pub struct CpuFloor {
     pub latency: LatencySummary,
     /// Wake-ups later than the loop's deadline.
     pub beyond_deadline: u64,
+    /// Samples added for the periods cyclictest skipped ([`Floor::catch_up_samples`]).
+    pub catch_up_samples: u64,
 }
 
 impl FloorSpec {
@@ -93,8 +107,16 @@ impl FloorSpec {
     }
 }
 
-/// One CPU's histogram: its summary and its count beyond the deadline.
-type Column = (LatencySummary, u64);
+/// One CPU's histogram.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    /// Wake-up latency of every period, ns.
+    pub latency: LatencySummary,
+    /// Periods whose wake-up was later than the deadline.
+    pub beyond_deadline: u64,
+    /// Samples added for the periods cyclictest skipped.
+    pub catch_up_samples: u64,
+}
 
 /// The floor from the plant's CPU's column and, when measured, the controller's.
 fn assemble(spec: &FloorSpec, method: FloorMethod, columns: Vec<Column>) -> Result<Floor, String> {
@@ -105,15 +127,16 @@ fn assemble(spec: &FloorSpec, method: FloorMethod, columns: Vec<Column>) -> Resu
                 return Err(format!("cyclictest printed {n} histogram(s) for two threads"));
             };
             // cyclictest's threads take the CPUs in ascending order.
-            let (plant, (latency, beyond_deadline)) = if spec.cpu == Some(cpus[0]) {
+            let (plant, other) = if spec.cpu == Some(cpus[0]) {
                 (first, second)
             } else {
                 (second, first)
             };
             let controller = spec.controller_cpu.map(|cpu| CpuFloor {
                 cpu,
-                latency,
-                beyond_deadline,
+                latency: other.latency,
+                beyond_deadline: other.beyond_deadline,
+                catch_up_samples: other.catch_up_samples,
             });
             (plant, controller)
         }
@@ -124,8 +147,9 @@ fn assemble(spec: &FloorSpec, method: FloorMethod, columns: Vec<Column>) -> Resu
     };
     Ok(Floor {
         method,
-        latency: plant.0,
-        beyond_deadline: plant.1,
+        latency: plant.latency,
+        beyond_deadline: plant.beyond_deadline,
+        catch_up_samples: plant.catch_up_samples,
         controller_cpu: controller,
     })
 }
@@ -171,7 +195,7 @@ fn cyclictest(spec: &FloorSpec) -> Result<Floor, String> {
         return Err(format!("cyclictest failed ({}: {first})", out.status));
     }
     let text = String::from_utf8_lossy(&out.stdout);
-    let columns = parse_histograms(&text, spec.deadline_ns)?;
+    let columns = parse_histograms(&text, spec.deadline_ns, spec.period_ns)?;
     let method = FloorMethod::Cyclictest {
         command: format!("cyclictest {}", args.join(" ")),
     };
@@ -181,13 +205,37 @@ fn cyclictest(spec: &FloorSpec) -> Result<Floor, String> {
 /// cyclictest's `-h` output: lines `USEC COUNT...` (1 us buckets, `USEC <= v < USEC + 1`, a
 /// column per thread), then `# Max Latencies: N...` and `# Histogram Overflows: N...`
 /// (values beyond the histogram, recorded at the maximum). Values are recorded at the middle
-/// of their bucket. Returns each thread's summary and its count later than `deadline_ns`.
-pub fn parse_histograms(text: &str, deadline_ns: u64) -> Result<Vec<Column>, String> {
+/// of their bucket. A sample `L` of at least one period `period_ns` stands for the periods
+/// cyclictest skipped after it as well: `L - P, L - 2P, ...` down to the last that is not
+/// negative are added (see the module's documentation). Returns each thread's column, the
+/// count later than `deadline_ns` included.
+pub fn parse_histograms(text: &str, deadline_ns: u64, period_ns: u64) -> Result<Vec<Column>, String> {
     // A line with a token that is not a number is not one of these lines (all or nothing,
     // so that the columns never shift).
     let numbers = |v: &str| -> Option<Vec<u64>> { v.split_whitespace().map(|v| v.parse().ok()).collect() };
-    let mut recs: Vec<LatencyRecorder> = Vec::new();
-    let mut beyond: Vec<u64> = Vec::new();
+    let period_ns = period_ns.max(1);
+    #[derive(Default)]
+    struct Acc {
+        rec: LatencyRecorder,
+        beyond: u64,
+        catch_up: u64,
+    }
+    impl Acc {
+        /// `n` samples of `ns`, each with the periods it overran.
+        fn record(&mut self, ns: u64, n: u64, deadline_ns: u64, period_ns: u64) {
+            for j in 0..=ns / period_ns {
+                let late = ns - j * period_ns;
+                for _ in 0..n {
+                    self.rec.record(late);
+                }
+                if late > deadline_ns {
+                    self.beyond += n;
+                }
+            }
+            self.catch_up += n * (ns / period_ns);
+        }
+    }
+    let mut accs: Vec<Acc> = Vec::new();
     let mut max_us: Vec<u64> = Vec::new();
     let mut overflows: Vec<u64> = Vec::new();
     for line in text.lines() {
@@ -198,35 +246,30 @@ pub fn parse_histograms(text: &str, deadline_ns: u64) -> Result<Vec<Column>, Str
         } else if !line.starts_with('#') {
             let Some(f) = numbers(line) else { continue };
             let Some((us, counts)) = f.split_first() else { continue };
-            let ns = us * 1000 + 500;
-            for (i, n) in counts.iter().enumerate() {
-                if recs.len() <= i {
-                    recs.resize_with(i + 1, LatencyRecorder::new);
-                    beyond.resize(i + 1, 0);
+            for (i, &n) in counts.iter().enumerate() {
+                if accs.len() <= i {
+                    accs.resize_with(i + 1, Acc::default);
                 }
-                for _ in 0..*n {
-                    recs[i].record(ns);
-                }
-                if ns > deadline_ns {
-                    beyond[i] += n;
-                }
+                accs[i].record(us * 1000 + 500, n, deadline_ns, period_ns);
             }
         }
     }
-    for (i, rec) in recs.iter_mut().enumerate() {
+    for (i, acc) in accs.iter_mut().enumerate() {
         let n = overflows.get(i).copied().unwrap_or(0);
         let ns = max_us.get(i).copied().unwrap_or(10_000) * 1000;
-        for _ in 0..n {
-            rec.record(ns);
-        }
-        if ns > deadline_ns {
-            beyond[i] += n;
-        }
+        acc.record(ns, n, deadline_ns, period_ns);
     }
-    if recs.iter().all(|r| r.count() == 0) {
+    if accs.iter().all(|a| a.rec.count() == 0) {
         return Err("cyclictest printed no histogram".into());
     }
-    Ok(recs.iter().map(LatencyRecorder::summary).zip(beyond).collect())
+    Ok(accs
+        .iter()
+        .map(|a| Column {
+            latency: a.rec.summary(),
+            beyond_deadline: a.beyond,
+            catch_up_samples: a.catch_up,
+        })
+        .collect())
 }
 
 fn own_thread(spec: &FloorSpec, why: String) -> anyhow::Result<Floor> {
@@ -254,7 +297,11 @@ fn own_thread(spec: &FloorSpec, why: String) -> anyhow::Result<Floor> {
                         beyond += 1;
                     }
                 }
-                (rec.summary(), beyond)
+                Column {
+                    latency: rec.summary(),
+                    beyond_deadline: beyond,
+                    catch_up_samples: 0,
+                }
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -274,10 +321,15 @@ mod tests {
         let text = "# /dev/cpu_dma_latency set to 0us\n000000 000000\n000003 000010\n000004 000005\n\
                     000600 000001\n# Total: 000000017\n# Min Latencies: 00003\n# Avg Latencies: 00004\n\
                     # Max Latencies: 12000\n# Histogram Overflows: 00001\n";
-        let columns = parse_histograms(text, 500_000).expect("parsed");
+        // At a 20 ms period no sample overran a period: nothing is added.
+        let columns = parse_histograms(text, 500_000, 20_000_000).expect("parsed");
         assert_eq!(columns.len(), 1);
-        let (s, beyond) = columns[0].clone();
-        assert_eq!(s.count, 17);
+        let Column {
+            latency: s,
+            beyond_deadline: beyond,
+            catch_up_samples,
+        } = columns[0].clone();
+        assert_eq!((s.count, catch_up_samples), (17, 0));
         // 3.5 us is recorded for the bucket `3` (hdrhistogram keeps 3 digits).
         assert!((3_490..=3_510).contains(&s.min_ns), "{}", s.min_ns);
         assert!(
@@ -286,7 +338,26 @@ mod tests {
             s.max_ns
         );
         assert_eq!(beyond, 2, "600 us and the overflow are beyond a 500 us deadline");
-        assert!(parse_histograms("# nothing\n", 1).is_err());
+        assert!(parse_histograms("# nothing\n", 1, 1).is_err());
+    }
+
+    /// cyclictest skips the periods a late wake-up overran; the loop runs each of them late.
+    /// One sample 1 000.5 us late at a 100 us period stands for ten more, 900.5 .. 0.5 us
+    /// late; with a 50 us deadline all but the last are beyond it.
+    #[test]
+    fn a_late_cyclictest_sample_stands_for_the_periods_it_skipped() {
+        let text = "000010 000100\n001000 000001\n# Max Latencies: 01000\n# Histogram Overflows: 00000\n";
+        let columns = parse_histograms(text, 50_000, 100_000).expect("parsed");
+        let c = &columns[0];
+        assert_eq!(c.catch_up_samples, 10);
+        assert_eq!(c.latency.count, 100 + 1 + 10);
+        assert_eq!(c.beyond_deadline, 10, "1000.5, 900.5, ..., 100.5 us; not 0.5 us");
+        // The own thread and a loop see the same stall as these eleven samples.
+        let own: Vec<u64> = (0..=10).map(|j| 1_000_500 - j * 100_000).collect();
+        assert_eq!(own.iter().filter(|&&l| l > 50_000).count() as u64, c.beyond_deadline);
+        // At 1 kHz the same sample overran one period, by 0.5 us: one late tick, as before.
+        let slow = parse_histograms(text, 500_000, 1_000_000).expect("parsed");
+        assert_eq!((slow[0].catch_up_samples, slow[0].beyond_deadline), (1, 1));
     }
 
     #[test]
@@ -334,14 +405,18 @@ mod tests {
         // Thread 1 (CPU 1, the plant's): 4 at 6 us, 2 at 60 us.
         let text = "000005 000003 000000\n000006 000000 000004\n000060 000000 000002\n000070 000001 000000\n\
                     # Max Latencies: 12000 00060\n# Histogram Overflows: 00001 00000\n";
-        let columns = parse_histograms(text, spec.deadline_ns).expect("parsed");
+        let columns = parse_histograms(text, spec.deadline_ns, spec.period_ns).expect("parsed");
         assert_eq!(columns.len(), 2);
         let f = assemble(&spec, FloorMethod::OwnThread { why: "test".into() }, columns).expect("floor");
         assert_eq!(f.latency.count, 6, "the plant's CPU is the second column");
         let c = f.controller_cpu.as_ref().expect("the controller's CPU");
-        assert_eq!((c.cpu, c.latency.count, c.beyond_deadline), (0, 5, 2));
+        // The overflow, 12 ms late, overran 120 periods of 100 us: 12.0, 11.9, ..., 0.1 ms
+        // are beyond the deadline, and the 0.0 ms sample is not.
+        assert_eq!(c.catch_up_samples, 120);
+        assert_eq!((c.cpu, c.latency.count, c.beyond_deadline), (0, 5 + 120, 1 + 120));
         assert_eq!(f.beyond_deadline, 2, "the plant's CPU: 60 us twice");
-        assert_eq!(f.beyond_deadline_on_every_cpu(), 2 + 2, "both CPUs' late wake-ups");
+        assert_eq!(f.catch_up_samples, 0);
+        assert_eq!(f.beyond_deadline_on_every_cpu(), 2 + 121, "both CPUs' late wake-ups");
         // The same CPU for both, or an unpinned controller: one thread, as before.
         for controller_cpu in [Some(1), None] {
             let one = FloorSpec { controller_cpu, ..spec };
@@ -350,7 +425,11 @@ mod tests {
         let short = assemble(
             &spec,
             FloorMethod::OwnThread { why: "t".into() },
-            vec![(f.latency.clone(), 0)],
+            vec![Column {
+                latency: f.latency.clone(),
+                beyond_deadline: 0,
+                catch_up_samples: 0,
+            }],
         );
         assert!(short.is_err(), "one histogram for two threads is an error, not a guess");
     }

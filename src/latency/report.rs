@@ -253,6 +253,16 @@ impl Report {
                 self.floor_beyond_deadline
             );
         }
+        let catch_up: u64 = self
+            .rounds
+            .iter()
+            .map(|r| r.floor.catch_up_samples + r.floor.controller_cpu.as_ref().map_or(0, |c| c.catch_up_samples))
+            .sum();
+        if catch_up > 0 {
+            println!(
+                "the floor counts every period, as the loop does: {catch_up} of its samples are the periods cyclictest skipped after a late wake-up (docs/latency.md)"
+            );
+        }
         for r in &self.rounds {
             for l in &r.loops {
                 for (who, sch) in [
