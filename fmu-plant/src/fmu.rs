@@ -272,9 +272,20 @@ impl Unpacked {
         &self.description
     }
 
-    /// The FMU's platform binary for this machine, relative to [`Self::folder`]; refused
-    /// naming the file when the archive lacks it.
+    /// The FMU's platform binary for this machine, as a path inside the archive
+    /// (`binaries/<platform>/<id>.so`); refused naming the file when the archive lacks it.
+    pub fn binary_in_archive(&self) -> Result<std::path::PathBuf, FmuError> {
+        self.binary_paths().map(|(_, relative)| relative)
+    }
+
+    /// The FMU's platform binary for this machine, where it was unpacked; refused as
+    /// [`Self::binary_in_archive`].
     pub fn binary(&self) -> Result<std::path::PathBuf, FmuError> {
+        self.binary_paths().map(|(folder, relative)| folder.join(relative))
+    }
+
+    /// The folder the archive was unpacked into and the binary's path inside it.
+    fn binary_paths(&self) -> Result<(std::path::PathBuf, std::path::PathBuf), FmuError> {
         let (relative, folder) = match &self.import {
             Import::V2(i) => {
                 let id = co_simulation_id_v2(i)?;
@@ -295,7 +306,7 @@ impl Unpacked {
                 ),
             ));
         }
-        Ok(folder.join(relative))
+        Ok((folder.to_path_buf(), relative))
     }
 
     /// Instantiates the FMU for co-simulation.

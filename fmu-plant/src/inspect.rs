@@ -22,25 +22,14 @@ pub struct Inspection {
 /// cannot be read; a missing binary or a model-exchange-only FMU is reported, not refused.
 pub fn inspect(file: &Path, unpack_into: &Path) -> Result<Inspection, FmuError> {
     let unpacked = Unpacked::open(file, unpack_into)?;
-    let binary = match unpacked.binary() {
-        Ok(path) => Ok(path
-            .strip_prefix(unpacked_root(&path))
-            .map_or_else(|_| path.display().to_string(), |p| p.display().to_string())),
+    let binary = match unpacked.binary_in_archive() {
+        Ok(path) => Ok(path.display().to_string()),
         Err(e) => Err(e.message),
     };
     Ok(Inspection {
         description: unpacked.description().clone(),
         binary,
     })
-}
-
-/// The folder the archive was unpacked into: the ancestor of `binaries/`.
-fn unpacked_root(binary: &Path) -> &Path {
-    binary
-        .ancestors()
-        .find(|a| a.file_name().is_some_and(|n| n == "binaries"))
-        .and_then(Path::parent)
-        .unwrap_or(binary)
 }
 
 impl Inspection {
