@@ -39,8 +39,18 @@ pub fn fallback_output_name(index: usize) -> String {
 /// The entity path of plant output `index` called `name` (made safe as one path part; a
 /// name that is empty once cleaned gets the fallback).
 pub fn plant_output_path(name: &str, index: usize) -> String {
-    let part: String = name
-        .trim()
+    let part = safe_path_part(name);
+    if part.is_empty() {
+        format!("{PLANT_OUTPUTS_PREFIX}/{}", fallback_output_name(index))
+    } else {
+        format!("{PLANT_OUTPUTS_PREFIX}/{part}")
+    }
+}
+
+/// One entity-path part from a name: trimmed, every character other than `[A-Za-z0-9_-]`
+/// replaced by `_` (possibly empty).
+fn safe_path_part(name: &str) -> String {
+    name.trim()
         .chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
@@ -49,12 +59,7 @@ pub fn plant_output_path(name: &str, index: usize) -> String {
                 '_'
             }
         })
-        .collect();
-    if part.is_empty() {
-        format!("{PLANT_OUTPUTS_PREFIX}/{}", fallback_output_name(index))
-    } else {
-        format!("{PLANT_OUTPUTS_PREFIX}/{part}")
-    }
+        .collect()
 }
 
 /// One scalar series: entity path, legend name and colour.
@@ -255,22 +260,7 @@ pub fn rule_groups(names: &[String], count: usize) -> Vec<RuleGroup> {
 /// characters than `[A-Za-z0-9_-]` become `_`, empty parts are dropped; an empty name becomes
 /// the fallback.
 pub fn rule_path_part(name: &str, index: usize) -> String {
-    let cleaned: Vec<String> = name
-        .split('/')
-        .map(|part| {
-            part.trim()
-                .chars()
-                .map(|c| {
-                    if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
-                        c
-                    } else {
-                        '_'
-                    }
-                })
-                .collect::<String>()
-        })
-        .filter(|p| !p.is_empty())
-        .collect();
+    let cleaned: Vec<String> = name.split('/').map(safe_path_part).filter(|p| !p.is_empty()).collect();
     let cleaned = cleaned.join("/");
     if cleaned.is_empty() {
         fallback_rule_name(index)
