@@ -229,10 +229,10 @@ pub fn parse_histograms(text: &str, deadline_ns: u64, period_ns: u64) -> Result<
                     self.rec.record(late);
                 }
                 if late > deadline_ns {
-                    self.beyond += n;
+                    self.beyond = self.beyond.saturating_add(n);
                 }
             }
-            self.catch_up += n * (ns / period_ns);
+            self.catch_up = self.catch_up.saturating_add(n.saturating_mul(ns / period_ns));
         }
     }
     let mut accs: Vec<Acc> = Vec::new();
@@ -250,13 +250,13 @@ pub fn parse_histograms(text: &str, deadline_ns: u64, period_ns: u64) -> Result<
                 if accs.len() <= i {
                     accs.resize_with(i + 1, Acc::default);
                 }
-                accs[i].record(us * 1000 + 500, n, deadline_ns, period_ns);
+                accs[i].record(us.saturating_mul(1000).saturating_add(500), n, deadline_ns, period_ns);
             }
         }
     }
     for (i, acc) in accs.iter_mut().enumerate() {
         let n = overflows.get(i).copied().unwrap_or(0);
-        let ns = max_us.get(i).copied().unwrap_or(10_000) * 1000;
+        let ns = max_us.get(i).copied().unwrap_or(10_000).saturating_mul(1000);
         acc.record(ns, n, deadline_ns, period_ns);
     }
     if accs.iter().all(|a| a.rec.count() == 0) {
