@@ -221,7 +221,7 @@ fn ping(spec: &PingPongSpec) -> anyhow::Result<PingPong> {
                 break;
             }
             if event {
-                listener.timed_wait(|_| {}, Duration::from_nanos(give_up - now))?;
+                ports::wait_notified(&listener, Duration::from_nanos(give_up - now))?;
             } else {
                 std::hint::spin_loop();
             }

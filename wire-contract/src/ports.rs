@@ -254,6 +254,47 @@ pub fn listener(service: &EventService, instance: &str, stream: Stream) -> Resul
         .map_err(|e| ice("creating a listener on", &service_name(instance, stream), e))
 }
 
+/// Waits until `listener` is notified or `timeout` has passed, to the microsecond, and takes
+/// its notifications. `Ok(true)`: notified; `Ok(false)`: the timeout passed (or a signal
+/// came: the caller looks at the time and waits again).
+///
+/// Use this, not `Listener::timed_wait`, for a wait shorter than a few milliseconds: the
+/// Unix-datagram listener behind `timed_wait` blocks with `SO_RCVTIMEO`, which the kernel
+/// counts in scheduler ticks (jiffies). On a 250 Hz kernel a 50 us timeout blocked for
+/// 4.5-8 ms (docs/wire-contract.md, "Waiting on an event"), so a plant whose answer did not
+/// come would sleep through the next 45-80 ticks of a 10 kHz loop. `ppoll(2)` times its wait
+/// with a high-resolution timer (and no timer slack under SCHED_FIFO).
+pub fn wait_notified(listener: &Listener<Ipc>, timeout: Duration) -> Result<bool, PortError> {
+    // SAFETY: the descriptor belongs to `listener`, which outlives this call and does not
+    // close it; ppoll only reads it.
+    let fd = unsafe { listener.file_descriptor().native_handle() };
+    let mut poll = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: libc::time_t::try_from(timeout.as_secs()).unwrap_or(libc::time_t::MAX),
+        tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask.
+    let ready = unsafe { libc::ppoll(&mut poll, 1, &ts, std::ptr::null()) };
+    if ready < 0 {
+        let e = std::io::Error::last_os_error();
+        if e.kind() == std::io::ErrorKind::Interrupted {
+            return Ok(false);
+        }
+        return Err(ice("waiting (ppoll) on", "an event listener", e));
+    }
+    if ready == 0 {
+        return Ok(false);
+    }
+    listener
+        .try_wait(|_| {})
+        .map(|_| true)
+        .map_err(|e| ice("taking the notifications of", "an event listener", e))
+}
+
 /// What node liveness says about a peer role.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PeerStatus {
@@ -295,4 +336,43 @@ pub fn peer_status(config: &Config, name: &str) -> Result<PeerStatus, PortError>
     } else {
         PeerStatus::Absent
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Instant;
+
+    /// A listener's wait ends at its timeout, however short, and takes the notifications that
+    /// came. `Listener::timed_wait` does neither for short timeouts: under 1 us it turns into
+    /// a zero `SO_RCVTIMEO`, which blocks until a notification comes (a plant-rt in event
+    /// mode hung there when its controller dropped answers), and a 50 us one is counted in
+    /// scheduler ticks (4.5-8 ms on a 250 Hz kernel).
+    #[test]
+    fn a_wait_on_an_event_ends_at_its_timeout_and_takes_the_notifications() {
+        let instance = format!("wait_notified_{}", std::process::id());
+        let node = create_node(&instance, "wait_notified_test").expect("node");
+        let service = open_event(&node, &instance, Stream::ActuatorReady, None).expect("event service");
+        let listener = listener(&service, &instance, Stream::ActuatorReady).expect("listener");
+        let notifier = notifier(&service, &instance, Stream::ActuatorReady).expect("notifier");
+        // No notification: each wait ends by its timeout, a zero one at once.
+        for timeout in [Duration::ZERO, Duration::from_nanos(1), Duration::from_nanos(999)] {
+            assert!(!wait_notified(&listener, timeout).expect("waits"), "{timeout:?}");
+        }
+        // 50 us timeouts: the median wait stays far below one scheduler tick of 4 ms (a
+        // median, so that a preemption of this test's thread cannot decide it).
+        let mut waited: Vec<Duration> = (0..21)
+            .map(|_| {
+                let t = Instant::now();
+                assert!(!wait_notified(&listener, Duration::from_micros(50)).expect("waits"));
+                t.elapsed()
+            })
+            .collect();
+        waited.sort();
+        assert!(waited[10] < Duration::from_millis(2), "median wait {:?}", waited[10]);
+        // A notification ends the wait and is taken: the next wait times out again.
+        notifier.notify().expect("notify");
+        assert!(wait_notified(&listener, Duration::from_secs(5)).expect("waits"));
+        assert!(!wait_notified(&listener, Duration::ZERO).expect("waits"));
+    }
 }

@@ -234,9 +234,7 @@ impl Loop<'_> {
             }
             match &self.ports.sensor_ready {
                 Some(l) => {
-                    if l.timed_wait(|_| {}, Duration::from_nanos(self.watch_wait_ns()))
-                        .is_err()
-                    {
+                    if wire_contract::ports::wait_notified(l, Duration::from_nanos(self.watch_wait_ns())).is_err() {
                         self.port_errors += 1;
                     }
                 }

@@ -240,7 +240,7 @@ impl<C: Clock> Loop<'_, C> {
                 (Some(l), WaitStrategy::Event) => {
                     // Cap the block so that lockstep waits still see the stop flag.
                     let left = (until_ns - now).min(50_000_000);
-                    if l.timed_wait(|_| {}, Duration::from_nanos(left)).is_err() {
+                    if wire_contract::ports::wait_notified(l, Duration::from_nanos(left)).is_err() {
                         self.receive_errors += 1;
                     }
                 }
