@@ -230,7 +230,10 @@ def main() -> int:
             now = w.monotonic_ns()
             if now >= until_ns or stop:
                 return last_bad, 0.0, 0, 0
-            if listener is not None:
+            if listener is not None and until_ns - now >= 1000:
+                # Never under 1 us: iceoryx2 truncates the timeout to whole microseconds, and
+                # a zero one never times out. It is also counted in scheduler ticks, so the
+                # wait may end a few ms late (docs/wire-contract.md, "Waiting on an event").
                 listener.timed_wait(iox2.Duration.from_nanos(until_ns - now))
 
     s = w.SensorSample(w.CONTRACT_VERSION, 0)

@@ -261,8 +261,8 @@ pub fn listener(service: &EventService, instance: &str, stream: Stream) -> Resul
 /// Use this, not `Listener::timed_wait`, for a wait shorter than a few milliseconds: the
 /// Unix-datagram listener behind `timed_wait` blocks with `SO_RCVTIMEO`, which the kernel
 /// counts in scheduler ticks (jiffies). On a 250 Hz kernel a 50 us timeout blocked for
-/// 4.5-8 ms (docs/wire-contract.md, "Waiting on an event"), so a plant whose answer did not
-/// come would sleep through the next 45-80 ticks of a 10 kHz loop. `ppoll(2)` times its wait
+/// 4.6-8 ms (docs/wire-contract.md, "Waiting on an event"), so a plant whose answer did not
+/// come would sleep through the next 46-80 ticks of a 10 kHz loop. `ppoll(2)` times its wait
 /// with a high-resolution timer (and no timer slack under SCHED_FIFO).
 pub fn wait_notified(listener: &Listener<Ipc>, timeout: Duration) -> Result<bool, PortError> {
     // SAFETY: the descriptor belongs to `listener`, which outlives this call and does not
@@ -347,7 +347,7 @@ mod tests {
     /// came. `Listener::timed_wait` does neither for short timeouts: under 1 us it turns into
     /// a zero `SO_RCVTIMEO`, which blocks until a notification comes (a plant-rt in event
     /// mode hung there when its controller dropped answers), and a 50 us one is counted in
-    /// scheduler ticks (4.5-8 ms on a 250 Hz kernel).
+    /// scheduler ticks (4.6-8 ms on a 250 Hz kernel).
     #[test]
     fn a_wait_on_an_event_ends_at_its_timeout_and_takes_the_notifications() {
         let instance = format!("wait_notified_{}", std::process::id());
