@@ -192,12 +192,22 @@ impl RealtimeConfig {
     }
 
     /// How long before each tick the plant stops sleeping and spins, s: `spin_margin_s` if
-    /// set, else 150 us or half the period, whichever is shorter. Half the period keeps a
-    /// spinning SCHED_FIFO task far from the kernel's real-time throttling (by default a
-    /// real-time task may run 950 ms of each second: `/proc/sys/kernel/sched_rt_runtime_us`),
-    /// and a default longer than the period would refuse every config faster than 6.7 kHz.
+    /// set, else 150 us or a share of the period, whichever is shorter. The share is half the
+    /// period in busy-poll: that keeps a spinning SCHED_FIFO task far from the kernel's
+    /// real-time throttling (by default a real-time task may run 950 ms of each second:
+    /// `/proc/sys/kernel/sched_rt_runtime_us`), and a default longer than the period would
+    /// refuse every config faster than 6.7 kHz. In event mode it is 0.7 of the period: the
+    /// plant blocks while it waits for the answer, which comes about 30 us after the tick over
+    /// events, and at 10 kHz half the period left it a sleep of about 20 us before the next
+    /// tick's margin. With that sleep its wake-up p99.9 was 3.0-3.1x the floor's; spinning
+    /// from the answer on (a 70 us margin) gave 0.30x and 0.11x, every check passed
+    /// (docs/BENCHMARKS.md, issue 16). At 1 kHz both are 150 us.
     pub fn spin_margin_s(&self, period_s: f64) -> f64 {
-        self.spin_margin_s.unwrap_or(SPIN_MARGIN_CAP_S.min(0.5 * period_s))
+        let share = match self.wait {
+            WaitStrategy::BusyPoll => 0.5,
+            WaitStrategy::Event => 0.7,
+        };
+        self.spin_margin_s.unwrap_or(SPIN_MARGIN_CAP_S.min(share * period_s))
     }
 
     /// Checks every value against the controller period.
@@ -317,6 +327,17 @@ mod tests {
         assert_eq!(set.spin_margin_s(1e-4), 20e-6);
         assert_eq!(set.controller_spin_margin_ns(1e-4, true), Some(20_000));
         assert_eq!(c.controller_spin_margin_ns(1e-4, true), Some(50_000));
+        // Event mode: 0.7 of the period, the same 150 us at 1 kHz.
+        let event = RealtimeConfig {
+            wait: WaitStrategy::Event,
+            ..Default::default()
+        };
+        assert_eq!(event.spin_margin_s(1e-3), 150e-6);
+        assert!((event.spin_margin_s(1e-4) - 70e-6).abs() < 1e-12);
+        for period_s in [1e-2, 1e-3, 2e-4, 1e-4, 5e-5] {
+            event.validate(period_s).expect("default valid");
+            assert!(event.spin_margin_s(period_s) < period_s);
+        }
     }
 
     #[test]
