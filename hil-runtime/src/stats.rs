@@ -91,6 +91,15 @@ impl LatencyRecorder {
         self.hist.saturating_record(ns.clamp(1, HIGHEST_NS));
     }
 
+    /// Records `n` values of `ns` at once (clamped as [`Self::record`]); `n = 0` records
+    /// nothing (hdrhistogram would still move its min and max). No allocation.
+    #[inline]
+    pub fn record_n(&mut self, ns: u64, n: u64) {
+        if n > 0 {
+            self.hist.saturating_record_n(ns.clamp(1, HIGHEST_NS), n);
+        }
+    }
+
     /// Values recorded.
     pub fn count(&self) -> u64 {
         self.hist.len()
@@ -148,6 +157,19 @@ impl LatencyRecorder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn record_n_is_n_records_and_zero_is_none() {
+        let (mut one_by_one, mut at_once) = (LatencyRecorder::new(), LatencyRecorder::new());
+        for _ in 0..3 {
+            one_by_one.record(40_000);
+        }
+        at_once.record_n(40_000, 3);
+        at_once.record_n(5, 0);
+        let (a, b) = (one_by_one.summary(), at_once.summary());
+        assert_eq!((b.count, b.min_ns, b.max_ns), (a.count, a.min_ns, a.max_ns));
+        assert_eq!(b.count, 3);
+    }
 
     #[test]
     fn percentiles_and_buckets_account_for_every_value() {

@@ -81,6 +81,11 @@ impl Floor {
     pub fn beyond_deadline_on_every_cpu(&self) -> u64 {
         self.beyond_deadline + self.controller_cpu.as_ref().map_or(0, |c| c.beyond_deadline)
     }
+
+    /// The samples added for the periods cyclictest skipped, on every CPU measured.
+    pub fn catch_up_samples_on_every_cpu(&self) -> u64 {
+        self.catch_up_samples + self.controller_cpu.as_ref().map_or(0, |c| c.catch_up_samples)
+    }
 }
 
 /// The floor of one more CPU.
@@ -225,9 +230,7 @@ pub fn parse_histograms(text: &str, deadline_ns: u64, period_ns: u64) -> Result<
         fn record(&mut self, ns: u64, n: u64, deadline_ns: u64, period_ns: u64) {
             for j in 0..=ns / period_ns {
                 let late = ns - j * period_ns;
-                for _ in 0..n {
-                    self.rec.record(late);
-                }
+                self.rec.record_n(late, n);
                 if late > deadline_ns {
                     self.beyond = self.beyond.saturating_add(n);
                 }

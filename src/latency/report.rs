@@ -256,7 +256,7 @@ impl Report {
         let catch_up: u64 = self
             .rounds
             .iter()
-            .map(|r| r.floor.catch_up_samples + r.floor.controller_cpu.as_ref().map_or(0, |c| c.catch_up_samples))
+            .map(|r| r.floor.catch_up_samples_on_every_cpu())
             .sum();
         if catch_up > 0 {
             println!(
