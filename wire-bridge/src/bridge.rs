@@ -388,14 +388,14 @@ impl<'a> Bridge<'a> {
                     // The plant's end keeps when it put each sensor sample (the step's start
                     // on the link) and its work on it.
                     (Side::Plant, Stream::Sensor) => {
-                        let start_ns = monotonic_ns();
+                        let put_ns = monotonic_ns();
                         let start_cpu = thread_cpu_ns();
                         let ok = publisher.put(bytes).wait().is_ok();
                         if let Some(s) = decode::<SensorSample>(bytes)
                             && s.flags & SENSOR_FLAG_END_OF_RUN == 0
                         {
                             let cpu = thread_cpu_ns().saturating_sub(start_cpu);
-                            let out = Outbound::new(s.published_monotonic_ns, start_ns, start_ns, monotonic_ns(), cpu);
+                            let out = Outbound::new(s.published_monotonic_ns, put_ns, monotonic_ns(), cpu);
                             sent.put(s.sequence, out);
                         }
                         ok
@@ -548,8 +548,6 @@ impl<'a> Bridge<'a> {
         }
     }
 
-    /// The bridge's timing of a delivered sample: on the controller's end, the arrival of a
-    /// sensor sample; on the plant's end, the `bridge_timing` sample of an answer.
     /// Whether this end keeps timing of the samples of `stream` it delivers: the sensor
     /// samples at the controller's end, the answers at the plant's ([`Self::keep_timing`]).
     fn timed_inward(&self, stream: Stream) -> bool {
@@ -559,6 +557,8 @@ impl<'a> Bridge<'a> {
         )
     }
 
+    /// The bridge's timing of a delivered sample: on the controller's end, the arrival of a
+    /// sensor sample; on the plant's end, the `bridge_timing` sample of an answer.
     fn keep_timing(&mut self, stream: Stream, bytes: &[u8], sample: &Sample, inbound: Inbound) {
         match (self.s.side, stream) {
             (Side::Controller, Stream::Sensor) => {

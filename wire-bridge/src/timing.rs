@@ -94,7 +94,7 @@ pub struct Outbound {
     /// The sample's publish time to the put, ns; `None` if the sample had no usable publish
     /// time of this host (0, or after the put).
     pub queueing_ns: Option<u64>,
-    /// The end's work on it: from the sample read to the put done, ns.
+    /// The end's work on it: from the put's start to the sample's timing kept, ns.
     pub cost_ns: u64,
     /// Its thread's CPU time in that work, ns.
     pub cpu_ns: u64,
@@ -102,13 +102,13 @@ pub struct Outbound {
 
 impl Outbound {
     /// The outbound part of sensor sample with publish time `published_ns`, put from
-    /// `put_ns`, its work begun at `start_ns` and done at `done_ns` (wall), using `cpu_ns`
-    /// of the thread's CPU time.
-    pub fn new(published_ns: u64, start_ns: u64, put_ns: u64, done_ns: u64, cpu_ns: u64) -> Self {
+    /// `put_ns` (where the end's work on it begins) to `done_ns` (wall), using `cpu_ns` of
+    /// the thread's CPU time.
+    pub fn new(published_ns: u64, put_ns: u64, done_ns: u64, cpu_ns: u64) -> Self {
         Self {
             put_ns,
             queueing_ns: (published_ns != 0 && published_ns <= put_ns).then(|| put_ns - published_ns),
-            cost_ns: done_ns.saturating_sub(start_ns),
+            cost_ns: done_ns.saturating_sub(put_ns),
             cpu_ns,
         }
     }
@@ -242,8 +242,8 @@ mod tests {
     }
 
     fn out() -> Outbound {
-        // Published at 1000, read at 1500, put from 1600, put done at 2600; 800 ns of CPU.
-        Outbound::new(1_000, 1_500, 1_600, 2_600, 800)
+        // Published at 1000, put from 1600, done at 2700; 800 ns of CPU.
+        Outbound::new(1_000, 1_600, 2_700, 800)
     }
 
     fn inbound() -> Inbound {
@@ -316,12 +316,12 @@ mod tests {
             assert_eq!(t.network_round_trip_ns, 100_000);
         }
         // No publish time of this host: no outbound queueing.
-        let (t, _) = bridge_timing(5, Outbound::new(0, 1_500, 1_600, 2_600, 800), inbound(), None);
+        let (t, _) = bridge_timing(5, Outbound::new(0, 1_600, 2_700, 800), inbound(), None);
         assert_eq!(
             (t.outbound_queueing_ns, t.flags & BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN),
             (0, 0)
         );
-        let (t, _) = bridge_timing(5, Outbound::new(5_000, 1_500, 1_600, 2_600, 800), inbound(), None);
+        let (t, _) = bridge_timing(5, Outbound::new(5_000, 1_600, 2_700, 800), inbound(), None);
         assert_eq!(t.outbound_queueing_ns, 0);
     }
 
