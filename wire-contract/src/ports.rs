@@ -275,7 +275,8 @@ pub fn wait_notified(listener: &Listener<Ipc>, timeout: Duration) -> Result<bool
     };
     let ts = libc::timespec {
         tv_sec: libc::time_t::try_from(timeout.as_secs()).unwrap_or(libc::time_t::MAX),
-        tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+        // Below 1e9: fits every c_long.
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
     };
     // SAFETY: one valid pollfd, a valid timespec, no signal mask.
     let ready = unsafe { libc::ppoll(&mut poll, 1, &ts, std::ptr::null()) };
