@@ -452,10 +452,12 @@ mod tests {
             deadline_ns: 500_000,
         };
         match cyclictest(&spec) {
+            // 50 periods on each CPU, and for a wake-up late by a period or more the periods
+            // cyclictest skipped after it (at SCHED_OTHER beside the other tests, that happens).
             Ok(f) => {
-                assert_eq!(f.latency.count, 50);
+                assert_eq!(f.latency.count, 50 + f.catch_up_samples);
                 let c = f.controller_cpu.as_ref().expect("the controller's CPU");
-                assert_eq!((c.cpu, c.latency.count), (0, 50));
+                assert_eq!((c.cpu, c.latency.count), (0, 50 + c.catch_up_samples));
             }
             // Only a missing cyclictest skips (CI installs it): a two-thread run it cannot
             // read is a failure.
