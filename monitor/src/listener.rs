@@ -8,8 +8,8 @@
 //! the plant's streams, which carry every step (sensor, ground truth, timing).
 //!
 //! It ends when the run ends (the `END_OF_RUN` sensor sample or a `RUN_ENDED` event, then a
-//! short grace period to drain the last samples), when the plant's node disappears after it
-//! was seen, or on SIGINT/SIGTERM; then it closes the file with its footer. Killed with
+//! short grace period to drain the last samples, whether or not the plant is still there),
+//! when the plant's node disappears after it was seen without an end, or on SIGINT/SIGTERM; then it closes the file with its footer. Killed with
 //! SIGKILL, it leaves a readable file that misses at most the last flush interval.
 
 use crate::recorder::{NoteLevel, Recorder, RecorderError, RecorderOptions, RecorderStats, RunInfo, Source};
@@ -438,8 +438,10 @@ pub fn run(opts: &MonitorOptions, stop: &AtomicBool) -> Result<MonitorReport, Mo
             next_liveness = Instant::now() + opts.liveness_interval;
             match ports::peer_status(&iox_config, ports::NODE_PLANT) {
                 Ok(PeerStatus::Alive) => plant_seen = true,
-                // The plant exits right after its last sample: the end of the run.
-                Ok(PeerStatus::Dead | PeerStatus::Absent) if end_seen.is_some() => break EndReason::RunEnded,
+                // The plant exits right after its last sample, while the controller's last
+                // telemetry (published after its answer) and a bridge's last timing rows may
+                // still come: the grace above ends the run.
+                Ok(PeerStatus::Dead | PeerStatus::Absent) if end_seen.is_some() => {}
                 Ok(PeerStatus::Dead | PeerStatus::Absent) if plant_seen || any_sample => {
                     // One last drain happens below, after the loop.
                     break EndReason::PlantGone;
