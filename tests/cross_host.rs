@@ -497,9 +497,9 @@ fn a_killed_controller_side_bridge_is_a_dead_peer_and_its_restart_a_rejoin() {
     let b1 = kids.add(controller_bridge(&h, &cfg, &inst, &dir.join("cbridge1.log"), &[]));
     let c1 = kids.add(controller(&h, &cfg, &inst, &[]));
     let run = kids.add(plant_run(&h, &cfg, &inst, &out));
-    // Let the run get going (startup and about 1 s of steps), then kill the controller's
-    // bridge.
-    std::thread::sleep(Duration::from_millis(2000));
+    // Let the run get going (500 of its 3000 steps answered, however long the start took),
+    // then kill the controller's bridge.
+    processes::wait_for_step(&inst, 500, Duration::from_secs(60));
     let killed_ns = processes::monotonic_ns();
     kids.0[b1].kill().expect("SIGKILL");
     kids.0[b1].wait().expect("reaped");
@@ -898,7 +898,12 @@ fn a_foreign_controllers_turnaround_attachment_is_used_and_a_malformed_one_count
             let one_way = rb.scalar_by_step("timing/bridge/one_way_us");
             let rtt = rb.scalar_by_step("timing/bridge/network_round_trip_us");
             let turn = rb.scalar_by_step("timing/bridge/remote_turnaround_us");
-            assert_eq!(one_way.len(), 200, "one row per step in the recording");
+            let missing: Vec<u64> = (0..200).filter(|k| !one_way.contains_key(k)).collect();
+            assert!(
+                missing.is_empty(),
+                "one row per step in the recording; none for steps {missing:?}; monitor log {:?}; run log:\n{log}",
+                rb.monitor_log
+            );
             for (k, v) in &one_way {
                 assert!(
                     *v > 0.0 && (v - rtt[k] / 2.0).abs() <= 0.000_51,
@@ -1022,13 +1027,19 @@ fn a_second_controller_on_the_key_expressions_gets_no_session_and_changes_nothin
             .expect("zenoh_controller.py"),
     );
     let run_log = finished(&mut kids, run, Duration::from_secs(120));
+    // It gets no sample: it ends on its own after its 5 s startup timeout, with exit code 4
+    // (0 after answering, 1 on an error of its own).
+    let st = wait(&mut kids.0[rogue], "the second controller", Duration::from_secs(30));
     stop_bridge(&mut kids, b);
-    let _ = kids.0[rogue].kill();
-    let _ = kids.0[rogue].wait();
-    let mut said = String::new();
+    let (mut said, mut err) = (String::new(), String::new());
     if let Some(mut o) = kids.0[rogue].stdout.take() {
         let _ = std::io::Read::read_to_string(&mut o, &mut said);
     }
+    if let Some(mut e) = kids.0[rogue].stderr.take() {
+        let _ = std::io::Read::read_to_string(&mut e, &mut err);
+    }
+    assert_eq!(st.code(), Some(4), "the second controller: {said}{err}");
+    assert!(err.contains("no sensor sample"), "{err}");
     assert!(!said.contains("answered"), "the second controller answered: {said}");
     let got = std::fs::read(out.join("timeseries.csv")).expect("csv");
     assert!(got == expected, "the second controller changed the run\n{run_log}");

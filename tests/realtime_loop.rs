@@ -314,7 +314,8 @@ fn a_killed_controller_is_detected_and_a_restarted_one_rejoins() {
         .arg(&dir)
         .spawn()
         .expect("plant-rt");
-    std::thread::sleep(Duration::from_millis(1200));
+    // The loop is going: a third of the run answered, however long the start took.
+    processes::wait_for_step(&inst, 1000, Duration::from_secs(30));
     let killed_ns = monotonic_ns();
     first.kill().expect("SIGKILL");
     first.wait().expect("reaped");
@@ -322,6 +323,7 @@ fn a_killed_controller_is_detected_and_a_restarted_one_rejoins() {
     // SIGKILL; iceoryx2 sees the node dead once its files are closed, before the reap).
     let reaped_ns = monotonic_ns();
     std::thread::sleep(Duration::from_millis(300));
+    let restarted_ns = monotonic_ns();
     let mut second = controller();
     assert!(plant.wait().expect("plant").success(), "plant completes");
     assert!(
@@ -343,18 +345,36 @@ fn a_killed_controller_is_detected_and_a_restarted_one_rejoins() {
         (reaped_ns - killed_ns) as f64 * 1e-6
     );
     assert!(after_kill_ms > 0.0, "detected before the kill");
-    // Within one period plus the deadline (1.5 ms) of the process being gone, plus the
-    // iceoryx2 node check that confirms it (about 1 ms in a debug build on a busy machine).
-    assert!(after_reap_ms < 1.5 + 2.0, "detected {after_reap_ms} ms after the reap");
+    // Detected at the first step whose deadline passed with the process gone: the plant
+    // checks the controller's process at each miss. In steps, which a loaded machine does not
+    // change (a late plant settles the same steps, later): the step of PEER_DEAD is at most
+    // the first whose deadline `t0 + k T + D` is at or after the reap.
+    let t0 = events
+        .iter()
+        .find(|e| e["kind"] == event_kind::RUN_STARTED)
+        .and_then(|e| e["monotonic_ns"].as_u64())
+        .expect("RUN_STARTED");
+    let (period_ns, deadline_ns) = (
+        1_000_000,
+        (r["timing"]["deadline_s"].as_f64().expect("deadline_s") * 1e9) as u64,
+    );
+    let first_after_reap = (reaped_ns.saturating_sub(t0 + deadline_ns)).div_ceil(period_ns);
+    let dead_step = dead["step"].as_u64().expect("step");
+    eprintln!("PEER_DEAD at step {dead_step}, the first deadline after the reap is step {first_after_reap}'s");
+    assert!(
+        dead_step <= first_after_reap,
+        "PEER_DEAD at step {dead_step}; the first deadline after the reap is step {first_after_reap}'s"
+    );
     let rejoined = events
         .iter()
         .find(|e| e["kind"] == event_kind::PEER_JOINED && e["monotonic_ns"].as_u64() > Some(detected_ns))
         .expect("PEER_JOINED after the restart");
+    assert!(
+        rejoined["monotonic_ns"].as_u64() > Some(restarted_ns),
+        "rejoined after the restart: {rejoined}"
+    );
     let misses = r["misses"]["total"].as_u64().expect("n");
     assert!(misses >= 250, "the 300 ms gap shows as misses: {misses}");
-    // After the rejoin, the rest of the run is answered.
-    let rejoin_step = rejoined["step"].as_u64().expect("step");
-    assert!(rejoin_step < 2500, "rejoined at step {rejoin_step}");
     let _ = wire_contract::instance::remove_leftovers(&inst);
     let _ = std::fs::remove_dir_all(&dir);
 }

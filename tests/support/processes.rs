@@ -143,3 +143,36 @@ pub fn no_leftovers(inst: &str) {
 /// CLOCK_MONOTONIC now, ns: the clock of every timestamp on the wire.
 #[allow(unused_imports)]
 pub use wire_contract::clock::monotonic_ns;
+
+/// Waits until the plant of `inst` has published the timing of step `step` or a later one:
+/// the plant is stepping, whatever the machine's load made of its start. Reads the `timing`
+/// stream on a node of its own (dropped on return), made once the plant's node is alive: a
+/// launcher starting up removes the instance's shared memory while no peer of a role runs.
+/// Panics after `limit`.
+pub fn wait_for_step(inst: &str, step: u64, limit: Duration) {
+    use wire_contract::{StepTiming, Stream, ports};
+    let until = Instant::now() + limit;
+    let config = wire_contract::instance::iceoryx_config(inst).expect("instance config");
+    while !matches!(
+        ports::peer_status(&config, ports::NODE_PLANT),
+        Ok(ports::PeerStatus::Alive)
+    ) {
+        assert!(Instant::now() < until, "{inst}: no plant within {limit:?}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let node = ports::create_node(inst, "test_probe").expect("probe node");
+    let service = ports::open_stream::<StepTiming>(&node, inst, Stream::Timing).expect("timing service");
+    let sub = ports::subscriber(&service, inst, Stream::Timing, 16).expect("timing subscriber");
+    loop {
+        while let Ok(Some(s)) = sub.receive() {
+            if s.payload().sequence >= step {
+                return;
+            }
+        }
+        assert!(
+            Instant::now() < until,
+            "{inst}: the plant did not reach step {step} within {limit:?}"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
