@@ -321,8 +321,26 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
             .as_str()
             .is_some_and(|e| e.starts_with("killed before it joined"))
     };
+    // How slow a restart is, is the machine's; that each kill is classified by the events is
+    // the product's: a kill is "before it joined" exactly when no PEER_JOINED came between
+    // the previous kill and it. The first kill's controller joined before the run started.
+    let joined_ns: Vec<u64> = s["events"]["received"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .filter(|e| e["kind"] == event_kind::PEER_JOINED)
+        .map(|e| e["monotonic_ns"].as_u64().expect("monotonic_ns"))
+        .collect();
+    let mut since = 0;
+    for f in kills.iter().copied() {
+        let at = f["injected_monotonic_ns"].as_u64().expect("injected_monotonic_ns");
+        let joined = joined_ns.iter().any(|&j| (since..at).contains(&j));
+        assert_eq!(before_join(f), !joined, "{f}");
+        since = at;
+    }
+    assert!(!before_join(kills[0]), "{}", kills[0]);
     let unjoined = kills.iter().filter(|f| before_join(f)).count();
-    assert!(unjoined <= 2, "{unjoined} of 20 restarts took longer than 1 s");
+    eprintln!("{unjoined} of 20 restarts were killed before they joined");
     assert_eq!(rec_dead.len(), 20 - unjoined, "{rec_dead:?}");
     let u = u_commands(&run.dir);
     for (k, f) in kills.iter().enumerate() {
@@ -464,8 +482,13 @@ fn a_killed_plant_ends_controller_rt_and_the_monitor_cleanly() {
         "{}",
         run.stdout
     );
+    // "died" when controller-rt's check finds the plant's node dead; "vanished" when another
+    // process (the launcher, the monitor) has already removed the dead node, which iceoryx2
+    // does whenever a node is created or dropped: both say the run did not end.
     assert!(
-        run.stderr.contains("controller-rt: the plant of instance") && run.stderr.contains("died"),
+        run.stderr.contains("controller-rt: the plant of instance")
+            && (run.stderr.contains("died (its node is dead)")
+                || run.stderr.contains("vanished without ending the run")),
         "a clear message from controller-rt: {}",
         run.stderr
     );

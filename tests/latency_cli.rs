@@ -222,13 +222,18 @@ fn a_round_that_fails_ends_the_measurement_but_the_rounds_before_it_are_written(
     let o = child.wait_with_output().expect("latency ends");
     let t = text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
-    assert!(t.contains("round 2 of 3"), "{t}");
-    assert!(t.contains("holds the 1 complete round(s)"), "{t}");
-    assert!(t.contains("run.duration_s"), "the cause is named: {t}");
+    // Round 2's loop fails, or round 3's if this thread was too slow to break the file
+    // before round 2's loop read it: the rounds before the failing one are written.
     let rep = json(&out.join("latency.json"));
     let rounds = rep["rounds"].as_array().expect("rounds");
-    assert_eq!(rounds.len(), 1, "only the complete round");
-    assert_eq!(rounds[0]["loops"][0]["ended"], "completed");
+    let complete = rounds.len();
+    assert!((1..=2).contains(&complete), "{t}");
+    assert!(t.contains(&format!("round {} of 3", complete + 1)), "{t}");
+    assert!(t.contains(&format!("holds the {complete} complete round(s)")), "{t}");
+    assert!(t.contains("run.duration_s"), "the cause is named: {t}");
+    for r in rounds {
+        assert_eq!(r["loops"][0]["ended"], "completed");
+    }
     // 0.5 s at 1 kHz is 500 periods; a cyclictest wake-up late by a period or more also counts
     // the periods it skipped, as the loop would have run them.
     let floor = &rounds[0]["floor"];
@@ -236,5 +241,6 @@ fn a_round_that_fails_ends_the_measurement_but_the_rounds_before_it_are_written(
     assert_eq!(floor["latency"]["count"].as_u64(), Some(500 + catch_up), "{floor}");
     let svg = std::fs::read_to_string(out.join("latency.svg")).expect("latency.svg");
     assert!(svg.starts_with("<svg"));
-    assert!(!out.join("round2").join("loop").join("summary.json").exists());
+    let failed = format!("round{}", complete + 1);
+    assert!(!out.join(failed).join("loop").join("summary.json").exists());
 }

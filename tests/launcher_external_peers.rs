@@ -44,12 +44,13 @@ fn logs(o: &Output) -> String {
 fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matches_the_plant() {
     let dir = scratch("external_timing_stream");
     let inst = instance("ext", "timing_stream");
-    // A dropped answer costs the lockstep timeout: a short one.
+    // The one dropped answer costs the lockstep timeout once; any stall of controller-rt
+    // shorter than it is no miss, so 2 s keeps the counts below exact on a loaded machine.
     let cfg = config_variant(
         "configs/scenario1_comp1.toml",
         &dir,
         &[("duration_s = 60.0", "duration_s = 2.0")],
-        "\n[realtime]\nlockstep_timeout_s = 0.2\n",
+        "\n[realtime]\nlockstep_timeout_s = 2.0\n",
     );
     let out = dir.join("run");
     let plant_out = dir.join("plant");

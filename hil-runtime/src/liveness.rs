@@ -174,8 +174,12 @@ mod tests {
         assert!(process_running(std::process::id() as i32));
         let mut child = std::process::Command::new("true").spawn().expect("spawn");
         let pid = child.id() as i32;
-        // Exited but not yet reaped: a zombie.
-        std::thread::sleep(std::time::Duration::from_millis(100));
+        // Exited but not yet reaped: a zombie. waitid with WNOWAIT returns once it has
+        // exited and leaves it unreaped.
+        // SAFETY: a zeroed siginfo_t is valid, and waitid writes only into it.
+        let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
+        let r = unsafe { libc::waitid(libc::P_PID, pid as libc::id_t, &mut info, libc::WEXITED | libc::WNOWAIT) };
+        assert_eq!(r, 0, "waitid: {}", std::io::Error::last_os_error());
         assert!(!process_running(pid));
         child.wait().expect("reap");
         assert!(!process_running(pid));

@@ -45,9 +45,16 @@ mod tests {
 
     #[test]
     fn monotonic_stamps_map_to_now() {
+        // The mapping is off by at most the time WallClock::now took between its two clock
+        // reads, which lies within [before, after]: so is the mapped stamp, within that span.
+        let before = realtime_ns();
         let c = WallClock::now();
         let mapped = c.wall_of_monotonic_ns(monotonic_ns());
-        let now = realtime_ns();
-        assert!((now - mapped).abs() < 50_000_000, "mapped {mapped} vs now {now}");
+        let after = realtime_ns();
+        let span = after - before;
+        assert!(
+            (before - span..=after + span).contains(&mapped),
+            "mapped {mapped} outside [{before}, {after}] +- {span}"
+        );
     }
 }
