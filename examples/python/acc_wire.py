@@ -478,7 +478,15 @@ class Realtime:
             raise ConfigError(path, "realtime.stop_after_consecutive_misses", "a whole number >= 1")
         self.stop_after_consecutive_misses = stop
         self.command_limit_n = number(cfg, path, "realtime.command_limit_n", 1e4)
-        self.spin_margin_s = number(cfg, path, "realtime.spin_margin_s", 150e-6, positive=False)
+        # The contract's default (hil_runtime's RealtimeConfig::spin_margin_s): 150 us or a
+        # share of the period, whichever is shorter; the share is 0.7 waiting on events, 0.5
+        # busy-polling.
+        share = 0.7 if self.wait == "event" else 0.5
+        self.spin_margin_s = number(
+            cfg, path, "realtime.spin_margin_s", min(150e-6, share * self.period_s), positive=False
+        )
+        if not 0.0 <= self.spin_margin_s < self.period_s:
+            raise ConfigError(path, "realtime.spin_margin_s", f"a number in [0, {self.period_s}) s")
         self.startup_timeout_s = number(cfg, path, "realtime.startup_timeout_s", 10.0)
         self.lockstep_timeout_s = number(cfg, path, "realtime.lockstep_timeout_s", 5.0)
         self.liveness_check_interval_s = number(cfg, path, "realtime.liveness_check_interval_s", 0.1)
