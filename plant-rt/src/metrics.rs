@@ -52,6 +52,14 @@ impl std::fmt::Display for Settling {
     }
 }
 
+/// Whether `value` is inside the settling band `|value| <= band` (NaN is outside): the one
+/// test of the settling metrics, for anyone who decides by it (the range searches' early
+/// stop).
+#[inline]
+pub fn in_band(value: f64, band: f64) -> bool {
+    value.abs() <= band
+}
+
 #[derive(Debug, Clone, Copy)]
 struct BandTracker {
     band: f64,
@@ -75,7 +83,7 @@ impl BandTracker {
     #[inline]
     fn start(&mut self, t: f64, value: f64) {
         let a = value.abs();
-        self.inside = a <= self.band;
+        self.inside = in_band(value, self.band);
         self.entered_at_s = t;
         self.prev_t = t;
         self.prev_abs = a;
@@ -84,7 +92,7 @@ impl BandTracker {
     #[inline]
     fn update(&mut self, t: f64, value: f64) {
         let a = value.abs();
-        let inside = a <= self.band;
+        let inside = in_band(value, self.band);
         if inside && !self.inside {
             let frac = (self.prev_abs - self.band) / (self.prev_abs - a);
             self.entered_at_s = self.prev_t + frac.clamp(0.0, 1.0) * (t - self.prev_t);

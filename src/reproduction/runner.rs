@@ -364,8 +364,8 @@ impl Prepared {
                 true
             }
             None => {
-                // Outside the band as the metrics see it (`|L| <= band` is inside; NaN is outside).
-                let inside = truth.spring_length_m.abs() <= band;
+                // Outside the band as the metrics see it.
+                let inside = plant_rt::metrics::in_band(truth.spring_length_m, band);
                 if truth.time_s > l_decided_after_s && !inside {
                     stopped_unsettled = true;
                     return false;

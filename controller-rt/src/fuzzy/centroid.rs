@@ -45,6 +45,14 @@ fn clipped_line(k: &[f64; 4], h: f64, p: f64, q: f64) -> (f64, f64) {
     if 0.5 * (vp + vq) >= h { (h, h) } else { (vp, vq) }
 }
 
+/// Where the clipped term `min(h, mu)` of knots `[a, b, c, d]` meets its clip height `h < 1`:
+/// on the rising and on the falling edge, each only where that edge is not vertical.
+#[inline(always)]
+fn clip_points(k: &[f64; 4], h: f64) -> [(bool, f64); 2] {
+    let [a, b, c, d] = *k;
+    [(b > a, a + h * (b - a)), (d > c, d - h * (d - c))]
+}
+
 /// Exact centroid of the clipped, max-aggregated piecewise-linear terms `knots[j] = [a, b, c,
 /// d]` (see [`MembershipFunction::Trapezoid`]) with clip heights `heights[j]` over `[lo, hi]`.
 /// `knots.len() == heights.len() <= MAX_OUTPUT_TERMS`. No allocation.
@@ -70,16 +78,14 @@ pub fn exact_centroid(knots: &[[f64; 4]], heights: &[f64], lo: f64, hi: f64) -> 
         }
         active[n_active] = j;
         n_active += 1;
-        let [a, b, c, d] = *k;
-        for x in [a, b, c, d] {
+        for &x in k {
             push(x, &mut points);
         }
         if h < 1.0 {
-            if b > a {
-                push(a + h * (b - a), &mut points);
-            }
-            if d > c {
-                push(d - h * (d - c), &mut points);
+            for (edge, x) in clip_points(k, h) {
+                if edge {
+                    push(x, &mut points);
+                }
             }
         }
     }
@@ -181,6 +187,8 @@ pub(crate) struct ExactCentroid {
     /// Distinct breakpoints strictly inside `(lo, hi)`, ascending by `total_cmp`, with the
     /// bit mask of the terms having each.
     breakpoints: Vec<(f64, u32)>,
+    /// Whether the terms and their points fit the small stack buffers (decided at load).
+    small: bool,
 }
 
 impl ExactCentroid {
@@ -202,18 +210,21 @@ impl ExactCentroid {
                 _ => breakpoints.push((x, mask)),
             }
         }
+        let knots: Vec<[f64; 4]> = knots.iter().take(MAX_OUTPUT_TERMS).copied().collect();
+        let small = knots.len() <= SMALL_TERMS && 2 + breakpoints.len() + 2 * knots.len() <= SMALL_POINTS;
         Self {
-            knots: knots.iter().take(MAX_OUTPUT_TERMS).copied().collect(),
+            knots,
             lo,
             hi,
             breakpoints,
+            small,
         }
     }
 
     /// The centroid for clip heights `heights` (one per term), or `None` for zero area.
     #[inline]
     pub(crate) fn centroid(&self, heights: &[f64]) -> Option<f64> {
-        if self.knots.len() <= SMALL_TERMS && 2 + self.breakpoints.len() + 2 * self.knots.len() <= SMALL_POINTS {
+        if self.small {
             self.centroid_in::<SMALL_POINTS, SMALL_TERMS>(heights)
         } else {
             self.centroid_in::<MAX_POINTS, MAX_OUTPUT_TERMS>(heights)
@@ -237,8 +248,7 @@ impl ExactCentroid {
             n_active += 1;
             mask |= 1 << j;
             if h < 1.0 {
-                let [a, b, c, d] = *k;
-                for (edge, x) in [(b > a, a + h * (b - a)), (d > c, d - h * (d - c))] {
+                for (edge, x) in clip_points(k, h) {
                     if edge && x > lo && x < hi && n_clips < N {
                         // insertion into the ascending clip list
                         let mut i = n_clips;
