@@ -33,7 +33,9 @@ fn telemetry_of(config: &str, test: &str) -> (Vec<ControllerTelemetry>, serde_js
 
 fn record_telemetry(inst: &str, dir: &Path, cfg: &Path) -> Vec<ControllerTelemetry> {
     let inst = inst.to_string();
-    let node = ports::create_node(&inst, "telemetry_test").expect("node");
+    // A recorder: plant-rt --await-recorder waits for a ground_truth subscriber of a node
+    // named `monitor`.
+    let node = ports::create_node(&inst, ports::NODE_MONITOR).expect("node");
     let tel_service = ports::open_stream::<ControllerTelemetry>(&node, &inst, Stream::Telemetry).expect("service");
     let tel = ports::subscriber(&tel_service, &inst, Stream::Telemetry, 4096).expect("sub");
     let truth_service = ports::open_stream::<GroundTruth>(&node, &inst, Stream::GroundTruth).expect("service");

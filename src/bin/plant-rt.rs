@@ -37,7 +37,8 @@ struct Args {
     /// Pin to this CPU (overrides [realtime].plant_cpu).
     #[arg(long)]
     cpu: Option<usize>,
-    /// Wait at start until a recorder (the monitor) subscribes to <instance>/ground_truth.
+    /// Wait at start until a recorder (a node named `monitor`, as the monitor's is) subscribes
+    /// to <instance>/ground_truth; other subscribers (a bridge's) do not count.
     #[arg(long)]
     await_recorder: bool,
     /// With --out, write plant.json only: no timeseries.csv, and no memory kept per step

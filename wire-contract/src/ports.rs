@@ -339,6 +339,38 @@ pub fn peer_status(config: &Config, name: &str) -> Result<PeerStatus, PortError>
     })
 }
 
+/// Whether a live node of the role `name` has a subscriber on `service`: the plant's wait
+/// for its recorder, which another subscriber of the same stream (the plant's end of a bridge
+/// subscribes to `ground_truth` too) must not satisfy. Allocates; for startup, not the loop.
+pub fn role_subscribes<T: Debug + ZeroCopySend>(
+    config: &Config,
+    service: &PubSub<T>,
+    name: &str,
+) -> Result<bool, PortError> {
+    let mut nodes = Vec::new();
+    Node::<Ipc>::list(config, |state| {
+        if let NodeState::Alive(view) = &state
+            && view.details().as_ref().is_some_and(|d| d.name().as_str() == name)
+        {
+            nodes.push(*view.id());
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ice("listing nodes for", name, e))?;
+    let mut found = false;
+    if !nodes.is_empty() {
+        service.dynamic_config().list_subscribers(|s| {
+            found = nodes.contains(&s.node_id);
+            if found {
+                CallbackProgression::Stop
+            } else {
+                CallbackProgression::Continue
+            }
+        });
+    }
+    Ok(found)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -375,5 +407,29 @@ mod tests {
         notifier.notify().expect("notify");
         assert!(wait_notified(&listener, Duration::from_secs(5)).expect("waits"));
         assert!(!wait_notified(&listener, Duration::ZERO).expect("waits"));
+    }
+
+    /// A bridge's subscriber is not the recorder: only a subscriber of a live node of the role
+    /// asked for counts, and it stops counting when that subscriber goes.
+    #[test]
+    fn only_a_subscriber_of_the_role_counts_as_the_role_subscribing() {
+        use crate::GroundTruth;
+        let instance = format!("role_subscribes_{}", std::process::id());
+        let config = iceoryx_config(&instance).expect("config");
+        let bridge = create_node(&instance, "bridge").expect("bridge node");
+        let service = open_stream::<GroundTruth>(&bridge, &instance, Stream::GroundTruth).expect("service");
+        let _bridge_sub = subscriber(&service, &instance, Stream::GroundTruth, 16).expect("bridge's subscriber");
+        assert_eq!(service.dynamic_config().number_of_subscribers(), 1);
+        assert!(!role_subscribes(&config, &service, NODE_MONITOR).expect("listed"));
+        let monitor = create_node(&instance, NODE_MONITOR).expect("monitor node");
+        assert!(
+            !role_subscribes(&config, &service, NODE_MONITOR).expect("listed"),
+            "a monitor node without a subscriber"
+        );
+        let own = open_stream::<GroundTruth>(&monitor, &instance, Stream::GroundTruth).expect("service");
+        let sub = subscriber(&own, &instance, Stream::GroundTruth, 16).expect("monitor's subscriber");
+        assert!(role_subscribes(&config, &service, NODE_MONITOR).expect("listed"));
+        drop(sub);
+        assert!(!role_subscribes(&config, &service, NODE_MONITOR).expect("listed"));
     }
 }

@@ -34,7 +34,7 @@ use plant_rt::rig::{Rig, StepRecord, TrueState};
 use ports::Ports;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-use wire_contract::ports::{NODE_CONTROLLER, NODE_PLANT, PeerStatus, PortError};
+use wire_contract::ports::{NODE_CONTROLLER, NODE_MONITOR, NODE_PLANT, PeerStatus, PortError};
 use wire_contract::validate::{ActuatorVerdict, check_actuator};
 use wire_contract::{Answer, CONTRACT_VERSION, Event, EventKind, PlantInfo, SENSOR_FLAG_END_OF_RUN, StepTiming};
 
@@ -437,7 +437,12 @@ fn await_peers(
     let mut next_node_check = started;
     loop {
         let controller = watched.actuator.dynamic_config().number_of_publishers() >= 1;
-        let recorder = !opts.await_recorder || watched.truth.dynamic_config().number_of_subscribers() >= 1;
+        // The monitor's subscriber, not just any: the plant's end of a bridge subscribes to
+        // ground_truth too, and a plant that took it for the recorder started before the
+        // monitor had its queues (a cross-host recording lacked its first steps).
+        let recorder = !opts.await_recorder
+            || (watched.truth.dynamic_config().number_of_subscribers() >= 1
+                && wire_contract::ports::role_subscribes(iox_config, &watched.truth, NODE_MONITOR).unwrap_or(false));
         if controller && recorder {
             return Ok(());
         }
@@ -461,7 +466,7 @@ fn await_peers(
         }
         if now > deadline {
             let what = if controller {
-                format!("a recorder subscribed to {instance}/ground_truth")
+                format!("a recorder (a node `{NODE_MONITOR}`) subscribed to {instance}/ground_truth")
             } else {
                 format!("a controller publishing on {instance}/actuator")
             };
