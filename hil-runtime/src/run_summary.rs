@@ -381,6 +381,23 @@ pub struct BridgeTimingSummary {
     pub remote_bridge_cpu: LatencySummary,
 }
 
+impl BridgeTimingSummary {
+    /// The measures in the order of [`wire_contract::BRIDGE_MEASURES`], whose keys they are.
+    pub fn measures(&self) -> [&LatencySummary; 9] {
+        [
+            &self.one_way,
+            &self.network_round_trip,
+            &self.outbound_queueing,
+            &self.inbound_queueing,
+            &self.bridge_cost,
+            &self.remote_turnaround,
+            &self.remote_bridge_cost,
+            &self.bridge_cpu,
+            &self.remote_bridge_cpu,
+        ]
+    }
+}
+
 /// Where the plant side and the controller side of a summary come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct Sources {

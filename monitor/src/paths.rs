@@ -183,7 +183,8 @@ pub const BRIDGE_REMOTE_COST_US: Series = s("timing/bridge/remote_cost_us", "con
 pub const BRIDGE_CPU_US: Series = s("timing/bridge/cpu_us", "plant bridge CPU [us]", GREEN);
 /// Bridge: the same for the controller's bridge (0 when unknown).
 pub const BRIDGE_REMOTE_CPU_US: Series = s("timing/bridge/remote_cpu_us", "controller bridge CPU [us]", ORANGE);
-/// Every bridge series, in the order of the recorder's columns.
+/// Every bridge series, in the order of `wire_contract::BRIDGE_MEASURES` (the recorder zips
+/// its columns with `BridgeTiming::measures`).
 pub const BRIDGE_SERIES: [Series; 9] = [
     BRIDGE_ONE_WAY_US,
     BRIDGE_NETWORK_RTT_US,

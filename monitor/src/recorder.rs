@@ -776,22 +776,12 @@ impl Recorder {
             wall_ns: self.wall_of_monotonic(t.actuator_received_monotonic_ns),
         };
         // A value the step does not know is a gap (NaN), not a zero: the run summary
-        // leaves those steps out of its figures too.
-        let (outbound, remote) = (t.outbound_known(), t.turnaround_known());
+        // leaves those steps out of its figures too. The columns are paths::BRIDGE_SERIES,
+        // in the order of BridgeTiming::measures.
         let b = &mut self.bridge;
         b.times.push(at);
-        for (c, (ns, known)) in b.columns.iter_mut().zip([
-            (t.one_way_latency_ns, true),
-            (t.network_round_trip_ns, true),
-            (t.outbound_queueing_ns, outbound),
-            (t.inbound_queueing_ns, true),
-            (t.bridge_cost_ns, true),
-            (t.remote_turnaround_ns, remote),
-            (t.remote_bridge_cost_ns, remote),
-            (t.bridge_cpu_ns, true),
-            (t.remote_bridge_cpu_ns, remote),
-        ]) {
-            c.values.push(if known { ns as f64 / 1e3 } else { f64::NAN });
+        for (c, v) in b.columns.iter_mut().zip(t.measures()) {
+            c.values.push(v.map_or(f64::NAN, |ns| ns as f64 / 1e3));
         }
         self.stats.bridge_timing += 1;
         self.after_push(StreamId::Bridge)

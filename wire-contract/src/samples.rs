@@ -628,7 +628,40 @@ pub struct BridgeTiming {
     pub remote_bridge_cpu_ns: u64,
 }
 
+/// The measures of a [`BridgeTiming`] sample, in the order [`BridgeTiming::measures`] gives
+/// them: the run summary's key under `timing.bridge` and a label for people.
+pub const BRIDGE_MEASURES: [(&str, &str); 9] = [
+    ("one_way", "one-way estimate"),
+    ("network_round_trip", "network round trip"),
+    ("outbound_queueing", "outbound queueing"),
+    ("inbound_queueing", "inbound queueing"),
+    ("bridge_cost", "bridge cost"),
+    ("remote_turnaround", "remote turnaround"),
+    ("remote_bridge_cost", "remote bridge cost"),
+    ("bridge_cpu", "bridge CPU"),
+    ("remote_bridge_cpu", "remote bridge CPU"),
+];
+
 impl BridgeTiming {
+    /// The step's measures in the order of [`BRIDGE_MEASURES`], ns; `None` where the step does
+    /// not know one: the outbound queueing without a publish time of this host, the
+    /// controller's bridge's turnaround, cost and CPU time without its turnaround. Every
+    /// consumer (the run summary, the recording) takes the measures and their gaps from here.
+    pub fn measures(&self) -> [Option<u64>; 9] {
+        let (outbound, remote) = (self.outbound_known(), self.turnaround_known());
+        [
+            Some(self.one_way_latency_ns),
+            Some(self.network_round_trip_ns),
+            outbound.then_some(self.outbound_queueing_ns),
+            Some(self.inbound_queueing_ns),
+            Some(self.bridge_cost_ns),
+            remote.then_some(self.remote_turnaround_ns),
+            remote.then_some(self.remote_bridge_cost_ns),
+            Some(self.bridge_cpu_ns),
+            remote.then_some(self.remote_bridge_cpu_ns),
+        ]
+    }
+
     /// Whether the controller's bridge sent its turnaround for this step.
     pub fn turnaround_known(&self) -> bool {
         self.flags & BRIDGE_TIMING_FLAG_TURNAROUND_KNOWN != 0

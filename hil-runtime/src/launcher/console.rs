@@ -92,17 +92,7 @@ fn print_timing(t: &Timing) {
             "bridge ({} steps timed, {} with the controller's bridge's turnaround):",
             b.samples, b.turnaround_known
         );
-        for (label, s) in [
-            ("one-way estimate", &b.one_way),
-            ("network round trip", &b.network_round_trip),
-            ("outbound queueing", &b.outbound_queueing),
-            ("inbound queueing", &b.inbound_queueing),
-            ("bridge cost", &b.bridge_cost),
-            ("remote turnaround", &b.remote_turnaround),
-            ("remote bridge cost", &b.remote_bridge_cost),
-            ("bridge CPU", &b.bridge_cpu),
-            ("remote bridge CPU", &b.remote_bridge_cpu),
-        ] {
+        for ((_, label), s) in wire_contract::BRIDGE_MEASURES.iter().zip(b.measures()) {
             if let Some(line) = latency_line(label, Some(s)) {
                 println!("{line}");
             }

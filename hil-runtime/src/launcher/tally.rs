@@ -110,51 +110,47 @@ impl TimingTally {
 pub(super) struct BridgeTally {
     samples: u64,
     turnaround_known: u64,
-    one_way: LatencyRecorder,
-    network_round_trip: LatencyRecorder,
-    outbound_queueing: LatencyRecorder,
-    inbound_queueing: LatencyRecorder,
-    bridge_cost: LatencyRecorder,
-    remote_turnaround: LatencyRecorder,
-    remote_bridge_cost: LatencyRecorder,
-    bridge_cpu: LatencyRecorder,
-    remote_bridge_cpu: LatencyRecorder,
+    /// One per [`wire_contract::BRIDGE_MEASURES`], each recording the steps that know it.
+    measures: [LatencyRecorder; 9],
 }
 
 impl BridgeTally {
     /// Counts one step's bridge timing.
     pub fn add(&mut self, t: &BridgeTiming) {
         self.samples += 1;
-        self.one_way.record(t.one_way_latency_ns);
-        self.network_round_trip.record(t.network_round_trip_ns);
-        if t.outbound_known() {
-            self.outbound_queueing.record(t.outbound_queueing_ns);
-        }
-        self.inbound_queueing.record(t.inbound_queueing_ns);
-        self.bridge_cost.record(t.bridge_cost_ns);
-        self.bridge_cpu.record(t.bridge_cpu_ns);
-        if t.turnaround_known() {
-            self.turnaround_known += 1;
-            self.remote_turnaround.record(t.remote_turnaround_ns);
-            self.remote_bridge_cost.record(t.remote_bridge_cost_ns);
-            self.remote_bridge_cpu.record(t.remote_bridge_cpu_ns);
+        self.turnaround_known += u64::from(t.turnaround_known());
+        for (r, v) in self.measures.iter_mut().zip(t.measures()) {
+            if let Some(ns) = v {
+                r.record(ns);
+            }
         }
     }
 
     /// The summary's `timing.bridge`.
     pub fn summary(&self) -> BridgeTimingSummary {
+        let [
+            one_way,
+            network_round_trip,
+            outbound_queueing,
+            inbound_queueing,
+            bridge_cost,
+            remote_turnaround,
+            remote_bridge_cost,
+            bridge_cpu,
+            remote_bridge_cpu,
+        ] = self.measures.each_ref().map(LatencyRecorder::summary);
         BridgeTimingSummary {
             samples: self.samples,
             turnaround_known: self.turnaround_known,
-            one_way: self.one_way.summary(),
-            network_round_trip: self.network_round_trip.summary(),
-            outbound_queueing: self.outbound_queueing.summary(),
-            inbound_queueing: self.inbound_queueing.summary(),
-            bridge_cost: self.bridge_cost.summary(),
-            remote_turnaround: self.remote_turnaround.summary(),
-            remote_bridge_cost: self.remote_bridge_cost.summary(),
-            bridge_cpu: self.bridge_cpu.summary(),
-            remote_bridge_cpu: self.remote_bridge_cpu.summary(),
+            one_way,
+            network_round_trip,
+            outbound_queueing,
+            inbound_queueing,
+            bridge_cost,
+            remote_turnaround,
+            remote_bridge_cost,
+            bridge_cpu,
+            remote_bridge_cpu,
         }
     }
 }
@@ -327,5 +323,44 @@ pub(super) mod tests {
         }
         assert_eq!(kind_name(event_kind::PEER_DEAD), "PEER_DEAD");
         assert_eq!(kind_name(9_999), "UNKNOWN");
+    }
+
+    #[test]
+    fn each_bridge_measure_lands_under_its_key_and_an_unknown_one_is_no_sample() {
+        let step = |flags| BridgeTiming {
+            contract_version: wire_contract::CONTRACT_VERSION,
+            flags,
+            sequence: 0,
+            sensor_put_monotonic_ns: 0,
+            actuator_received_monotonic_ns: 0,
+            one_way_latency_ns: 1_000,
+            network_round_trip_ns: 2_000,
+            outbound_queueing_ns: 3_000,
+            inbound_queueing_ns: 4_000,
+            bridge_cost_ns: 5_000,
+            remote_turnaround_ns: 6_000,
+            remote_bridge_cost_ns: 7_000,
+            bridge_cpu_ns: 8_000,
+            remote_bridge_cpu_ns: 9_000,
+        };
+        let mut t = BridgeTally::default();
+        let all = wire_contract::BRIDGE_TIMING_FLAG_TURNAROUND_KNOWN | wire_contract::BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN;
+        t.add(&step(all));
+        t.add(&step(0));
+        let v = serde_json::to_value(t.summary()).expect("json");
+        assert_eq!(
+            (v["samples"].as_u64(), v["turnaround_known"].as_u64()),
+            (Some(2), Some(1))
+        );
+        for (i, (key, _)) in wire_contract::BRIDGE_MEASURES.iter().enumerate() {
+            let m = &v[*key];
+            assert_eq!(m["min_ns"].as_u64(), Some(1_000 * (i as u64 + 1)), "{key}: {m}");
+            let steps = if key.starts_with("remote_") || *key == "outbound_queueing" {
+                1
+            } else {
+                2
+            };
+            assert_eq!(m["count"].as_u64(), Some(steps), "{key}: {m}");
+        }
     }
 }
