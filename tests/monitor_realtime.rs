@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use wire_contract::ports::{self, NODE_CONTROLLER};
 use wire_contract::{
     ActuatorSample, CONTRACT_VERSION, ControllerTelemetry, MAX_RULES, SENSOR_FLAG_END_OF_RUN, SensorSample, Stream,
-    event_kind,
+    answer, event_kind,
 };
 
 /// A folder of its own for a test under `target/test-output`, emptied (kept after the test,
@@ -593,7 +593,20 @@ fn testbench_run_with_injected_faults_records_every_miss_and_fault() {
     match u.step.iter().position(|s| *s == 2000) {
         Some(at) => {
             assert!(u.values[at][0].is_nan());
-            assert_eq!(not_finite, 1);
+            // Its miss is NOT_FINITE (late or not), unless the NaN came after the next tick:
+            // then the plant never read it for step 2000, which stays MISSING.
+            let code = plant["events"]
+                .as_array()
+                .expect("events")
+                .iter()
+                .find(|e| e["kind"] == event_kind::DEADLINE_MISS && e["step"] == 2000)
+                .and_then(|e| e["value"].as_f64())
+                .expect("a miss at step 2000");
+            if code == f64::from(answer::NOT_FINITE) {
+                assert_eq!(not_finite, 1);
+            } else {
+                assert_eq!((code, not_finite), (f64::from(answer::MISSING), 0));
+            }
         }
         None => {
             let next = u.step.iter().position(|s| *s > 2000).expect("answers after step 2000");
