@@ -360,11 +360,9 @@ fn a_killed_controller_is_detected_and_a_restarted_one_rejoins() {
     );
     let first_after_reap = (reaped_ns.saturating_sub(t0 + deadline_ns)).div_ceil(period_ns);
     let dead_step = dead["step"].as_u64().expect("step");
-    eprintln!("PEER_DEAD at step {dead_step}, the first deadline after the reap is step {first_after_reap}'s");
-    assert!(
-        dead_step <= first_after_reap,
-        "PEER_DEAD at step {dead_step}; the first deadline after the reap is step {first_after_reap}'s"
-    );
+    let said = format!("PEER_DEAD at step {dead_step}, the first deadline after the reap is step {first_after_reap}'s");
+    eprintln!("{said}");
+    assert!(dead_step <= first_after_reap, "{said}");
     let rejoined = events
         .iter()
         .find(|e| e["kind"] == event_kind::PEER_JOINED && e["monotonic_ns"].as_u64() > Some(detected_ns))

@@ -9,8 +9,9 @@
 //!
 //! It ends when the run ends (the `END_OF_RUN` sensor sample or a `RUN_ENDED` event, then a
 //! short grace period to drain the last samples, whether or not the plant is still there),
-//! when the plant's node disappears after it was seen without an end, or on SIGINT/SIGTERM; then it closes the file with its footer. Killed with
-//! SIGKILL, it leaves a readable file that misses at most the last flush interval.
+//! when the plant's node disappears after it was seen without an end, or on SIGINT/SIGTERM;
+//! then it closes the file with its footer. Killed with SIGKILL, it leaves a readable file
+//! that misses at most the last flush interval.
 
 use crate::recorder::{NoteLevel, Recorder, RecorderError, RecorderOptions, RecorderStats, RunInfo, Source};
 use iceoryx2::port::subscriber::Subscriber;
