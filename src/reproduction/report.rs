@@ -90,7 +90,7 @@ fn fidelity_rows(r: &Reproduction, link: &dyn Fn(&str) -> String) -> Vec<Fidelit
     let mut rows = Vec::new();
     let cause = |key: &str, what: Disagreement| -> String {
         match why(key, what) {
-            Some((sentence, file, section)) => format!("{sentence} ([{file}]({}), {section})", link(file)),
+            Some((sentence, file, section)) => format!("{} ([{file}]({}), {section})", quote(r, sentence), link(file)),
             None => "no measured cause written up yet".into(),
         }
     };
@@ -220,8 +220,48 @@ enum Disagreement {
     Table(f64),
 }
 
+/// This run's interval that a cause quotes as `{<controller>.<stable|l_settles>.<i>}` (the
+/// i-th measured interval) or `{....<i>.low}` / `{....<i>.high}` (one of its edges), each filled
+/// in by [`quote`] so that the sentence cannot go stale when the reproduction changes.
+fn quoted(r: &Reproduction, place: &str) -> Option<String> {
+    let mut parts = place.split('.');
+    let (key, range, i) = (parts.next()?, parts.next()?, parts.next()?.parse::<usize>().ok()?);
+    let ranges = r.ranges_of(key)?;
+    let iv = match range {
+        "stable" => &ranges.stable,
+        "l_settles" => &ranges.l_settles,
+        _ => return None,
+    }
+    .measured
+    .get(i)?;
+    match parts.next() {
+        None => Some(iv.to_string()),
+        Some("low") => Some(crate::stability::sig3(iv.low)),
+        Some("high") => Some(crate::stability::sig3(iv.high)),
+        Some(_) => None,
+    }
+}
+
+/// A cause with its `{...}` placeholders filled from this run ([`quoted`]); one this run
+/// does not have (a partial `--only` run) is `?`.
+fn quote(r: &Reproduction, sentence: &str) -> String {
+    let mut out = String::with_capacity(sentence.len());
+    let mut rest = sentence;
+    while let Some(open) = rest.find('{') {
+        out.push_str(&rest[..open]);
+        let Some(close) = rest[open..].find('}') else {
+            break;
+        };
+        out.push_str(&quoted(r, &rest[open + 1..open + close]).unwrap_or_else(|| "?".into()));
+        rest = &rest[open + close + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
 /// The measured cause or the correction behind a disagreement, as one sentence and the doc
-/// (file, section) that writes it up. Written from those docs: it must be updated with them.
+/// (file, section) that writes it up. Written from those docs: it must be updated with them;
+/// this run's own intervals are placeholders ([`quoted`]).
 fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'static str)> {
     use Disagreement::*;
     const CORR: &str = "paper-corrections.md";
@@ -230,15 +270,16 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
     Some(match (key, what) {
         ("comp1", Stable) => (
             "Comp1 is the corrected compensator (zero at s + 0.57; as printed, s + 5.7, it is stable for no k), whose \
-             eigenvalue edges are 0.44 and 5.75 (5.76 on the finer grid of linear-references.md); the paper's [0.5, 5.5] lies within 12 % of them, inside, as if \
-             rounded inward (the correction: paper-corrections.md, 2).",
+             eigenvalue edges are {comp1.stable.0.low} and {comp1.stable.0.high} (linear-references.md: \
+             [0.439, 5.76]); the paper's [0.5, 5.5] lies within 12 % of them, inside, as if rounded inward (the \
+             correction: paper-corrections.md, 2).",
             LIN,
             "Stable ranges",
         ),
         ("lqr", Stable) => (
             "The printed K_LQR is not a state-feedback gain (it is a Kalman gain, noise on m2, V = 0.02); the LQR \
              here is chosen by the paper's design rule (Q = C'C, R = 0.19: peak |u| 2.30 against QRC B's \
-             2.27 - 2.28), and its eigenvalues are stable from the bottom of the scan to 16.0; the paper's own \
+             2.27 - 2.28), and its eigenvalues are stable from the bottom of the scan to {lqr.stable.0.high}; the paper's own \
              L-settling range 0.5 - 1.6 contains k < 1, where its stable range [1, 4] says the LQR is unstable.",
             CORR,
             "5. The printed LQR gain",
@@ -247,7 +288,7 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             "The paper prints no LQR weights (its printed gain is a Kalman gain); over the family \
              J = ∫ y² + R u² (Q = C'C) the lower edge stays at 0.41 - 0.43 for R = 0.3 to 0.03 while the upper \
              moves with R (qrc.md M3b), so no R of this family gives the published 0.5; the design-rule R = 0.19 \
-             gives the published upper edge (1.62 against 1.6).",
+             gives the published upper edge ({lqr.l_settles.0.high} against 1.6).",
             QRC,
             "M3b. LQR family",
         ),
@@ -259,8 +300,9 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             "M1. k-ranges and 9. Position-error terms",
         ),
         ("qrc_b_pfi", LSettles) => (
-            "A hole: k = 0.754 - 0.935 fail (t_L 17.4 s at k = 0.8, Figure 8a's table), so the hole-free interval \
-             around k = 1 starts at 0.935 (qrc.md M1, seed 1: 0.94 - 1.86); below the hole [0.723, 0.754] passes. \
+            "A hole: k = {qrc_b_pfi.l_settles.0.high} - {qrc_b_pfi.l_settles.1.low} fail (t_L 17.4 s at k = 0.8, \
+             Figure 8a's table), so the hole-free interval around k = 1 starts at {qrc_b_pfi.l_settles.1.low} \
+             (qrc.md M1, seed 1: 0.94 - 1.86); below the hole {qrc_b_pfi.l_settles.0} passes. \
              The soft-spring response that sets it comes from B's membership functions and the PFI fading gain, \
              both this project's choices (qrc.md 5, 9); not traced further.",
             QRC,
@@ -268,8 +310,8 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
         ),
         ("lqg_pfi", Stable) | ("lqg_pfi_printed_filter", Stable) => (
             "The LQG is the design-rule LQR (R = 0.19) on a PFI filter whose fading gain K_F the paper does not \
-             give: with the QRC's filter (K_I = +20, K_F = -1) its eigenvalue range is [0.741, 1.52], with the \
-             printed K_I = -20 and K_F = -0.1 [0.921, 1.09].",
+             give: with the QRC's filter (K_I = +20, K_F = -1) its eigenvalue range is {lqg_pfi.stable.0}, with the \
+             printed K_I = -20 and K_F = -0.1 {lqg_pfi_printed_filter.stable.0}.",
             CORR,
             "6. LQG and the one PFI filter",
         ),
@@ -337,7 +379,7 @@ fn why(key: &str, what: Disagreement) -> Option<(&'static str, &'static str, &'s
             "What still differs (QRC A's peak) and E1",
         ),
         ("qrc_b_pfi", Table(k)) if (k - 0.5).abs() < 1e-9 => (
-            "k = 0.5 lies below B's converging range with the PFI filter ([0.538, 2.85] here, 0.55 - 2.83 by \
+            "k = 0.5 lies below B's converging range with the PFI filter ({qrc_b_pfi.stable.0} here, 0.55 - 2.83 by \
              the settling criterion of qrc.md M1): 15 of 20 seeds diverge or do not settle, where the paper's loop \
              stays bounded.",
             QRC,
@@ -716,6 +758,109 @@ pub fn render(r: &Reproduction, out: &Path) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::reproduction::reproduce::{CONTROLLERS, ControllerRanges, RangeResult};
+    use crate::stability::StableInterval;
+
+    fn interval(low: f64, high: f64) -> StableInterval {
+        StableInterval {
+            low,
+            high,
+            low_is_scan_bound: false,
+            high_is_scan_bound: false,
+        }
+    }
+
+    fn range(measured: Vec<StableInterval>) -> RangeResult {
+        RangeResult {
+            measured,
+            judged_by: "converging".into(),
+            published: None,
+            comparison: None,
+        }
+    }
+
+    /// A reproduction of these controllers' ranges only, each with the same intervals.
+    fn reproduction(keys: &[&str], stable: Vec<StableInterval>, l_settles: Vec<StableInterval>) -> Reproduction {
+        Reproduction {
+            command: String::new(),
+            configs_dir: String::new(),
+            published: String::new(),
+            configs: Default::default(),
+            controllers: Vec::new(),
+            criterion: Default::default(),
+            scan: crate::reproduction::sweep::EdgeScan {
+                k_low: 0.01,
+                k_high: 1000.0,
+                points: 41,
+                fine_step: 0.03,
+            },
+            seeds: 20,
+            ranges: keys
+                .iter()
+                .map(|key| ControllerRanges {
+                    controller: key.to_string(),
+                    actuator: "ideal".into(),
+                    stable: range(stable.clone()),
+                    stable_simulated: None,
+                    l_settles: range(l_settles.clone()),
+                    stable_noiseless: None,
+                    l_settles_noiseless: None,
+                })
+                .collect(),
+            table: Vec::new(),
+            families: Vec::new(),
+            claims: Vec::new(),
+            montecarlo: None,
+            points: Vec::new(),
+            wall_s: 0.0,
+            timings: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_cause_quotes_this_runs_intervals_and_a_question_mark_for_one_it_lacks() {
+        let r = reproduction(
+            &["qrc_b_pfi"],
+            vec![interval(0.5384, 2.8461)],
+            vec![interval(0.723, 0.754), interval(0.9348, 1.8705)],
+        );
+        assert_eq!(
+            quote(
+                &r,
+                "{qrc_b_pfi.stable.0} here; a hole {qrc_b_pfi.l_settles.0.high} - {qrc_b_pfi.l_settles.1.low}, \
+                 {comp1.stable.0}, {qrc_b_pfi.stable.3}, {qrc_b_pfi.stable.0.middle}."
+            ),
+            "[0.538, 2.85] here; a hole 0.754 - 0.935, ?, ?, ?."
+        );
+        assert_eq!(quote(&r, "no placeholder"), "no placeholder");
+    }
+
+    /// Every placeholder of every cause names a controller of the reproduction, a range and
+    /// an interval: one that does not parse would print `?` in every run.
+    #[test]
+    fn every_placeholder_of_the_causes_is_well_formed() {
+        let all = vec![interval(0.1, 0.2), interval(0.3, 0.4), interval(0.5, 0.6)];
+        let keys: Vec<&str> = CONTROLLERS.iter().map(|c| c.key).collect();
+        let r = reproduction(&keys, all.clone(), all);
+        let mut checked = 0;
+        for c in &CONTROLLERS {
+            for what in [
+                Disagreement::Stable,
+                Disagreement::LSettles,
+                Disagreement::Table(0.5),
+                Disagreement::Table(1.0),
+                Disagreement::Table(2.0),
+            ] {
+                let Some((sentence, _, _)) = why(c.key, what) else {
+                    continue;
+                };
+                let filled = quote(&r, sentence);
+                assert!(!filled.contains('?') && !filled.contains('{'), "{}: {filled}", c.key);
+                checked += usize::from(sentence.contains('{'));
+            }
+        }
+        assert_eq!(checked, 7, "the causes that quote this run");
+    }
 
     #[test]
     fn links_are_relative_to_the_report() {
