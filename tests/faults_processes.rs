@@ -76,15 +76,18 @@ fn fault<'a>(s: &'a Value, id: &str) -> &'a Value {
         .unwrap_or_else(|| panic!("fault {id} not in summary.json: {}", s["faults"]["injected"]))
 }
 
-/// Steps of the summary's events of a kind.
-fn event_steps(s: &Value, kind: u32) -> Vec<i64> {
-    let mut v: Vec<i64> = s["events"]["received"]
+/// The summary's events of a kind.
+fn events_of(s: &Value, kind: u32) -> impl Iterator<Item = &Value> {
+    s["events"]["received"]
         .as_array()
         .expect("events")
         .iter()
-        .filter(|e| e["kind"] == kind)
-        .map(|e| e["step"].as_i64().expect("step"))
-        .collect();
+        .filter(move |e| e["kind"] == kind)
+}
+
+/// Steps of the summary's events of a kind.
+fn event_steps(s: &Value, kind: u32) -> Vec<i64> {
+    let mut v: Vec<i64> = events_of(s, kind).map(|e| e["step"].as_i64().expect("step")).collect();
     v.sort();
     v
 }
@@ -324,11 +327,7 @@ fn twenty_kills_of_controller_rt_are_each_detected_recorded_and_recovered() {
     // How slow a restart is, is the machine's; that each kill is classified by the events is
     // the product's: a kill is "before it joined" exactly when no PEER_JOINED came between
     // the previous kill and it. The first kill's controller joined before the run started.
-    let joined_ns: Vec<u64> = s["events"]["received"]
-        .as_array()
-        .expect("events")
-        .iter()
-        .filter(|e| e["kind"] == event_kind::PEER_JOINED)
+    let joined_ns: Vec<u64> = events_of(&s, event_kind::PEER_JOINED)
         .map(|e| e["monotonic_ns"].as_u64().expect("monotonic_ns"))
         .collect();
     let mut since = 0;

@@ -34,6 +34,13 @@ fn write(dir: &Path, name: &str, body: &str) -> String {
     p.display().to_string()
 }
 
+/// A floor of `periods` wake-ups: one sample per period, and for a cyclictest wake-up late by
+/// a period or more the periods it skipped (`catch_up_samples`), as the loop would run them.
+fn assert_floor_periods(floor: &serde_json::Value, periods: u64) {
+    let catch_up = floor["catch_up_samples"].as_u64().expect("catch_up_samples");
+    assert_eq!(floor["latency"]["count"].as_u64(), Some(periods + catch_up), "{floor}");
+}
+
 #[test]
 fn one_run_measures_floor_ping_pong_and_loop_and_a_check_decides_the_exit_status() {
     let _s = serial();
@@ -74,10 +81,8 @@ fn one_run_measures_floor_ping_pong_and_loop_and_a_check_decides_the_exit_status
     let rounds = rep["rounds"].as_array().expect("rounds");
     assert_eq!(rounds.len(), 2);
     for r in rounds {
-        // 0.5 s per segment at 1 kHz: 500 wake-ups of the floor (and, for a cyclictest wake-up
-        // late by a period or more, the periods it skipped) and 500 pings.
-        let catch_up = r["floor"]["catch_up_samples"].as_u64().expect("catch_up_samples");
-        assert_eq!(r["floor"]["latency"]["count"].as_u64(), Some(500 + catch_up), "{r}");
+        // 0.5 s per segment at 1 kHz: 500 wake-ups of the floor and 500 pings.
+        assert_floor_periods(&r["floor"], 500);
         assert!(
             r["floor"]["method"] == "cyclictest" || r["floor"]["method"] == "own_thread",
             "{r}"
@@ -234,11 +239,8 @@ fn a_round_that_fails_ends_the_measurement_but_the_rounds_before_it_are_written(
     for r in rounds {
         assert_eq!(r["loops"][0]["ended"], "completed");
     }
-    // 0.5 s at 1 kHz is 500 periods; a cyclictest wake-up late by a period or more also counts
-    // the periods it skipped, as the loop would have run them.
-    let floor = &rounds[0]["floor"];
-    let catch_up = floor["catch_up_samples"].as_u64().expect("catch_up_samples");
-    assert_eq!(floor["latency"]["count"].as_u64(), Some(500 + catch_up), "{floor}");
+    // 0.5 s at 1 kHz.
+    assert_floor_periods(&rounds[0]["floor"], 500);
     let svg = std::fs::read_to_string(out.join("latency.svg")).expect("latency.svg");
     assert!(svg.starts_with("<svg"));
     let failed = format!("round{}", complete + 1);

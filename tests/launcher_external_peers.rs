@@ -11,24 +11,11 @@ mod processes;
 
 use processes::{
     config_variant, controller_rt, instance, json, plant_rt, repo, scratch, simulate, testbench_run, wait,
+    wait_for_node,
 };
 use std::process::{Output, Stdio};
-use std::time::{Duration, Instant};
-use wire_contract::ports::{self, NODE_PLANT, PeerStatus};
-
-/// Waits until a live node named `name` runs on the instance.
-fn wait_for_node(instance: &str, name: &str) {
-    let until = Instant::now() + Duration::from_secs(30);
-    while Instant::now() < until {
-        if let Ok(config) = wire_contract::instance::iceoryx_config(instance)
-            && matches!(ports::peer_status(&config, name), Ok(PeerStatus::Alive))
-        {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    panic!("no live {name} node on {instance}");
-}
+use std::time::Duration;
+use wire_contract::ports::NODE_PLANT;
 
 /// Standard output and error of a finished process, for assertion messages.
 fn logs(o: &Output) -> String {
@@ -61,7 +48,7 @@ fn summary_of_a_run_with_an_external_plant_comes_from_the_timing_stream_and_matc
         .arg(&plant_out)
         .spawn()
         .expect("plant-rt");
-    wait_for_node(&inst, NODE_PLANT);
+    wait_for_node(&inst, NODE_PLANT, Duration::from_secs(30));
     // Lockstep: the plant waits (up to its lockstep timeout) for each answer, so the dropped
     // and corrupted answers are misses at exactly these steps, however loaded the machine.
     let run = testbench_run(&cfg, &inst, &out)
@@ -126,7 +113,7 @@ fn a_run_on_an_instance_in_use_is_refused_before_anything_starts() {
         .stderr(Stdio::null())
         .spawn()
         .expect("plant-rt");
-    wait_for_node(&inst, NODE_PLANT);
+    wait_for_node(&inst, NODE_PLANT, Duration::from_secs(30));
     let run = testbench_run(&cfg, &inst, &dir.join("run"))
         .args(["--mode", "lockstep"])
         .output()
@@ -172,7 +159,7 @@ fn a_controller_configured_for_real_time_joins_a_lockstep_run_bit_for_bit() {
         .args(["--mode", "lockstep", "--no-controller"])
         .spawn()
         .expect("testbench run");
-    wait_for_node(&inst, NODE_PLANT);
+    wait_for_node(&inst, NODE_PLANT, Duration::from_secs(30));
     // Told nothing about the mode: it opens the event services with period + deadline.
     let controller = controller_rt(&inst, &cfg).output().expect("controller-rt");
     assert!(controller.status.success(), "controller-rt: {}", logs(&controller));

@@ -346,7 +346,9 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
             (|b| b.one_way_latency_ns) as fn(&wire_contract::BridgeTiming) -> u64,
         ),
         ("/timing/bridge/network_round_trip_us", |b| b.network_round_trip_ns),
+        ("/timing/bridge/inbound_queueing_us", |b| b.inbound_queueing_ns),
         ("/timing/bridge/cost_us", |b| b.bridge_cost_ns),
+        ("/timing/bridge/remote_turnaround_us", |b| b.remote_turnaround_ns),
         ("/timing/bridge/remote_cost_us", |b| b.remote_bridge_cost_ns),
         ("/timing/bridge/cpu_us", |b| b.bridge_cpu_ns),
         ("/timing/bridge/remote_cpu_us", |b| b.remote_bridge_cpu_ns),
@@ -360,6 +362,10 @@ fn record_and_check(name: &str, opts: RecorderOptions) -> (monitor::RecorderStat
             .collect();
         assert_eq!(got, want, "{p}");
     }
+    // Without BRIDGE_TIMING_FLAG_OUTBOUND_KNOWN the outbound queueing is a gap at every step.
+    let outbound = r.rows("/timing/bridge/outbound_queueing_us");
+    assert_eq!(outbound.step.len(), answered.len());
+    assert!(outbound.values.iter().all(|v| v[0].is_nan()), "{:?}", outbound.values);
     assert_eq!(
         r.statics["/timing/bridge/one_way_us"]["SeriesLines:names"],
         "bridge one-way estimate [us]"

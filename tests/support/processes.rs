@@ -144,6 +144,21 @@ pub fn no_leftovers(inst: &str) {
 #[allow(unused_imports)]
 pub use wire_contract::clock::monotonic_ns;
 
+/// Waits until a live node named `name` runs on the instance; panics after `limit`.
+pub fn wait_for_node(instance: &str, name: &str, limit: Duration) {
+    use wire_contract::ports::{self, PeerStatus};
+    let until = Instant::now() + limit;
+    while Instant::now() < until {
+        if let Ok(config) = wire_contract::instance::iceoryx_config(instance)
+            && matches!(ports::peer_status(&config, name), Ok(PeerStatus::Alive))
+        {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    panic!("no live {name} node on {instance} within {limit:?}");
+}
+
 /// Waits until the plant of `inst` has published the timing of step `step` or a later one:
 /// the plant is stepping, whatever the machine's load made of its start. Reads the `timing`
 /// stream on a node of its own (dropped on return), made once the plant's node is alive: a
@@ -152,14 +167,7 @@ pub use wire_contract::clock::monotonic_ns;
 pub fn wait_for_step(inst: &str, step: u64, limit: Duration) {
     use wire_contract::{StepTiming, Stream, ports};
     let until = Instant::now() + limit;
-    let config = wire_contract::instance::iceoryx_config(inst).expect("instance config");
-    while !matches!(
-        ports::peer_status(&config, ports::NODE_PLANT),
-        Ok(ports::PeerStatus::Alive)
-    ) {
-        assert!(Instant::now() < until, "{inst}: no plant within {limit:?}");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_node(inst, ports::NODE_PLANT, limit);
     let node = ports::create_node(inst, "test_probe").expect("probe node");
     let service = ports::open_stream::<StepTiming>(&node, inst, Stream::Timing).expect("timing service");
     let sub = ports::subscriber(&service, inst, Stream::Timing, 16).expect("timing subscriber");
