@@ -129,6 +129,28 @@ pub struct FuzzySystem {
     output_name: String,
     output_term_names: Vec<String>,
     output: OutputModel,
+    /// Rule indices grouped by consequent (ascending within a group), and for each output
+    /// term that some rule concludes, `(term, end of its group in by_consequent)`: a Mamdani
+    /// clip height is then one fold in a register instead of a read-modify-write per rule.
+    by_consequent: Vec<usize>,
+    consequent_groups: Vec<(usize, usize)>,
+    /// AND is `min` and every rule has one or two clauses: the firing loop then needs no
+    /// dispatch on the operator and the clause count (a one-clause rule's `pair` repeats its
+    /// term, and `min(d, d) = d`, so the bits are the general loop's).
+    min_pairs: bool,
+}
+
+/// `a.min(b)` for operands that are never NaN (degrees and firing strengths: the inputs are
+/// checked finite and every shape maps to `[0, 1]`), one `minsd` instead of `min`'s NaN test.
+#[inline(always)]
+fn lesser(a: f64, b: f64) -> f64 {
+    if b < a { b } else { a }
+}
+
+/// `a.max(b)` for operands that are never NaN (see [`lesser`]).
+#[inline(always)]
+fn greater(a: f64, b: f64) -> f64 {
+    if b > a { b } else { a }
 }
 
 fn join(prefix: &str, field: &str) -> String {
@@ -548,7 +570,21 @@ impl FuzzySystem {
             rule_names.push(name);
         }
 
+        let mut by_consequent: Vec<usize> = (0..rules.len()).collect();
+        by_consequent.sort_by_key(|&i| rules[i].consequent);
+        let mut consequent_groups: Vec<(usize, usize)> = Vec::new();
+        for (end, &i) in by_consequent.iter().enumerate() {
+            let term = rules[i].consequent;
+            match consequent_groups.last_mut() {
+                Some(last) if last.0 == term => last.1 = end + 1,
+                _ => consequent_groups.push((term, end + 1)),
+            }
+        }
+        let min_pairs = config.and == AndOperator::Min && rules.iter().all(|r| (1..=2).contains(&r.count));
         Ok(Self {
+            by_consequent,
+            consequent_groups,
+            min_pairs,
             name: config.name.clone().unwrap_or_default(),
             kind: config.kind,
             and: config.and,
@@ -701,6 +737,46 @@ impl FuzzySystem {
         }
     }
 
+    /// Writes every rule's firing strength; whether any is positive. The same fold as the
+    /// general case, spelled out for one and two clauses (the operations and their order are
+    /// the fold's, so the bits are too).
+    #[inline(always)]
+    fn fire(&self, degree: &[f64], firing: &mut [f64]) -> bool {
+        let mut any = false;
+        for (rule, w) in self.rules.iter().zip(firing.iter_mut()) {
+            let [t0, t1] = rule.pair.map(usize::from);
+            let strength = match (self.and, rule.count) {
+                (AndOperator::Min, 1) => lesser(1.0, degree[t0]),
+                (AndOperator::Min, 2) => lesser(lesser(1.0, degree[t0]), degree[t1]),
+                (AndOperator::Product, 1) => 1.0f64 * degree[t0],
+                (AndOperator::Product, 2) => 1.0f64 * degree[t0] * degree[t1],
+                (and, _) => {
+                    let ante = &self.antecedents[rule.first..rule.first + rule.count];
+                    match and {
+                        AndOperator::Min => ante.iter().fold(1.0f64, |acc, &t| lesser(acc, degree[t])),
+                        AndOperator::Product => ante.iter().fold(1.0f64, |acc, &t| acc * degree[t]),
+                    }
+                }
+            };
+            *w = strength * rule.weight;
+            any |= *w > 0.0;
+        }
+        any
+    }
+
+    /// [`Self::fire`] when `min_pairs`: no dispatch per rule (7 % of the QRC step's
+    /// instructions), the same bits.
+    #[inline(always)]
+    fn fire_min_pairs(&self, degree: &[f64], firing: &mut [f64]) -> bool {
+        let mut any = false;
+        for (rule, w) in self.rules.iter().zip(firing.iter_mut()) {
+            let [t0, t1] = rule.pair.map(usize::from);
+            *w = lesser(lesser(1.0, degree[t0]), degree[t1]) * rule.weight;
+            any |= *w > 0.0;
+        }
+        any
+    }
+
     /// The evaluation proper, on checked slices; `T` bounds the number of input terms (a
     /// stack buffer, so a small rule base does not clear the large one on every call).
     #[inline(always)]
@@ -719,27 +795,11 @@ impl FuzzySystem {
                 }
             }
         }
-        let mut any = false;
-        for (rule, w) in self.rules.iter().zip(firing.iter_mut()) {
-            // The same fold as the general case, spelled out for one and two clauses (the
-            // operations and their order are the fold's, so the bits are too).
-            let [t0, t1] = rule.pair.map(usize::from);
-            let strength = match (self.and, rule.count) {
-                (AndOperator::Min, 1) => 1.0f64.min(degree[t0]),
-                (AndOperator::Min, 2) => 1.0f64.min(degree[t0]).min(degree[t1]),
-                (AndOperator::Product, 1) => 1.0f64 * degree[t0],
-                (AndOperator::Product, 2) => 1.0f64 * degree[t0] * degree[t1],
-                (and, _) => {
-                    let ante = &self.antecedents[rule.first..rule.first + rule.count];
-                    match and {
-                        AndOperator::Min => ante.iter().fold(1.0f64, |acc, &t| acc.min(degree[t])),
-                        AndOperator::Product => ante.iter().fold(1.0f64, |acc, &t| acc * degree[t]),
-                    }
-                }
-            };
-            *w = strength * rule.weight;
-            any |= *w > 0.0;
-        }
+        let any = if self.min_pairs {
+            self.fire_min_pairs(&degree, firing)
+        } else {
+            self.fire(&degree, firing)
+        };
         if !any {
             return fallback(EvaluationStatus::NoRuleFired);
         }
@@ -752,9 +812,12 @@ impl FuzzySystem {
                 ..
             } => {
                 let mut heights = [0.0f64; MAX_OUTPUT_TERMS];
-                for (rule, &w) in self.rules.iter().zip(firing.iter()) {
-                    let h = &mut heights[rule.consequent];
-                    *h = h.max(w);
+                let mut start = 0;
+                for &(term, end) in &self.consequent_groups {
+                    heights[term] = self.by_consequent[start..end]
+                        .iter()
+                        .fold(0.0f64, |h, &i| greater(h, firing[i]));
+                    start = end;
                 }
                 let heights = &heights[..terms.len()];
                 match centroid {
