@@ -5,7 +5,10 @@
 //!   {term breakpoints, clip points `mu_j(y) = h_j`} every clipped term is one straight line,
 //!   and the aggregate is the upper envelope of those lines, whose kinks (the intersections of
 //!   two clipped sets) are found by a sweep. Each straight piece is integrated in closed form,
-//!   so the result is exact up to floating-point rounding.
+//!   so the result is exact up to floating-point rounding. [`ExactCentroid`] is its compiled
+//!   form; where the terms that fired do not overlap (the QRC spring model's three
+//!   consequents never do) it integrates each clipped term in closed form instead of
+//!   sweeping, which agrees to rounding.
 //! - [`grid_centroid`]: the midpoint rule on `n` equal intervals (the same rule as fuzzylite's
 //!   `Centroid`), for smooth terms; its error is bounded by [`grid_error_bound`].
 //!
@@ -58,7 +61,8 @@ fn clip_points(k: &[f64; 4], h: f64) -> [(bool, f64); 2] {
 /// `knots.len() == heights.len() <= MAX_OUTPUT_TERMS`. No allocation.
 ///
 /// This is the reference form: it gathers and sorts every breakpoint on each call. The hot
-/// path uses [`ExactCentroid`], compiled once per rule base, which gives the same bits.
+/// path uses [`ExactCentroid`], compiled once per rule base: its sweep gives the same bits,
+/// its closed form for terms that do not overlap agrees to rounding.
 pub fn exact_centroid(knots: &[[f64; 4]], heights: &[f64], lo: f64, hi: f64) -> Option<f64> {
     let mut active = [0usize; MAX_OUTPUT_TERMS];
     let mut n_active = 0;
@@ -178,7 +182,10 @@ const SMALL_TERMS: usize = 16;
 /// A call then keeps the breakpoints of the terms that fired (already in order), sorts only
 /// the few clip points and merges them in. The merged list holds the same distinct values in
 /// the same order as the reference's full sort (`f64::total_cmp`), and the integration is
-/// the same code, so the result is bit for bit the reference's (unit test below).
+/// the same code, so the sweep is bit for bit the reference's (unit test below). When the
+/// terms that fired overlap pairwise in at most a point, [`Self::centroid`] skips the sweep
+/// for the closed form of [`separate_terms`] (the spring model's evaluation went from about
+/// 200 to 110 ns with it, `cargo bench -p controller-rt --bench fuzzy`).
 #[derive(Debug, Clone)]
 pub(crate) struct ExactCentroid {
     knots: Vec<[f64; 4]>,
@@ -189,6 +196,9 @@ pub(crate) struct ExactCentroid {
     breakpoints: Vec<(f64, u32)>,
     /// Whether the terms and their points fit the small stack buffers (decided at load).
     small: bool,
+    /// For each term, the terms whose supports overlap its own inside `(lo, hi)` (bit mask),
+    /// or `u32::MAX` if its knots do not allow the closed form of [`separate_terms`].
+    overlaps: Vec<u32>,
 }
 
 impl ExactCentroid {
@@ -212,18 +222,57 @@ impl ExactCentroid {
         }
         let knots: Vec<[f64; 4]> = knots.iter().take(MAX_OUTPUT_TERMS).copied().collect();
         let small = knots.len() <= SMALL_TERMS && 2 + breakpoints.len() + 2 * knots.len() <= SMALL_POINTS;
+        let overlaps = knots
+            .iter()
+            .enumerate()
+            .map(|(j, kj)| {
+                if !closed_form_applies(kj) {
+                    return u32::MAX;
+                }
+                knots.iter().enumerate().fold(0u32, |mask, (i, ki)| {
+                    let overlap = i != j && ki[0].max(kj[0]).max(lo) < ki[3].min(kj[3]).min(hi);
+                    if overlap { mask | 1 << i } else { mask }
+                })
+            })
+            .collect();
         Self {
             knots,
             lo,
             hi,
             breakpoints,
             small,
+            overlaps,
         }
     }
 
     /// The centroid for clip heights `heights` (one per term), or `None` for zero area.
+    ///
+    /// When no two of the terms that fired overlap (their supports meet in at most a point),
+    /// the aggregate is the sum of the clipped terms and each is integrated in closed form
+    /// ([`separate_terms`]); otherwise the breakpoint sweep is used. The two agree to rounding
+    /// (unit test below), not bit for bit.
     #[inline]
     pub(crate) fn centroid(&self, heights: &[f64]) -> Option<f64> {
+        let mut mask = 0u32;
+        let mut clash = 0u32;
+        for (j, (&h, &overlaps)) in heights.iter().zip(&self.overlaps).enumerate() {
+            if h > 0.0 {
+                mask |= 1 << j;
+                clash |= overlaps;
+            }
+        }
+        if mask == 0 {
+            return None;
+        }
+        if clash & mask == 0 {
+            return separate_terms(&self.knots, heights, self.lo, self.hi);
+        }
+        self.sweep(heights)
+    }
+
+    /// The breakpoint sweep, bit for bit [`exact_centroid`].
+    #[inline]
+    fn sweep(&self, heights: &[f64]) -> Option<f64> {
         if self.small {
             self.centroid_in::<SMALL_POINTS, SMALL_TERMS>(heights)
         } else {
@@ -296,6 +345,63 @@ impl ExactCentroid {
     }
 }
 
+/// Whether a term's knots allow the closed form of [`separate_terms`]: each edge is vertical
+/// (`a == b`, `c == d`, possibly infinite) or has finite ends.
+fn closed_form_applies(k: &[f64; 4]) -> bool {
+    let [a, b, c, d] = *k;
+    let rising = a == b || (a.is_finite() && b.is_finite());
+    let falling = c == d || (c.is_finite() && d.is_finite());
+    rising && falling && a <= b && b <= c && c <= d
+}
+
+/// The centroid of the sum of the clipped terms `min(h_j, mu_j)` on `[lo, hi]`, for terms that
+/// fired and overlap pairwise in at most a point (so that the max-aggregate is their sum).
+/// Each clipped term is three straight pieces, rising from `a` to the clip point `x_a`, flat
+/// at `h` to `x_d`, falling to `d`; each piece is cut to `[lo, hi]` and integrated in closed
+/// form. The sums are kept as `2 x area` and `6 x moment` (the factors of [`segment`]), so
+/// that the only division is the last one.
+#[inline(always)]
+fn separate_terms(knots: &[[f64; 4]], heights: &[f64], lo: f64, hi: f64) -> Option<f64> {
+    let origin = 0.5 * (lo + hi);
+    let mut area2 = 0.0;
+    let mut moment6 = 0.0;
+    // The straight piece from (s, fs) to (t, ft), cut to [lo, hi].
+    let mut piece = |s: f64, t: f64, fs: f64, ft: f64| {
+        let (p, q) = (s.max(lo), t.min(hi));
+        if q > p {
+            let at = |x: f64| {
+                if fs == ft {
+                    fs
+                } else {
+                    fs + (ft - fs) * ((x - s) / (t - s))
+                }
+            };
+            let fp = if p == s { fs } else { at(p) };
+            let fq = if q == t { ft } else { at(q) };
+            let (w, up, uq) = (q - p, p - origin, q - origin);
+            area2 += w * (fp + fq);
+            moment6 += w * (fp * (2.0 * up + uq) + fq * (up + 2.0 * uq));
+        }
+    };
+    for (k, &h) in knots.iter().zip(heights) {
+        if h.is_nan() || h <= 0.0 {
+            continue;
+        }
+        let h = h.min(1.0);
+        let [a, b, c, d] = *k;
+        let xa = if b > a { a + h * (b - a) } else { b };
+        let xd = if d > c { d - h * (d - c) } else { c };
+        piece(a, xa, 0.0, h);
+        piece(xa, xd, h, h);
+        piece(xd, d, h, 0.0);
+    }
+    if area2 > 0.0 {
+        Some(origin + moment6 / (3.0 * area2))
+    } else {
+        None
+    }
+}
+
 /// Midpoint-rule centroid on `intervals` equal cells of `[lo, hi]`, and the area it found
 /// (the `D_h` of [`grid_error_bound`]). No allocation.
 pub fn grid_centroid(
@@ -350,7 +456,8 @@ pub fn grid_error_bound(lo: f64, hi: f64, intervals: usize, max_slope: f64, jump
 mod tests {
     use super::*;
 
-    /// The compiled centroid against the reference on random terms and heights, bit for bit;
+    /// The compiled sweep against the reference on random terms and heights, bit for bit (and
+    /// the dispatching `centroid` to rounding);
     /// heights of exactly 0, 1 and shared breakpoints (a term's foot on another's peak, the
     /// universe edges) are drawn often, as they are where the point lists could differ.
     #[test]
@@ -400,15 +507,84 @@ mod tests {
                     })
                     .collect();
                 let want = exact_centroid(&knots, &heights, lo, hi);
-                let got = compiled.centroid(&heights);
+                let got = compiled.sweep(&heights);
                 assert_eq!(
                     want.map(f64::to_bits),
                     got.map(f64::to_bits),
                     "{knots:?} {heights:?}: {want:?} vs {got:?}"
                 );
+                match (want, compiled.centroid(&heights)) {
+                    (Some(w), Some(g)) => {
+                        assert!((w - g).abs() <= 1e-12 * (hi - lo), "{knots:?} {heights:?}: {w} vs {g}")
+                    }
+                    (None, None) => {}
+                    (w, g) => panic!("{knots:?} {heights:?}: {w:?} vs {g:?}"),
+                }
                 fired += usize::from(want.is_some());
             }
         }
         assert!(fired > 50_000, "{fired}");
+    }
+
+    /// Terms that fired and do not overlap take the closed form; it agrees with the
+    /// reference sweep to rounding (relative 1e-12 of the universe), on random separated
+    /// terms (vertical edges, shoulders, terms reaching past the universe and touching
+    /// neighbours included) and random heights.
+    #[test]
+    fn the_closed_form_for_separated_terms_agrees_with_the_sweep() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (lo, hi) = (-1.0, 1.0);
+        let mut closed = 0;
+        for case in 0..20_000 {
+            let n_terms = 1 + case % 6;
+            // n_terms separated supports: cut points in [-1.4, 1.4], shared ends now and then
+            let mut cuts: Vec<f64> = (0..2 * n_terms).map(|_| -1.4 + 2.8 * rnd()).collect();
+            cuts.sort_by(f64::total_cmp);
+            let mut knots = Vec::new();
+            for t in 0..n_terms {
+                let (a, mut d) = (cuts[2 * t], cuts[2 * t + 1]);
+                if t + 1 < n_terms && rnd() < 0.2 {
+                    d = cuts[2 * t + 2]; // touches the next term's foot
+                }
+                let mut inner = [a + (d - a) * rnd(), a + (d - a) * rnd()];
+                inner.sort_by(f64::total_cmp);
+                let mut k = [a, inner[0], inner[1], d];
+                match (rnd() * 6.0) as usize {
+                    0 => k[1] = a,
+                    1 => k[2] = d,
+                    2 if t == 0 => (k[0], k[1]) = (f64::NEG_INFINITY, f64::NEG_INFINITY),
+                    3 if t + 1 == n_terms => (k[2], k[3]) = (f64::INFINITY, f64::INFINITY),
+                    _ => {}
+                }
+                knots.push(k);
+            }
+            let compiled = ExactCentroid::new(&knots, lo, hi);
+            for _ in 0..5 {
+                let heights: Vec<f64> = (0..n_terms)
+                    .map(|_| match (rnd() * 5.0) as usize {
+                        0 => 0.0,
+                        1 => 1.0,
+                        _ => rnd(),
+                    })
+                    .collect();
+                let want = exact_centroid(&knots, &heights, lo, hi);
+                let got = compiled.centroid(&heights);
+                match (want, got) {
+                    (Some(w), Some(g)) => {
+                        assert!((w - g).abs() <= 1e-12 * (hi - lo), "{knots:?} {heights:?}: {w} vs {g}")
+                    }
+                    (None, None) => {}
+                    _ => panic!("{knots:?} {heights:?}: {want:?} vs {got:?}"),
+                }
+                closed += usize::from(want.is_some());
+            }
+        }
+        assert!(closed > 50_000, "{closed}");
     }
 }

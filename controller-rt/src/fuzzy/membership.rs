@@ -189,7 +189,15 @@ impl MembershipFunction {
                 slope,
             } => {
                 let u = ((x - center) / half_width).abs();
-                let v = 1.0 / (1.0 + u.powf(2.0 * slope));
+                // An integer power (the usual slopes 1, 1.5, 2, ...) by multiplications, some
+                // ulps from `powf` and several times cheaper; others by `powf`.
+                let e = 2.0 * slope;
+                let p = if (1.0..=64.0).contains(&e) && f64::from(e as i32) == e {
+                    u.powi(e as i32)
+                } else {
+                    u.powf(e)
+                };
+                let v = 1.0 / (1.0 + p);
                 if v.is_nan() { 0.0 } else { v }
             }
         }
