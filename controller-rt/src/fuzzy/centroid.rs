@@ -456,19 +456,43 @@ pub fn grid_error_bound(lo: f64, hi: f64, intervals: usize, max_slope: f64, jump
 mod tests {
     use super::*;
 
+    /// A xorshift generator of uniform numbers in [0, 1).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// `n` clip heights, exactly 0 and exactly 1 drawn often.
+    fn heights(rnd: &mut impl FnMut() -> f64, n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|_| match (rnd() * 5.0) as usize {
+                0 => 0.0,
+                1 => 1.0,
+                _ => rnd(),
+            })
+            .collect()
+    }
+
+    /// Both `None`, or both within `1e-12 (hi - lo)`.
+    fn assert_close(want: Option<f64>, got: Option<f64>, width: f64, case: &dyn Fn() -> String) {
+        match (want, got) {
+            (Some(w), Some(g)) => assert!((w - g).abs() <= 1e-12 * width, "{}: {w} vs {g}", case()),
+            (None, None) => {}
+            (w, g) => panic!("{}: {w:?} vs {g:?}", case()),
+        }
+    }
+
     /// The compiled sweep against the reference on random terms and heights, bit for bit (and
     /// the dispatching `centroid` to rounding);
     /// heights of exactly 0, 1 and shared breakpoints (a term's foot on another's peak, the
     /// universe edges) are drawn often, as they are where the point lists could differ.
     #[test]
     fn the_compiled_centroid_is_bit_identical_to_the_reference() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(0x9e37_79b9_7f4a_7c15);
         let grid = [-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 0.75, 1.0];
         let mut fired = 0;
         for case in 0..20_000 {
@@ -499,13 +523,7 @@ mod tests {
             }
             let compiled = ExactCentroid::new(&knots, lo, hi);
             for _ in 0..5 {
-                let heights: Vec<f64> = (0..n_terms)
-                    .map(|_| match (rnd() * 5.0) as usize {
-                        0 => 0.0,
-                        1 => 1.0,
-                        _ => rnd(),
-                    })
-                    .collect();
+                let heights = heights(&mut rnd, n_terms);
                 let want = exact_centroid(&knots, &heights, lo, hi);
                 let got = compiled.sweep(&heights);
                 assert_eq!(
@@ -513,13 +531,8 @@ mod tests {
                     got.map(f64::to_bits),
                     "{knots:?} {heights:?}: {want:?} vs {got:?}"
                 );
-                match (want, compiled.centroid(&heights)) {
-                    (Some(w), Some(g)) => {
-                        assert!((w - g).abs() <= 1e-12 * (hi - lo), "{knots:?} {heights:?}: {w} vs {g}")
-                    }
-                    (None, None) => {}
-                    (w, g) => panic!("{knots:?} {heights:?}: {w:?} vs {g:?}"),
-                }
+                let case = || format!("{knots:?} {heights:?}");
+                assert_close(want, compiled.centroid(&heights), hi - lo, &case);
                 fired += usize::from(want.is_some());
             }
         }
@@ -532,13 +545,7 @@ mod tests {
     /// neighbours included) and random heights.
     #[test]
     fn the_closed_form_for_separated_terms_agrees_with_the_sweep() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = uniform(0x2545_f491_4f6c_dd1d);
         let (lo, hi) = (-1.0, 1.0);
         let mut closed = 0;
         for case in 0..20_000 {
@@ -565,23 +572,17 @@ mod tests {
                 knots.push(k);
             }
             let compiled = ExactCentroid::new(&knots, lo, hi);
+            // every term eligible and none overlapping: each call takes the closed form
+            assert!(
+                compiled.overlaps.iter().all(|&m| m == 0),
+                "{knots:?}: {:?}",
+                compiled.overlaps
+            );
             for _ in 0..5 {
-                let heights: Vec<f64> = (0..n_terms)
-                    .map(|_| match (rnd() * 5.0) as usize {
-                        0 => 0.0,
-                        1 => 1.0,
-                        _ => rnd(),
-                    })
-                    .collect();
+                let heights = heights(&mut rnd, n_terms);
                 let want = exact_centroid(&knots, &heights, lo, hi);
-                let got = compiled.centroid(&heights);
-                match (want, got) {
-                    (Some(w), Some(g)) => {
-                        assert!((w - g).abs() <= 1e-12 * (hi - lo), "{knots:?} {heights:?}: {w} vs {g}")
-                    }
-                    (None, None) => {}
-                    _ => panic!("{knots:?} {heights:?}: {want:?} vs {got:?}"),
-                }
+                let case = || format!("{knots:?} {heights:?}");
+                assert_close(want, compiled.centroid(&heights), hi - lo, &case);
                 closed += usize::from(want.is_some());
             }
         }
