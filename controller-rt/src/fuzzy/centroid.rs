@@ -455,16 +455,7 @@ pub fn grid_error_bound(lo: f64, hi: f64, intervals: usize, max_slope: f64, jump
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A xorshift generator of uniform numbers in [0, 1).
-    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
-        move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::fuzzy::test_support::uniform;
 
     /// `n` clip heights, exactly 0 and exactly 1 drawn often.
     fn heights(rnd: &mut impl FnMut() -> f64, n: usize) -> Vec<f64> {

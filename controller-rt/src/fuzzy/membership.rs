@@ -279,6 +279,47 @@ impl MembershipFunction {
     }
 }
 
+/// A trapezoid `[a, b, c, d]` compiled for evaluation without branches:
+/// `mu(x) = clamp(min((x - a) rise, (d - x) fall), 0, 1)` with `rise = 1 / (b - a)` and
+/// `fall = 1 / (d - c)` (infinite for a vertical edge). It agrees with [`trapezoid_degree`]
+/// to rounding (the reciprocal is taken once), not bit for bit. The branches of that form
+/// are mispredicted as the input moves across the terms; these selections are not.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Ramps {
+    a: f64,
+    rise: f64,
+    d: f64,
+    fall: f64,
+}
+
+impl Ramps {
+    /// The compiled form, if every edge of `[a, b, c, d]` is vertical or has finite ends
+    /// (shoulders included; a sloped edge to infinity is left to [`trapezoid_degree`]).
+    pub(crate) fn new(knots: [f64; 4]) -> Option<Self> {
+        let [a, b, c, d] = knots;
+        let rising = a == b || (a.is_finite() && b.is_finite());
+        let falling = c == d || (c.is_finite() && d.is_finite());
+        (rising && falling && a <= b && b <= c && c <= d).then(|| Self {
+            a,
+            rise: if b > a { 1.0 / (b - a) } else { f64::INFINITY },
+            d,
+            fall: if d > c { 1.0 / (d - c) } else { f64::INFINITY },
+        })
+    }
+
+    /// `mu(x)` for a finite `x`. At a vertical edge `0 x inf` is NaN, and each selection
+    /// then takes its other operand, which gives the edge's value 1 as
+    /// [`trapezoid_degree`] does.
+    #[inline(always)]
+    pub(crate) fn degree(&self, x: f64) -> f64 {
+        let up = (x - self.a) * self.rise;
+        let down = (self.d - x) * self.fall;
+        let m = if up < down { up } else { down };
+        let v = if m < 1.0 { m } else { 1.0 };
+        if v > 0.0 { v } else { 0.0 }
+    }
+}
+
 /// `mu(x)` of the trapezoid `[a, b, c, d]` (shoulders have infinite `a = b` or `c = d`).
 /// Never divides by zero: each ratio is reached only when its denominator is positive.
 /// (A branch-free form with one division always taken measured slower on the QRC step:
@@ -301,5 +342,55 @@ fn finite(values: &[f64]) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!("expected finite numbers, got {values:?}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The compiled trapezoid against the branching one: equal to a few ulps on random
+    /// trapezoids (triangles, vertical edges, shoulders, spikes) at random points, at every
+    /// knot and just beside it.
+    #[test]
+    fn the_compiled_trapezoid_agrees_with_the_branching_one() {
+        let mut rnd = crate::fuzzy::test_support::uniform(0x853c_49e6_748f_ea9b);
+        let mut checked = 0;
+        for case in 0..20_000 {
+            let mut k = [0.0; 4];
+            for x in &mut k {
+                *x = -2.0 + 4.0 * rnd();
+            }
+            k.sort_by(f64::total_cmp);
+            match case % 7 {
+                0 => k[1] = k[0],
+                1 => k[2] = k[3],
+                2 => k[2] = k[1],
+                3 => (k[0], k[1]) = (f64::NEG_INFINITY, f64::NEG_INFINITY),
+                4 => (k[2], k[3]) = (f64::INFINITY, f64::INFINITY),
+                5 => k = [k[0]; 4],
+                _ => {}
+            }
+            let ramps = Ramps::new(k).unwrap_or_else(|| panic!("{k:?} not compiled"));
+            let mut at = |x: f64| {
+                let (want, got) = (trapezoid_degree(k[0], k[1], k[2], k[3], x), ramps.degree(x));
+                assert!(
+                    (want - got).abs() <= 4.0 * f64::EPSILON,
+                    "{k:?} at {x}: {want} vs {got}"
+                );
+                checked += 1;
+            };
+            for _ in 0..8 {
+                at(-3.0 + 6.0 * rnd());
+            }
+            for &x in k.iter().filter(|x| x.is_finite()) {
+                at(x);
+                at(x.next_down());
+                at(x.next_up());
+            }
+        }
+        assert!(checked > 200_000, "{checked}");
+        // a sloped edge out to infinity stays with the branching form
+        assert!(Ramps::new([f64::NEG_INFINITY, 0.0, 1.0, 2.0]).is_none());
     }
 }

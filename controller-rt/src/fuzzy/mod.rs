@@ -88,3 +88,17 @@ impl FuzzySystem {
         Self::from_config(&config, "").map_err(|e| FuzzyLoadError::new(file, e.field, e.message))
     }
 }
+
+/// What the engine's unit tests share.
+#[cfg(test)]
+pub(crate) mod test_support {
+    /// A xorshift generator of uniform numbers in [0, 1), reproducible from `seed`.
+    pub(crate) fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+}

@@ -5,7 +5,7 @@ use std::collections::HashSet;
 use super::FuzzyError;
 use super::centroid::{self, ExactCentroid, MAX_OUTPUT_TERMS};
 use super::config::{AndOperator, FuzzySystemConfig, InferenceKind, SugenoAggregation, TermConfig};
-use super::membership::MembershipFunction;
+use super::membership::{MembershipFunction, Ramps};
 use super::rule::{is_identifier, parse_rule};
 
 /// The largest total number of input terms of a system (a stack buffer in the hot path).
@@ -49,6 +49,8 @@ struct Input {
     /// Range of this input's terms in `FuzzySystem::terms`.
     first_term: usize,
     term_count: usize,
+    /// Every term of this input is a trapezoid with a compiled [`Ramps`] form.
+    ramps: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -134,6 +136,9 @@ pub struct FuzzySystem {
     /// clip height is then one fold in a register instead of a read-modify-write per rule.
     by_consequent: Vec<usize>,
     consequent_groups: Vec<(usize, usize)>,
+    /// The compiled trapezoids, one per entry of `terms` (a placeholder where the term is
+    /// not one; read only for inputs with `ramps`).
+    ramps: Vec<Ramps>,
     /// AND is `min` and every rule has one or two clauses: the firing loop then needs no
     /// dispatch on the operator and the clause count (a one-clause rule's `pair` repeats its
     /// term, and `min(d, d) = d`, so the bits are the general loop's).
@@ -302,11 +307,15 @@ impl FuzzySystem {
                     format!("at most {MAX_INPUT_TERMS} input terms in all are supported"),
                 ));
             }
+            let ramps = terms[first_term..]
+                .iter()
+                .all(|mf| mf.is_piecewise_linear() && Ramps::new(mf.knots()).is_some());
             inputs.push(Input {
                 name: input.name.clone(),
                 universe,
                 first_term,
                 term_count: input.terms.len(),
+                ramps,
             });
         }
 
@@ -581,7 +590,17 @@ impl FuzzySystem {
             }
         }
         let min_pairs = config.and == AndOperator::Min && rules.iter().all(|r| (1..=2).contains(&r.count));
+        let ramps = terms
+            .iter()
+            .map(|mf| {
+                mf.is_piecewise_linear()
+                    .then(|| Ramps::new(mf.knots()))
+                    .flatten()
+                    .unwrap_or_default()
+            })
+            .collect();
         Ok(Self {
+            ramps,
             by_consequent,
             consequent_groups,
             min_pairs,
@@ -790,8 +809,14 @@ impl FuzzySystem {
             if let Some((lo, hi)) = input.universe {
                 let x = x.clamp(lo, hi);
                 let range = input.first_term..input.first_term + input.term_count;
-                for (d, mf) in degree[range.clone()].iter_mut().zip(&self.terms[range]) {
-                    *d = mf.degree(x);
+                if input.ramps {
+                    for (d, r) in degree[range.clone()].iter_mut().zip(&self.ramps[range]) {
+                        *d = r.degree(x);
+                    }
+                } else {
+                    for (d, mf) in degree[range.clone()].iter_mut().zip(&self.terms[range]) {
+                        *d = mf.degree(x);
+                    }
                 }
             }
         }
