@@ -352,49 +352,45 @@ pub struct Timing {
 }
 
 /// The `bridge_timing` stream of a run with a remote controller, summarized
-/// (docs/cross-host.md, "Timing of the bridge"; latencies in ns).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// (docs/cross-host.md, "Timing of the bridge"; latencies in ns). In the JSON, `samples` and
+/// `turnaround_known` are followed by one key per [`wire_contract::BRIDGE_MEASURES`], in its
+/// order:
+/// - `one_way`: the one-way latency estimate, half the network round trip (a symmetric link
+///   assumed);
+/// - `network_round_trip`: the plant's bridge's put of a sensor sample to its receipt of the
+///   answer, less the controller's bridge's turnaround;
+/// - `outbound_queueing`: the sensor sample's publish to the plant's bridge's put into Zenoh;
+/// - `inbound_queueing`: the answer's arrival from Zenoh to its republication on the plant's
+///   host;
+/// - `bridge_cost`: the plant's bridge's own work per step (the sensor sample out, the answer
+///   in);
+/// - `remote_turnaround`: the controller's bridge's turnaround (steps with it only);
+/// - `remote_bridge_cost`: the controller's bridge's own work per step (steps with it only);
+/// - `bridge_cpu`: the CPU time of the plant's bridge's thread in `bridge_cost` (preemption
+///   not counted);
+/// - `remote_bridge_cpu`: the same for the controller's bridge (steps with its turnaround
+///   only).
+#[derive(Debug, Clone, PartialEq)]
 pub struct BridgeTimingSummary {
     /// `bridge_timing` samples the launcher received (one per step answered over the bridge).
     pub samples: u64,
     /// Of those, steps whose answer carried the controller's bridge's turnaround; the others
     /// (a foreign Zenoh controller) count the controller's host in the network round trip.
     pub turnaround_known: u64,
-    /// The one-way latency estimate: half the network round trip (a symmetric link assumed).
-    pub one_way: LatencySummary,
-    /// The plant's bridge's put of a sensor sample to its receipt of the answer, less the
-    /// controller's bridge's turnaround.
-    pub network_round_trip: LatencySummary,
-    /// The sensor sample's publish to the plant's bridge's put into Zenoh.
-    pub outbound_queueing: LatencySummary,
-    /// The answer's arrival from Zenoh to its republication on the plant's host.
-    pub inbound_queueing: LatencySummary,
-    /// The plant's bridge's own work per step (the sensor sample out, the answer in).
-    pub bridge_cost: LatencySummary,
-    /// The controller's bridge's turnaround (steps with it only).
-    pub remote_turnaround: LatencySummary,
-    /// The controller's bridge's own work per step (steps with it only).
-    pub remote_bridge_cost: LatencySummary,
-    /// The CPU time of the plant's bridge's thread in `bridge_cost` (preemption not counted).
-    pub bridge_cpu: LatencySummary,
-    /// The same for the controller's bridge (steps with its turnaround only).
-    pub remote_bridge_cpu: LatencySummary,
+    /// One per [`wire_contract::BRIDGE_MEASURES`], in its order.
+    pub measures: [LatencySummary; 9],
 }
 
-impl BridgeTimingSummary {
-    /// The measures in the order of [`wire_contract::BRIDGE_MEASURES`], whose keys they are.
-    pub fn measures(&self) -> [&LatencySummary; 9] {
-        [
-            &self.one_way,
-            &self.network_round_trip,
-            &self.outbound_queueing,
-            &self.inbound_queueing,
-            &self.bridge_cost,
-            &self.remote_turnaround,
-            &self.remote_bridge_cost,
-            &self.bridge_cpu,
-            &self.remote_bridge_cpu,
-        ]
+impl Serialize for BridgeTimingSummary {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(2 + self.measures.len()))?;
+        map.serialize_entry("samples", &self.samples)?;
+        map.serialize_entry("turnaround_known", &self.turnaround_known)?;
+        for ((key, _), m) in wire_contract::BRIDGE_MEASURES.iter().zip(&self.measures) {
+            map.serialize_entry(key, m)?;
+        }
+        map.end()
     }
 }
 

@@ -92,7 +92,7 @@ fn print_timing(t: &Timing) {
             "bridge ({} steps timed, {} with the controller's bridge's turnaround):",
             b.samples, b.turnaround_known
         );
-        for ((_, label), s) in wire_contract::BRIDGE_MEASURES.iter().zip(b.measures()) {
+        for ((_, label), s) in wire_contract::BRIDGE_MEASURES.iter().zip(&b.measures) {
             if let Some(line) = latency_line(label, Some(s)) {
                 println!("{line}");
             }

@@ -128,29 +128,10 @@ impl BridgeTally {
 
     /// The summary's `timing.bridge`.
     pub fn summary(&self) -> BridgeTimingSummary {
-        let [
-            one_way,
-            network_round_trip,
-            outbound_queueing,
-            inbound_queueing,
-            bridge_cost,
-            remote_turnaround,
-            remote_bridge_cost,
-            bridge_cpu,
-            remote_bridge_cpu,
-        ] = self.measures.each_ref().map(LatencyRecorder::summary);
         BridgeTimingSummary {
             samples: self.samples,
             turnaround_known: self.turnaround_known,
-            one_way,
-            network_round_trip,
-            outbound_queueing,
-            inbound_queueing,
-            bridge_cost,
-            remote_turnaround,
-            remote_bridge_cost,
-            bridge_cpu,
-            remote_bridge_cpu,
+            measures: self.measures.each_ref().map(LatencyRecorder::summary),
         }
     }
 }
