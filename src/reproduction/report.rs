@@ -788,12 +788,7 @@ mod tests {
             configs: Default::default(),
             controllers: Vec::new(),
             criterion: Default::default(),
-            scan: crate::reproduction::sweep::EdgeScan {
-                k_low: 0.01,
-                k_high: 1000.0,
-                points: 41,
-                fine_step: 0.03,
-            },
+            scan: crate::reproduction::sweep::EdgeScan::default(),
             seeds: 20,
             ranges: keys
                 .iter()

@@ -14,7 +14,7 @@
 //!
 //! Both return `None` when the aggregate has zero area (no rule fired).
 
-use super::membership::MembershipFunction;
+use super::membership::{MembershipFunction, closed_form_edges};
 
 /// The largest number of output terms of a Mamdani system (stack buffers in the hot path).
 pub const MAX_OUTPUT_TERMS: usize = 32;
@@ -226,7 +226,7 @@ impl ExactCentroid {
             .iter()
             .enumerate()
             .map(|(j, kj)| {
-                if !closed_form_applies(kj) {
+                if !closed_form_edges(kj) {
                     return u32::MAX;
                 }
                 knots.iter().enumerate().fold(0u32, |mask, (i, ki)| {
@@ -343,15 +343,6 @@ impl ExactCentroid {
         let (area, moment) = integrate::<M>(&points[..n], &self.knots, heights, &active[..n_active], origin);
         if area > 0.0 { Some(origin + moment / area) } else { None }
     }
-}
-
-/// Whether a term's knots allow the closed form of [`separate_terms`]: each edge is vertical
-/// (`a == b`, `c == d`, possibly infinite) or has finite ends.
-fn closed_form_applies(k: &[f64; 4]) -> bool {
-    let [a, b, c, d] = *k;
-    let rising = a == b || (a.is_finite() && b.is_finite());
-    let falling = c == d || (c.is_finite() && d.is_finite());
-    rising && falling && a <= b && b <= c && c <= d
 }
 
 /// The centroid of the sum of the clipped terms `min(h_j, mu_j)` on `[lo, hi]`, for terms that

@@ -267,6 +267,14 @@ impl MembershipFunction {
         }
     }
 
+    /// The branch-free form of a trapezoid ([`Ramps`]), if it has one.
+    pub(crate) fn ramps(&self) -> Option<Ramps> {
+        match *self {
+            Self::Trapezoid { a, b, c, d } => Ramps::new([a, b, c, d]),
+            _ => None,
+        }
+    }
+
     /// Whether `vertical` edges (a == b or c == d, finite) exist: these need no special care
     /// in the exact integration but count as a jump in the grid bound.
     pub(crate) fn jump_count(&self) -> usize {
@@ -277,6 +285,17 @@ impl MembershipFunction {
             _ => 0,
         }
     }
+}
+
+/// Whether the trapezoid `[a, b, c, d]` is ordered and each edge is vertical (`a == b`,
+/// `c == d`, possibly infinite: a shoulder) or has finite ends, so that its edges can be
+/// written in closed form ([`Ramps`], the centroid of separated terms). A sloped edge out to
+/// infinity is not.
+pub(crate) fn closed_form_edges(k: &[f64; 4]) -> bool {
+    let [a, b, c, d] = *k;
+    let rising = a == b || (a.is_finite() && b.is_finite());
+    let falling = c == d || (c.is_finite() && d.is_finite());
+    rising && falling && a <= b && b <= c && c <= d
 }
 
 /// A trapezoid `[a, b, c, d]` compiled for evaluation without branches:
@@ -293,13 +312,10 @@ pub(crate) struct Ramps {
 }
 
 impl Ramps {
-    /// The compiled form, if every edge of `[a, b, c, d]` is vertical or has finite ends
-    /// (shoulders included; a sloped edge to infinity is left to [`trapezoid_degree`]).
+    /// The compiled form, if [`closed_form_edges`] (otherwise [`trapezoid_degree`] is used).
     pub(crate) fn new(knots: [f64; 4]) -> Option<Self> {
         let [a, b, c, d] = knots;
-        let rising = a == b || (a.is_finite() && b.is_finite());
-        let falling = c == d || (c.is_finite() && d.is_finite());
-        (rising && falling && a <= b && b <= c && c <= d).then(|| Self {
+        closed_form_edges(&knots).then(|| Self {
             a,
             rise: if b > a { 1.0 / (b - a) } else { f64::INFINITY },
             d,

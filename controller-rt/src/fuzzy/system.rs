@@ -307,9 +307,7 @@ impl FuzzySystem {
                     format!("at most {MAX_INPUT_TERMS} input terms in all are supported"),
                 ));
             }
-            let ramps = terms[first_term..]
-                .iter()
-                .all(|mf| mf.is_piecewise_linear() && Ramps::new(mf.knots()).is_some());
+            let ramps = terms[first_term..].iter().all(|mf| mf.ramps().is_some());
             inputs.push(Input {
                 name: input.name.clone(),
                 universe,
@@ -590,15 +588,7 @@ impl FuzzySystem {
             }
         }
         let min_pairs = config.and == AndOperator::Min && rules.iter().all(|r| (1..=2).contains(&r.count));
-        let ramps = terms
-            .iter()
-            .map(|mf| {
-                mf.is_piecewise_linear()
-                    .then(|| Ramps::new(mf.knots()))
-                    .flatten()
-                    .unwrap_or_default()
-            })
-            .collect();
+        let ramps = terms.iter().map(|mf| mf.ramps().unwrap_or_default()).collect();
         Ok(Self {
             ramps,
             by_consequent,
