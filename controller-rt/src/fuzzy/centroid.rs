@@ -199,6 +199,51 @@ pub(crate) struct ExactCentroid {
     /// For each term, the terms whose supports overlap its own inside `(lo, hi)` (bit mask),
     /// or `u32::MAX` if its knots do not allow the closed form of [`separate_terms`].
     overlaps: Vec<u32>,
+    /// For each term, the coefficients of its clipped area and moment as polynomials of the
+    /// clip height ([`ClipPolynomial`]); used only for the terms of `inside`.
+    polynomials: Vec<ClipPolynomial>,
+    /// The terms whose whole support lies in `[lo, hi]` (bit mask): no piece of theirs is cut
+    /// by the universe, so [`ClipPolynomial`] holds for them.
+    inside: u32,
+}
+
+/// Area and first moment (about the universe's midpoint `o`) of the trapezoid `[a, b, c, d]`
+/// clipped at height `h` in `(0, 1]`, as polynomials of `h`, for a term lying inside the
+/// universe. With `A = a - o`, `D = d - o`, `p = b - a`, `q = d - c` (the rising piece from `a`
+/// to `a + h p`, the plateau at `h`, the falling piece from `d - h q` to `d`):
+///
+/// - area `= h (D - A) - h^2 (p + q) / 2`;
+/// - moment `= h (D^2 - A^2) / 2 - h^2 (p A + q D) / 2 + h^3 (q^2 - p^2) / 6`.
+///
+/// The coefficients are taken at load, so a fired term costs five multiply-adds. The values
+/// agree with the pieces of [`separate_terms`] to rounding.
+#[derive(Debug, Clone, Copy, Default)]
+struct ClipPolynomial {
+    area: [f64; 2],
+    moment: [f64; 3],
+}
+
+impl ClipPolynomial {
+    fn new(k: &[f64; 4], origin: f64) -> Self {
+        let [a, b, c, d] = *k;
+        let (big_a, big_d, p, q) = (a - origin, d - origin, b - a, d - c);
+        Self {
+            area: [d - a, -0.5 * (p + q)],
+            moment: [
+                0.5 * (big_d * big_d - big_a * big_a),
+                -0.5 * (p * big_a + q * big_d),
+                (q * q - p * p) / 6.0,
+            ],
+        }
+    }
+
+    /// `(area, moment)` at clip height `h`.
+    #[inline(always)]
+    fn at(&self, h: f64) -> (f64, f64) {
+        let [a1, a2] = self.area;
+        let [m1, m2, m3] = self.moment;
+        (h * (a1 + h * a2), h * (m1 + h * (m2 + h * m3)))
+    }
 }
 
 impl ExactCentroid {
@@ -235,6 +280,12 @@ impl ExactCentroid {
                 })
             })
             .collect();
+        let origin = 0.5 * (lo + hi);
+        let polynomials = knots.iter().map(|k| ClipPolynomial::new(k, origin)).collect();
+        let inside = knots.iter().enumerate().fold(0u32, |mask, (j, k)| {
+            let within = closed_form_edges(k) && k[0].is_finite() && k[3].is_finite() && lo <= k[0] && k[3] <= hi;
+            if within { mask | 1 << j } else { mask }
+        });
         Self {
             knots,
             lo,
@@ -242,17 +293,22 @@ impl ExactCentroid {
             breakpoints,
             small,
             overlaps,
+            polynomials,
+            inside,
         }
     }
 
-    /// The centroid for clip heights `heights` (one per term), or `None` for zero area.
-    ///
-    /// When no two of the terms that fired overlap (their supports meet in at most a point),
-    /// the aggregate is the sum of the clipped terms and each is integrated in closed form
-    /// ([`separate_terms`]); otherwise the breakpoint sweep is used. The two agree to rounding
-    /// (unit test below), not bit for bit.
-    #[inline]
-    pub(crate) fn centroid(&self, heights: &[f64]) -> Option<f64> {
+    /// Whether [`Self::centroid`] takes the polynomials of [`ClipPolynomial`] for these
+    /// heights: the terms that fired do not overlap and each lies inside the universe.
+    #[cfg(test)]
+    fn takes_polynomials(&self, heights: &[f64]) -> bool {
+        let (mask, clash) = self.fired(heights);
+        mask != 0 && clash & mask == 0 && mask & !self.inside == 0
+    }
+
+    /// The terms that fired (bit mask) and the terms any of them overlaps.
+    #[inline(always)]
+    fn fired(&self, heights: &[f64]) -> (u32, u32) {
         let mut mask = 0u32;
         let mut clash = 0u32;
         for (j, (&h, &overlaps)) in heights.iter().zip(&self.overlaps).enumerate() {
@@ -261,10 +317,47 @@ impl ExactCentroid {
                 clash |= overlaps;
             }
         }
+        (mask, clash)
+    }
+
+    /// The centroid of separated terms that all lie inside the universe (`mask`, not empty):
+    /// the sum of their [`ClipPolynomial`]s.
+    #[inline(always)]
+    fn polynomial_centroid(&self, heights: &[f64], mask: u32) -> Option<f64> {
+        let mut area = 0.0;
+        let mut moment = 0.0;
+        let mut rest = mask;
+        while rest != 0 {
+            let j = rest.trailing_zeros() as usize;
+            rest &= rest - 1;
+            let (a, m) = self.polynomials[j].at(heights[j].min(1.0));
+            area += a;
+            moment += m;
+        }
+        if area > 0.0 {
+            Some(0.5 * (self.lo + self.hi) + moment / area)
+        } else {
+            None
+        }
+    }
+
+    /// The centroid for clip heights `heights` (one per term), or `None` for zero area.
+    ///
+    /// When no two of the terms that fired overlap (their supports meet in at most a point),
+    /// the aggregate is the sum of the clipped terms and each is integrated in closed form:
+    /// by its [`ClipPolynomial`] if it lies inside the universe, else piece by piece, cut to
+    /// the universe ([`separate_terms`]). Otherwise the breakpoint sweep is used. The closed
+    /// forms agree with the sweep to rounding (unit test below), not bit for bit.
+    #[inline]
+    pub(crate) fn centroid(&self, heights: &[f64]) -> Option<f64> {
+        let (mask, clash) = self.fired(heights);
         if mask == 0 {
             return None;
         }
         if clash & mask == 0 {
+            if mask & !self.inside == 0 {
+                return self.polynomial_centroid(heights, mask);
+            }
             return separate_terms(&self.knots, heights, self.lo, self.hi);
         }
         self.sweep(heights)
@@ -521,7 +614,8 @@ mod tests {
         assert!(fired > 50_000, "{fired}");
     }
 
-    /// Terms that fired and do not overlap take the closed form; it agrees with the
+    /// Terms that fired and do not overlap take a closed form (the polynomials where every
+    /// fired term lies inside the universe, the cut pieces otherwise); it agrees with the
     /// reference sweep to rounding (relative 1e-12 of the universe), on random separated
     /// terms (vertical edges, shoulders, terms reaching past the universe and touching
     /// neighbours included) and random heights.
@@ -530,6 +624,7 @@ mod tests {
         let mut rnd = uniform(0x2545_f491_4f6c_dd1d);
         let (lo, hi) = (-1.0, 1.0);
         let mut closed = 0;
+        let mut polynomial = 0;
         for case in 0..20_000 {
             let n_terms = 1 + case % 6;
             // n_terms separated supports: cut points in [-1.4, 1.4], shared ends now and then
@@ -566,8 +661,14 @@ mod tests {
                 let case = || format!("{knots:?} {heights:?}");
                 assert_close(want, compiled.centroid(&heights), hi - lo, &case);
                 closed += usize::from(want.is_some());
+                polynomial += usize::from(compiled.takes_polynomials(&heights));
             }
         }
         assert!(closed > 50_000, "{closed}");
+        // both closed forms are exercised: terms inside the universe, and terms cut by it
+        assert!(
+            polynomial > 10_000 && closed - polynomial > 10_000,
+            "{polynomial} of {closed}"
+        );
     }
 }

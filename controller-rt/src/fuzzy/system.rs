@@ -11,6 +11,9 @@ use super::rule::{is_identifier, parse_rule};
 /// The largest total number of input terms of a system (a stack buffer in the hot path).
 pub const MAX_INPUT_TERMS: usize = 64;
 
+// A term index fits the u8 of [`PairPlan`].
+const _: () = assert!(MAX_INPUT_TERMS <= 256);
+
 /// Input-term buffer of the small evaluation form (most rule bases fit).
 const SMALL_INPUT_TERMS: usize = 16;
 
@@ -139,10 +142,29 @@ pub struct FuzzySystem {
     /// The compiled trapezoids, one per entry of `terms` (a placeholder where the term is
     /// not one; read only for inputs with `ramps`).
     ramps: Vec<Ramps>,
-    /// AND is `min` and every rule has one or two clauses: the firing loop then needs no
-    /// dispatch on the operator and the clause count (a one-clause rule's `pair` repeats its
-    /// term, and `min(d, d) = d`, so the bits are the general loop's).
-    min_pairs: bool,
+    /// AND is `min` and every rule has one or two clauses (every QRC rule base): the rules
+    /// laid out for one firing pass without dispatch ([`PairPlan`]).
+    pairs: Option<PairPlan>,
+}
+
+/// The rules of a `min` rule base whose rules have one or two clauses, in the order of
+/// `by_consequent`: each rule's two term indices inline (a one-clause rule repeats its term,
+/// and `min(d, d) = d`) and its weight. One pass over it writes every firing strength and
+/// folds each Mamdani clip height in a register. Each operation is the general loop's, on
+/// the same operands in the same order, except `min(1, d)`, dropped because it is `d` for
+/// every degree in `[0, 1]`: the bits are the general loop's (unit test below).
+#[derive(Debug, Clone)]
+struct PairPlan {
+    rules: Vec<PairRule>,
+}
+
+/// One rule of a [`PairPlan`].
+#[derive(Debug, Clone, Copy)]
+struct PairRule {
+    terms: [u8; 2],
+    /// The rule's index (its slot in `firing`).
+    rule: u16,
+    weight: f64,
 }
 
 /// `a.min(b)` for operands that are never NaN (degrees and firing strengths: the inputs are
@@ -588,12 +610,23 @@ impl FuzzySystem {
             }
         }
         let min_pairs = config.and == AndOperator::Min && rules.iter().all(|r| (1..=2).contains(&r.count));
+        let pairs = (min_pairs && rules.len() <= usize::from(u16::MAX)).then(|| PairPlan {
+            rules: by_consequent
+                .iter()
+                .map(|&i| PairRule {
+                    // term indices are below MAX_INPUT_TERMS (checked above), so they fit a u8
+                    terms: rules[i].pair.map(|t| t as u8),
+                    rule: i as u16,
+                    weight: rules[i].weight,
+                })
+                .collect(),
+        });
         let ramps = terms.iter().map(|mf| mf.ramps().unwrap_or_default()).collect();
         Ok(Self {
             ramps,
             by_consequent,
             consequent_groups,
-            min_pairs,
+            pairs,
             name: config.name.clone().unwrap_or_default(),
             kind: config.kind,
             and: config.and,
@@ -773,17 +806,45 @@ impl FuzzySystem {
         any
     }
 
-    /// [`Self::fire`] when `min_pairs`: no dispatch per rule (7 % of the QRC step's
-    /// instructions), the same bits.
+    /// [`Self::fire`] by the [`PairPlan`]: every firing strength, and for `MAMDANI` each
+    /// concluded term's clip height into `heights` (one per output term). No test of whether a rule fired: no rule fired exactly when every
+    /// height is 0 (Mamdani) or the weights sum to 0 (Sugeno), which the output stages see.
+    /// `T` is a power of two and every term index is below it, so `& (T - 1)` keeps the index
+    /// and spares the bounds test.
     #[inline(always)]
-    fn fire_min_pairs(&self, degree: &[f64], firing: &mut [f64]) -> bool {
-        let mut any = false;
-        for (rule, w) in self.rules.iter().zip(firing.iter_mut()) {
-            let [t0, t1] = rule.pair.map(usize::from);
-            *w = lesser(lesser(1.0, degree[t0]), degree[t1]) * rule.weight;
-            any |= *w > 0.0;
+    fn fire_pairs<const T: usize, const MAMDANI: bool>(
+        &self,
+        plan: &PairPlan,
+        degree: &[f64; T],
+        firing: &mut [f64],
+        heights: &mut [f64],
+    ) {
+        const { assert!(T.is_power_of_two()) };
+        let at = |t: u8| degree[usize::from(t) & (T - 1)];
+        let strength = |r: &PairRule| lesser(at(r.terms[0]), at(r.terms[1])) * r.weight;
+        if !MAMDANI {
+            for r in &plan.rules {
+                if let Some(slot) = firing.get_mut(usize::from(r.rule)) {
+                    *slot = strength(r);
+                }
+            }
+            return;
         }
-        any
+        let mut start = 0;
+        for &(term, end) in &self.consequent_groups {
+            let mut h = 0.0f64;
+            for r in plan.rules.get(start..end).unwrap_or_default() {
+                let w = strength(r);
+                if let Some(slot) = firing.get_mut(usize::from(r.rule)) {
+                    *slot = w;
+                }
+                h = greater(h, w);
+            }
+            if let Some(slot) = heights.get_mut(term) {
+                *slot = h;
+            }
+            start = end;
+        }
     }
 
     /// The evaluation proper, on checked slices; `T` bounds the number of input terms (a
@@ -810,14 +871,6 @@ impl FuzzySystem {
                 }
             }
         }
-        let any = if self.min_pairs {
-            self.fire_min_pairs(&degree, firing)
-        } else {
-            self.fire(&degree, firing)
-        };
-        if !any {
-            return fallback(EvaluationStatus::NoRuleFired);
-        }
         let output = match &self.output {
             OutputModel::Mamdani {
                 lo,
@@ -827,12 +880,20 @@ impl FuzzySystem {
                 ..
             } => {
                 let mut heights = [0.0f64; MAX_OUTPUT_TERMS];
-                let mut start = 0;
-                for &(term, end) in &self.consequent_groups {
-                    heights[term] = self.by_consequent[start..end]
-                        .iter()
-                        .fold(0.0f64, |h, &i| greater(h, firing[i]));
-                    start = end;
+                match &self.pairs {
+                    Some(plan) => self.fire_pairs::<T, true>(plan, &degree, firing, &mut heights),
+                    None => {
+                        if !self.fire(&degree, firing) {
+                            return fallback(EvaluationStatus::NoRuleFired);
+                        }
+                        let mut start = 0;
+                        for &(term, end) in &self.consequent_groups {
+                            heights[term] = self.by_consequent[start..end]
+                                .iter()
+                                .fold(0.0f64, |h, &i| greater(h, firing[i]));
+                            start = end;
+                        }
+                    }
                 }
                 let heights = &heights[..terms.len()];
                 match centroid {
@@ -844,6 +905,14 @@ impl FuzzySystem {
                 functions,
                 weighted_sum,
             } => {
+                match &self.pairs {
+                    Some(plan) => self.fire_pairs::<T, false>(plan, &degree, firing, &mut [0.0; 0]),
+                    None => {
+                        if !self.fire(&degree, firing) {
+                            return fallback(EvaluationStatus::NoRuleFired);
+                        }
+                    }
+                }
                 let mut num = 0.0;
                 let mut den = 0.0;
                 for (rule, &w) in self.rules.iter().zip(firing.iter()) {
@@ -969,5 +1038,84 @@ terms = [{ name = "b", triangle = [0.0, 0.5, 1.0] }]
 "#;
         let err = build(text).expect_err("refused").to_string();
         assert!(err.contains("sugeno_aggregation"), "{err}");
+    }
+
+    /// The firing pass of the [`PairPlan`] against the general loop ([`FuzzySystem::fire`]
+    /// and the separate height fold), bit for bit in every firing strength, the output and the
+    /// status: on the QRC rule bases (one Mamdani, three Sugeno) and a Mamdani system with
+    /// weights and one-clause rules, at random inputs, at the terms' knots and beyond the
+    /// universe.
+    #[test]
+    fn the_pair_plan_fires_bit_for_bit_as_the_general_loop() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/qrc");
+        let mut systems: Vec<FuzzySystem> = ["spring_model", "behaviors_a", "behaviors_b", "behaviors_stability"]
+            .iter()
+            .map(|name| {
+                let config = FuzzySystemConfig::load(&dir.join(format!("{name}.toml"))).expect("loads");
+                FuzzySystem::from_config(&config, "").expect("builds")
+            })
+            .collect();
+        systems.push(
+            build(
+                r#"
+kind = "mamdani"
+default_output = 0.25
+rules = ["if e is a then u is low with 0.5", "if e is b and f is c then u is high", "if f is d then u is low with 0.75"]
+[[inputs]]
+name = "e"
+universe = [-1.0, 1.0]
+terms = [{ name = "a", triangle = [-1.0, -0.5, 0.2] }, { name = "b", right_shoulder = [0.0, 0.6] }]
+[[inputs]]
+name = "f"
+universe = [0.0, 2.0]
+terms = [{ name = "c", trapezoid = [0.0, 0.5, 1.0, 1.5] }, { name = "d", gaussian = [1.5, 0.3] }]
+[output]
+name = "u"
+universe = [0.0, 1.0]
+terms = [{ name = "low", triangle = [0.0, 0.25, 0.6] }, { name = "high", triangle = [0.4, 0.75, 1.0] }]
+"#,
+            )
+            .expect("builds"),
+        );
+        let mut rnd = crate::fuzzy::test_support::uniform(0x6a09_e667_f3bc_c909);
+        let mut fired = 0;
+        for system in &systems {
+            assert!(system.pairs.is_some(), "{} takes the plan", system.name());
+            let mut general = system.clone();
+            general.pairs = None;
+            let n = system.input_count();
+            let knots: Vec<f64> = system
+                .terms
+                .iter()
+                .flat_map(|mf| mf.knots())
+                .filter(|x| x.is_finite())
+                .collect();
+            for case in 0..20_000 {
+                let inputs: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let (lo, hi) = system.input_universe(i).unwrap_or((-3.0, 3.0));
+                        match case % 4 {
+                            0 => knots[(rnd() * knots.len() as f64) as usize % knots.len()],
+                            _ => lo - 0.2 * (hi - lo) + 1.4 * (hi - lo) * rnd(),
+                        }
+                    })
+                    .collect();
+                let mut want_firing = vec![0.0; system.rule_count()];
+                let mut got_firing = vec![f64::NAN; system.rule_count()];
+                let want = general.evaluate_with_status(&inputs, &mut want_firing);
+                let got = system.evaluate_with_status(&inputs, &mut got_firing);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&want_firing), bits(&got_firing), "{} at {inputs:?}", system.name());
+                assert_eq!(
+                    want.output.to_bits(),
+                    got.output.to_bits(),
+                    "{} at {inputs:?}",
+                    system.name()
+                );
+                assert_eq!(want.status, got.status, "{} at {inputs:?}", system.name());
+                fired += usize::from(got.status == EvaluationStatus::Fired);
+            }
+        }
+        assert!(fired > 50_000, "{fired}");
     }
 }
