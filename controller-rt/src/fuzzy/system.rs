@@ -807,10 +807,11 @@ impl FuzzySystem {
     }
 
     /// [`Self::fire`] by the [`PairPlan`]: every firing strength, and for `MAMDANI` each
-    /// concluded term's clip height into `heights` (one per output term). No test of whether a rule fired: no rule fired exactly when every
-    /// height is 0 (Mamdani) or the weights sum to 0 (Sugeno), which the output stages see.
-    /// `T` is a power of two and every term index is below it, so `& (T - 1)` keeps the index
-    /// and spares the bounds test.
+    /// concluded term's clip height into `heights` (one per output term). There is no test
+    /// of whether a rule fired: no rule fired exactly when every height is 0 (Mamdani) or
+    /// the weights sum to 0 (Sugeno), which the output stages see. `T` is a power of two and
+    /// every term index is below it, so `& (T - 1)` keeps the index and spares the bounds
+    /// test.
     #[inline(always)]
     fn fire_pairs<const T: usize, const MAMDANI: bool>(
         &self,
@@ -906,7 +907,7 @@ impl FuzzySystem {
                 weighted_sum,
             } => {
                 match &self.pairs {
-                    Some(plan) => self.fire_pairs::<T, false>(plan, &degree, firing, &mut [0.0; 0]),
+                    Some(plan) => self.fire_pairs::<T, false>(plan, &degree, firing, &mut []),
                     None => {
                         if !self.fire(&degree, firing) {
                             return fallback(EvaluationStatus::NoRuleFired);
