@@ -207,6 +207,20 @@ pub(crate) struct ExactCentroid {
     inside: u32,
 }
 
+/// How [`ExactCentroid::centroid`] integrates one aggregate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Method {
+    /// No term fired: no area.
+    NothingFired,
+    /// The terms that fired (this mask) do not overlap and lie inside the universe: the sum
+    /// of their [`ClipPolynomial`]s.
+    Polynomials(u32),
+    /// They do not overlap, and some reaches past the universe: [`separate_terms`].
+    Pieces,
+    /// Two of them overlap: the breakpoint sweep.
+    Sweep,
+}
+
 /// Area and first moment (about the universe's midpoint `o`) of the trapezoid `[a, b, c, d]`
 /// clipped at height `h` in `(0, 1]`, as polynomials of `h`, for a term lying inside the
 /// universe. With `A = a - o`, `D = d - o`, `p = b - a`, `q = d - c` (the rising piece from `a`
@@ -282,8 +296,9 @@ impl ExactCentroid {
             .collect();
         let origin = 0.5 * (lo + hi);
         let polynomials = knots.iter().map(|k| ClipPolynomial::new(k, origin)).collect();
+        // (the universe is finite, so a support within it is too)
         let inside = knots.iter().enumerate().fold(0u32, |mask, (j, k)| {
-            let within = closed_form_edges(k) && k[0].is_finite() && k[3].is_finite() && lo <= k[0] && k[3] <= hi;
+            let within = closed_form_edges(k) && lo <= k[0] && k[3] <= hi;
             if within { mask | 1 << j } else { mask }
         });
         Self {
@@ -298,17 +313,9 @@ impl ExactCentroid {
         }
     }
 
-    /// Whether [`Self::centroid`] takes the polynomials of [`ClipPolynomial`] for these
-    /// heights: the terms that fired do not overlap and each lies inside the universe.
-    #[cfg(test)]
-    fn takes_polynomials(&self, heights: &[f64]) -> bool {
-        let (mask, clash) = self.fired(heights);
-        mask != 0 && clash & mask == 0 && mask & !self.inside == 0
-    }
-
-    /// The terms that fired (bit mask) and the terms any of them overlaps.
+    /// How [`Self::centroid`] integrates the aggregate of these heights.
     #[inline(always)]
-    fn fired(&self, heights: &[f64]) -> (u32, u32) {
+    fn method(&self, heights: &[f64]) -> Method {
         let mut mask = 0u32;
         let mut clash = 0u32;
         for (j, (&h, &overlaps)) in heights.iter().zip(&self.overlaps).enumerate() {
@@ -317,7 +324,15 @@ impl ExactCentroid {
                 clash |= overlaps;
             }
         }
-        (mask, clash)
+        if mask == 0 {
+            Method::NothingFired
+        } else if clash & mask != 0 {
+            Method::Sweep
+        } else if mask & !self.inside == 0 {
+            Method::Polynomials(mask)
+        } else {
+            Method::Pieces
+        }
     }
 
     /// The centroid of separated terms that all lie inside the universe (`mask`, not empty):
@@ -350,17 +365,12 @@ impl ExactCentroid {
     /// forms agree with the sweep to rounding (unit test below), not bit for bit.
     #[inline]
     pub(crate) fn centroid(&self, heights: &[f64]) -> Option<f64> {
-        let (mask, clash) = self.fired(heights);
-        if mask == 0 {
-            return None;
+        match self.method(heights) {
+            Method::NothingFired => None,
+            Method::Polynomials(mask) => self.polynomial_centroid(heights, mask),
+            Method::Pieces => separate_terms(&self.knots, heights, self.lo, self.hi),
+            Method::Sweep => self.sweep(heights),
         }
-        if clash & mask == 0 {
-            if mask & !self.inside == 0 {
-                return self.polynomial_centroid(heights, mask);
-            }
-            return separate_terms(&self.knots, heights, self.lo, self.hi);
-        }
-        self.sweep(heights)
     }
 
     /// The breakpoint sweep, bit for bit [`exact_centroid`].
@@ -661,7 +671,7 @@ mod tests {
                 let case = || format!("{knots:?} {heights:?}");
                 assert_close(want, compiled.centroid(&heights), hi - lo, &case);
                 closed += usize::from(want.is_some());
-                polynomial += usize::from(compiled.takes_polynomials(&heights));
+                polynomial += usize::from(matches!(compiled.method(&heights), Method::Polynomials(_)));
             }
         }
         assert!(closed > 50_000, "{closed}");
