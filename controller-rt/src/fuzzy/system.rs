@@ -779,12 +779,12 @@ impl FuzzySystem {
         }
     }
 
-    /// Writes every rule's firing strength; whether any is positive. The same fold as the
-    /// general case, spelled out for one and two clauses (the operations and their order are
-    /// the fold's, so the bits are too).
+    /// Writes every rule's firing strength. The same fold as the general case, spelled out
+    /// for one and two clauses (the operations and their order are the fold's, so the bits
+    /// are too). Whether any rule fired is left to the output stages, as in
+    /// [`Self::fire_pairs`].
     #[inline(always)]
-    fn fire(&self, degree: &[f64], firing: &mut [f64]) -> bool {
-        let mut any = false;
+    fn fire(&self, degree: &[f64], firing: &mut [f64]) {
         for (rule, w) in self.rules.iter().zip(firing.iter_mut()) {
             let [t0, t1] = rule.pair.map(usize::from);
             let strength = match (self.and, rule.count) {
@@ -801,15 +801,13 @@ impl FuzzySystem {
                 }
             };
             *w = strength * rule.weight;
-            any |= *w > 0.0;
         }
-        any
     }
 
     /// [`Self::fire`] by the [`PairPlan`]: every firing strength, and for `MAMDANI` each
     /// concluded term's clip height into `heights` (one per output term). There is no test
-    /// of whether a rule fired: no rule fired exactly when every height is 0 (Mamdani) or
-    /// the weights sum to 0 (Sugeno), which the output stages see. `T` is a power of two and
+    /// of whether a rule fired: no rule fired exactly when every height is 0 (Mamdani: the
+    /// centroid has no area) or the weights sum to 0 (Sugeno), which the output stages see. `T` is a power of two and
     /// every term index is below it, so `& (T - 1)` keeps the index and spares the bounds
     /// test.
     #[inline(always)]
@@ -884,9 +882,7 @@ impl FuzzySystem {
                 match &self.pairs {
                     Some(plan) => self.fire_pairs::<T, true>(plan, &degree, firing, &mut heights),
                     None => {
-                        if !self.fire(&degree, firing) {
-                            return fallback(EvaluationStatus::NoRuleFired);
-                        }
+                        self.fire(&degree, firing);
                         let mut start = 0;
                         for &(term, end) in &self.consequent_groups {
                             heights[term] = self.by_consequent[start..end]
@@ -908,11 +904,7 @@ impl FuzzySystem {
             } => {
                 match &self.pairs {
                     Some(plan) => self.fire_pairs::<T, false>(plan, &degree, firing, &mut []),
-                    None => {
-                        if !self.fire(&degree, firing) {
-                            return fallback(EvaluationStatus::NoRuleFired);
-                        }
-                    }
+                    None => self.fire(&degree, firing),
                 }
                 let mut num = 0.0;
                 let mut den = 0.0;
