@@ -246,21 +246,24 @@ impl EnvelopeTracker {
         self.seen[i] = true;
     }
 
-    /// Whether the verdict is already "not bounded" whatever comes later: the last window has
-    /// begun and its peak so far exceeds both the floor and `growth_limit` times the first
+    /// Whether the verdict is already "not converging" whatever comes later: the last window
+    /// has begun and its peak so far exceeds both the floor and `decay_limit` times the first
     /// window's (final) peak. Peaks only grow, so [`Self::verdict`] can then only say
-    /// growing or diverged.
+    /// sustained, growing or diverged, none of which converges.
     #[inline]
-    pub fn growing_for_sure(&self) -> bool {
+    pub fn cannot_converge(&self) -> bool {
         let last = self.criterion.windows - 1;
         if !(self.seen[0] && self.seen[last]) {
             return false;
         }
-        self.classify(self.peaks[0], self.peaks[last]) == Boundedness::Growing
+        !matches!(
+            self.classify(self.peaks[0], self.peaks[last]),
+            Boundedness::Settled | Boundedness::Decaying
+        )
     }
 
     /// Settled, not growing or growing, by the first and the last window's peaks: the one
-    /// test of [`Self::verdict`] and [`Self::growing_for_sure`], so that an early stop can
+    /// test of [`Self::verdict`] and [`Self::cannot_converge`], so that an early stop can
     /// never disagree with the verdict of the whole run. The peaks are those of states within
     /// the divergence limit (the rig stops at a divergence before the tracker sees it).
     #[inline]

@@ -326,11 +326,13 @@ impl Prepared {
     /// The two verdicts of a range search at one point, with the run stopped as soon as the
     /// verdicts asked for are decided; they are exactly those of [`Self::run`]
     /// (`tests/sweep_early_stop.rs`):
-    /// - `converged` and `bounded` (when `criterion` is given): the converging (stable) and
-    ///   the bounded-states verdicts over the criterion's horizon. The run stops once the last window's envelope peak exceeds both
-    ///   the floor and `growth_limit` times the first window's peak (peaks only grow, so the
-    ///   verdict can only be "growing" or "diverged" from then on, both unbounded), or at a
-    ///   divergence; otherwise it runs the whole horizon.
+    /// - `converged` (when `criterion` is given): the converging (stable) verdict over the
+    ///   criterion's horizon. The run stops once the last window's envelope peak exceeds
+    ///   both the floor and `decay_limit` times the first window's peak (peaks only grow, so
+    ///   the verdict can only be sustained, growing or diverged from then on, none of them
+    ///   converging), or at a divergence; otherwise it runs the whole horizon. The bounded
+    ///   verdict is not judged: a sustained oscillation is decided at the first peak of the
+    ///   last window, where telling it from growth would take the whole window.
     /// - `l_settles`: `t_L <= l_within_s` over the config's duration. Without a criterion the
     ///   run stops at the first controller sample later than `l_within_s` plus one period
     ///   with `|L|` outside its band: any later entry into the band is later than
@@ -352,13 +354,13 @@ impl Prepared {
         } = self.open(point, None, criterion)?;
         let band = config.metrics.spring_band_m;
         let l_decided_after_s = l_within_s + period_s;
-        let mut stopped_growing = false;
+        let mut stopped_not_converging = false;
         let mut stopped_unsettled = false;
         let (metrics, _) = self.simulate(&mut rig, metrics_samples, |truth| match envelope.as_mut() {
             Some(e) => {
                 e.sample(truth.time_s, &truth.state);
-                if truth.step >= metrics_samples && e.growing_for_sure() {
-                    stopped_growing = true;
+                if truth.step >= metrics_samples && e.cannot_converge() {
+                    stopped_not_converging = true;
                     return false;
                 }
                 true
@@ -375,11 +377,9 @@ impl Prepared {
         });
         let l_settles = !stopped_unsettled && l_settles_within(&metrics.unwrap_or_else(|| rig.metrics()), l_within_s);
         let verdict = envelope.map(|e| e.verdict(rig.diverged(), None));
-        let bounded = verdict.as_ref().map(|v| !stopped_growing && v.bounded);
-        let converged = verdict.as_ref().map(|v| !stopped_growing && v.converged);
+        let converged = verdict.as_ref().map(|v| !stopped_not_converging && v.converged);
         Ok(Verdicts {
             converged,
-            bounded,
             l_settles,
             simulated_s: rig.time_s(),
         })
@@ -407,8 +407,6 @@ struct Opening {
 pub struct Verdicts {
     /// Converging, the stable verdict (when a criterion was given).
     pub converged: Option<bool>,
-    /// Bounded states, the weaker verdict (when a criterion was given).
-    pub bounded: Option<bool>,
     /// `t_L <= l_within_s`.
     pub l_settles: bool,
     /// Simulated time until the verdicts were decided, s (ordered, not bitwise: for stats).
