@@ -328,11 +328,66 @@ impl Ramps {
     /// [`trapezoid_degree`] does.
     #[inline(always)]
     pub(crate) fn degree(&self, x: f64) -> f64 {
-        let up = (x - self.a) * self.rise;
-        let down = (self.d - x) * self.fall;
-        let m = if up < down { up } else { down };
-        let v = if m < 1.0 { m } else { 1.0 };
-        if v > 0.0 { v } else { 0.0 }
+        ramp_degree(x, self.a, self.rise, self.d, self.fall)
+    }
+}
+
+/// [`Ramps::degree`] of the ramps `a, rise, d, fall`, the one formula of both forms.
+#[inline(always)]
+fn ramp_degree(x: f64, a: f64, rise: f64, d: f64, fall: f64) -> f64 {
+    let up = (x - a) * rise;
+    let down = (d - x) * fall;
+    let m = if up < down { up } else { down };
+    let v = if m < 1.0 { m } else { 1.0 };
+    if v > 0.0 { v } else { 0.0 }
+}
+
+/// The most terms of one input a [`RampBlock`] holds.
+pub(crate) const BLOCK_LANES: usize = 8;
+
+/// The [`Ramps`] of one input's terms as four arrays, padded to [`BLOCK_LANES`], so that
+/// all its degrees are one fixed-length, branch-free pass (`N` lanes, the term count
+/// rounded up to even: whole pairs of SIMD lanes) with no loop count, remainder or gather. Each lane is
+/// [`Ramps::degree`], operation for operation, so the degrees are its bits. A padding lane
+/// has `a = d = rise = fall = 0`: its degree is 0 (`x` is finite) and is never read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
+pub(crate) struct RampBlock {
+    a: [f64; BLOCK_LANES],
+    rise: [f64; BLOCK_LANES],
+    d: [f64; BLOCK_LANES],
+    fall: [f64; BLOCK_LANES],
+}
+
+impl RampBlock {
+    /// The block of `ramps` with its lane count (2, 4, 6 or 8), if there are at most
+    /// [`BLOCK_LANES`].
+    pub(crate) fn new(ramps: &[Ramps]) -> Option<(Self, usize)> {
+        if ramps.is_empty() || ramps.len() > BLOCK_LANES {
+            return None;
+        }
+        let mut block = Self {
+            a: [0.0; BLOCK_LANES],
+            rise: [0.0; BLOCK_LANES],
+            d: [0.0; BLOCK_LANES],
+            fall: [0.0; BLOCK_LANES],
+        };
+        for (i, r) in ramps.iter().enumerate() {
+            block.a[i] = r.a;
+            block.rise[i] = r.rise;
+            block.d[i] = r.d;
+            block.fall[i] = r.fall;
+        }
+        Some((block, ramps.len().div_ceil(2) * 2))
+    }
+
+    /// The degrees of the first `N` lanes at a finite `x`.
+    #[inline(always)]
+    pub(crate) fn degrees<const N: usize>(&self, x: f64, out: &mut [f64; N]) {
+        const { assert!(N <= BLOCK_LANES) };
+        for (i, slot) in out.iter_mut().enumerate() {
+            *slot = ramp_degree(x, self.a[i], self.rise[i], self.d[i], self.fall[i]);
+        }
     }
 }
 

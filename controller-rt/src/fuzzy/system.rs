@@ -5,7 +5,7 @@ use std::collections::HashSet;
 use super::FuzzyError;
 use super::centroid::{self, ExactCentroid, MAX_OUTPUT_TERMS};
 use super::config::{AndOperator, FuzzySystemConfig, InferenceKind, SugenoAggregation, TermConfig};
-use super::membership::{MembershipFunction, Ramps};
+use super::membership::{BLOCK_LANES, MembershipFunction, RampBlock, Ramps};
 use super::rule::{is_identifier, parse_rule};
 
 /// The largest total number of input terms of a system (a stack buffer in the hot path).
@@ -52,8 +52,37 @@ struct Input {
     /// Range of this input's terms in `FuzzySystem::terms`.
     first_term: usize,
     term_count: usize,
-    /// Every term of this input is a trapezoid with a compiled [`Ramps`] form.
-    ramps: bool,
+}
+
+/// One input's degrees as [`FuzzySystem::evaluate_in`] computes them (inputs with terms
+/// only, in input order).
+#[derive(Debug, Clone)]
+struct DegreeStep {
+    /// The input's index.
+    input: usize,
+    /// Its universe, to which the input is clamped.
+    lo: f64,
+    hi: f64,
+    /// Its first term's index (and degree slot).
+    first_term: usize,
+    term_count: usize,
+    /// How its degrees are computed.
+    degrees: Degrees,
+}
+
+/// How an input's degrees are computed.
+#[derive(Debug, Clone)]
+enum Degrees {
+    /// Term by term, [`MembershipFunction::degree`].
+    Terms,
+    /// Every term is a trapezoid with a compiled [`Ramps`] form: term by term on those.
+    Ramps,
+    /// Every term is a trapezoid and there are at most [`BLOCK_LANES`]: all degrees in one
+    /// pass of `lanes` lanes. The lanes past the input's terms are written into the slots
+    /// of the inputs after it, which overwrite them (inputs are evaluated in order, and an
+    /// input with terms writes all of its slots), or past the last term, where no rule
+    /// reads; the load checks that the degree buffer holds them.
+    Block { lanes: usize, block: Box<RampBlock> },
 }
 
 #[derive(Debug, Clone)]
@@ -142,6 +171,8 @@ pub struct FuzzySystem {
     /// The compiled trapezoids, one per entry of `terms` (a placeholder where the term is
     /// not one; read only for inputs with `ramps`).
     ramps: Vec<Ramps>,
+    /// How each input's degrees are computed, in input order.
+    degree_plan: Vec<DegreeStep>,
     /// AND is `min` and every rule has one or two clauses (every QRC rule base): the rules
     /// laid out for one firing pass without dispatch ([`PairPlan`]).
     pairs: Option<PairPlan>,
@@ -165,6 +196,15 @@ struct PairRule {
     /// The rule's index (its slot in `firing`).
     rule: u16,
     weight: f64,
+}
+
+/// The first `N` lanes of `block` at `x` into the start of `out` (which the load made long
+/// enough; were it not, nothing is written and the degrees stay 0).
+#[inline(always)]
+fn block_degrees<const N: usize>(block: &RampBlock, x: f64, out: &mut [f64]) {
+    if let Some(out) = out.first_chunk_mut::<N>() {
+        block.degrees::<N>(x, out);
+    }
 }
 
 /// `a.min(b)` for operands that are never NaN (degrees and firing strengths: the inputs are
@@ -329,15 +369,44 @@ impl FuzzySystem {
                     format!("at most {MAX_INPUT_TERMS} input terms in all are supported"),
                 ));
             }
-            let ramps = terms[first_term..].iter().all(|mf| mf.ramps().is_some());
             inputs.push(Input {
                 name: input.name.clone(),
                 universe,
                 first_term,
                 term_count: input.terms.len(),
-                ramps,
             });
         }
+        // The degree buffer `evaluate_in` is given for this many terms.
+        let buffer = if terms.len() <= SMALL_INPUT_TERMS {
+            SMALL_INPUT_TERMS
+        } else {
+            MAX_INPUT_TERMS
+        };
+        let degree_plan = inputs
+            .iter()
+            .enumerate()
+            .filter_map(|(i, input)| {
+                let (lo, hi) = input.universe?;
+                let range = input.first_term..input.first_term + input.term_count;
+                let ramps: Option<Vec<Ramps>> = terms[range].iter().map(MembershipFunction::ramps).collect();
+                let degrees = match ramps.as_deref().map(|r| (r, RampBlock::new(r))) {
+                    Some((_, Some((block, lanes)))) if input.first_term + lanes <= buffer => Degrees::Block {
+                        lanes,
+                        block: Box::new(block),
+                    },
+                    Some(_) => Degrees::Ramps,
+                    None => Degrees::Terms,
+                };
+                Some(DegreeStep {
+                    input: i,
+                    lo,
+                    hi,
+                    first_term: input.first_term,
+                    term_count: input.term_count,
+                    degrees,
+                })
+            })
+            .collect();
 
         // output
         let out = &config.output;
@@ -624,6 +693,7 @@ impl FuzzySystem {
         let ramps = terms.iter().map(|mf| mf.ramps().unwrap_or_default()).collect();
         Ok(Self {
             ramps,
+            degree_plan,
             by_consequent,
             consequent_groups,
             pairs,
@@ -855,15 +925,30 @@ impl FuzzySystem {
             status,
         };
         let mut degree = [0.0f64; T];
-        for (input, &x) in self.inputs.iter().zip(inputs) {
-            if let Some((lo, hi)) = input.universe {
-                let x = x.clamp(lo, hi);
-                let range = input.first_term..input.first_term + input.term_count;
-                if input.ramps {
+        for step in &self.degree_plan {
+            let Some(&x) = inputs.get(step.input) else { continue };
+            // `x.clamp(lo, hi)` for a finite x, without its check that lo <= hi (the load's)
+            let x = if x < step.lo {
+                step.lo
+            } else if x > step.hi {
+                step.hi
+            } else {
+                x
+            };
+            let range = step.first_term..step.first_term + step.term_count;
+            match &step.degrees {
+                Degrees::Block { lanes, block } => match lanes {
+                    2 => block_degrees::<2>(block, x, &mut degree[range.start..]),
+                    4 => block_degrees::<4>(block, x, &mut degree[range.start..]),
+                    6 => block_degrees::<6>(block, x, &mut degree[range.start..]),
+                    _ => block_degrees::<BLOCK_LANES>(block, x, &mut degree[range.start..]),
+                },
+                Degrees::Ramps => {
                     for (d, r) in degree[range.clone()].iter_mut().zip(&self.ramps[range]) {
                         *d = r.degree(x);
                     }
-                } else {
+                }
+                Degrees::Terms => {
                     for (d, mf) in degree[range.clone()].iter_mut().zip(&self.terms[range]) {
                         *d = mf.degree(x);
                     }
@@ -1040,14 +1125,7 @@ terms = [{ name = "b", triangle = [0.0, 0.5, 1.0] }]
     /// universe.
     #[test]
     fn the_pair_plan_fires_bit_for_bit_as_the_general_loop() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/qrc");
-        let mut systems: Vec<FuzzySystem> = ["spring_model", "behaviors_a", "behaviors_b", "behaviors_stability"]
-            .iter()
-            .map(|name| {
-                let config = FuzzySystemConfig::load(&dir.join(format!("{name}.toml"))).expect("loads");
-                FuzzySystem::from_config(&config, "").expect("builds")
-            })
-            .collect();
+        let mut systems = qrc_systems();
         systems.push(
             build(
                 r#"
@@ -1076,39 +1154,155 @@ terms = [{ name = "low", triangle = [0.0, 0.25, 0.6] }, { name = "high", triangl
             assert!(system.pairs.is_some(), "{} takes the plan", system.name());
             let mut general = system.clone();
             general.pairs = None;
-            let n = system.input_count();
-            let knots: Vec<f64> = system
-                .terms
-                .iter()
-                .flat_map(|mf| mf.knots())
-                .filter(|x| x.is_finite())
-                .collect();
-            for case in 0..20_000 {
-                let inputs: Vec<f64> = (0..n)
-                    .map(|i| {
-                        let (lo, hi) = system.input_universe(i).unwrap_or((-3.0, 3.0));
-                        match case % 4 {
-                            0 => knots[(rnd() * knots.len() as f64) as usize % knots.len()],
-                            _ => lo - 0.2 * (hi - lo) + 1.4 * (hi - lo) * rnd(),
-                        }
-                    })
-                    .collect();
-                let mut want_firing = vec![0.0; system.rule_count()];
-                let mut got_firing = vec![f64::NAN; system.rule_count()];
-                let want = general.evaluate_with_status(&inputs, &mut want_firing);
-                let got = system.evaluate_with_status(&inputs, &mut got_firing);
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&want_firing), bits(&got_firing), "{} at {inputs:?}", system.name());
-                assert_eq!(
-                    want.output.to_bits(),
-                    got.output.to_bits(),
-                    "{} at {inputs:?}",
-                    system.name()
-                );
-                assert_eq!(want.status, got.status, "{} at {inputs:?}", system.name());
-                fired += usize::from(got.status == EvaluationStatus::Fired);
-            }
+            fired += assert_same_evaluations(system, &general, &mut rnd);
         }
         assert!(fired > 50_000, "{fired}");
+    }
+
+    /// The four QRC rule bases of configs/qrc.
+    fn qrc_systems() -> Vec<FuzzySystem> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/qrc");
+        ["spring_model", "behaviors_a", "behaviors_b", "behaviors_stability"]
+            .iter()
+            .map(|name| {
+                let config = FuzzySystemConfig::load(&dir.join(format!("{name}.toml"))).expect("loads");
+                FuzzySystem::from_config(&config, "").expect("builds")
+            })
+            .collect()
+    }
+
+    /// Evaluates `system` and `reference` at 20 000 inputs (a quarter at the terms' knots, the
+    /// rest uniform over the universes and 20 % beyond them) and asserts that every firing
+    /// strength, output and status is the same bit for bit. Returns how many fired.
+    fn assert_same_evaluations(system: &FuzzySystem, reference: &FuzzySystem, rnd: &mut impl FnMut() -> f64) -> usize {
+        let n = system.input_count();
+        let knots: Vec<f64> = system
+            .terms
+            .iter()
+            .flat_map(|mf| mf.knots())
+            .filter(|x| x.is_finite())
+            .collect();
+        let mut fired = 0;
+        for case in 0..20_000 {
+            let inputs: Vec<f64> = (0..n)
+                .map(|i| {
+                    let (lo, hi) = system.input_universe(i).unwrap_or((-3.0, 3.0));
+                    match case % 4 {
+                        0 => knots[(rnd() * knots.len() as f64) as usize % knots.len()],
+                        _ => lo - 0.2 * (hi - lo) + 1.4 * (hi - lo) * rnd(),
+                    }
+                })
+                .collect();
+            let mut want_firing = vec![0.0; system.rule_count()];
+            let mut got_firing = vec![f64::NAN; system.rule_count()];
+            let want = reference.evaluate_with_status(&inputs, &mut want_firing);
+            let got = system.evaluate_with_status(&inputs, &mut got_firing);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&want_firing), bits(&got_firing), "{} at {inputs:?}", system.name());
+            assert_eq!(
+                want.output.to_bits(),
+                got.output.to_bits(),
+                "{} at {inputs:?}",
+                system.name()
+            );
+            assert_eq!(want.status, got.status, "{} at {inputs:?}", system.name());
+            fired += usize::from(got.status == EvaluationStatus::Fired);
+        }
+        fired
+    }
+
+    /// The kinds of an input degree plan, `B<lanes>`, `R` (ramps term by term) or `T`.
+    fn plan_kinds(system: &FuzzySystem) -> Vec<String> {
+        system
+            .degree_plan
+            .iter()
+            .map(|step| match &step.degrees {
+                Degrees::Block { lanes, .. } => format!("B{lanes}"),
+                Degrees::Ramps => "R".into(),
+                Degrees::Terms => "T".into(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn ramp_blocks_give_the_degrees_of_the_term_by_term_loop_bit_for_bit() {
+        // Inputs of 9 trapezoids (more than a block holds), 1, 3 (its padding lane written
+        // into the gaussian's slot, which is evaluated after it), a gaussian (term by term);
+        // blocks that fill the 16-slot buffer to its end; a last block that would pass it;
+        // and a 21-term system (the 64-slot buffer).
+        let term = |i: usize, n: usize| {
+            let c = -1.0 + 2.0 * i as f64 / n.max(2) as f64;
+            match i % 4 {
+                0 => format!(r#"{{ name = "t{i}", triangle = [{}, {c}, {}] }}"#, c - 0.4, c + 0.3),
+                1 => format!(
+                    r#"{{ name = "t{i}", trapezoid = [{}, {}, {}, {}] }}"#,
+                    c - 0.5,
+                    c - 0.1,
+                    c + 0.1,
+                    c + 0.2
+                ),
+                2 => format!(r#"{{ name = "t{i}", left_shoulder = [{c}, {}] }}"#, c + 0.25),
+                _ => format!(r#"{{ name = "t{i}", right_shoulder = [{}, {c}] }}"#, c - 0.35),
+            }
+        };
+        let system = |sizes: &[usize]| {
+            let mut inputs = String::new();
+            let mut rules = Vec::new();
+            for (k, &n) in sizes.iter().enumerate() {
+                let terms: Vec<String> = if n == 0 {
+                    vec![r#"{ name = "t0", gaussian = [0.2, 0.3] }"#.into()]
+                } else {
+                    (0..n).map(|i| term(i, n)).collect()
+                };
+                inputs += &format!(
+                    "[[inputs]]\nname = \"x{k}\"\nuniverse = [-1.0, 1.0]\nterms = [{}]\n",
+                    terms.join(", ")
+                );
+                for i in 0..terms.len() {
+                    let next = (k + 1) % sizes.len();
+                    let out = if (i + k) % 2 == 0 { "low" } else { "high" };
+                    rules.push(format!("\"if x{k} is t{i} and x{next} is t0 then u is {out}\""));
+                }
+            }
+            let text = format!(
+                "kind = \"mamdani\"\ndefault_output = 0.5\nrules = [{}]\n{}[output]\nname = \"u\"\nuniverse = [0.0, 1.0]\nterms = [{{ name = \"low\", triangle = [0.0, 0.25, 0.6] }}, {{ name = \"high\", triangle = [0.4, 0.75, 1.0] }}]\n",
+                rules.join(", "),
+                inputs
+            );
+            build(&text).expect("builds")
+        };
+        let small = system(&[9, 1, 3, 0]);
+        assert_eq!(plan_kinds(&small), ["R", "B2", "B4", "T"]);
+        let tight = system(&[2, 4, 2, 8]);
+        assert_eq!(
+            plan_kinds(&tight),
+            ["B2", "B4", "B2", "B8"],
+            "16 terms fill the small buffer"
+        );
+        let over = system(&[8, 4, 1, 3]);
+        assert_eq!(
+            plan_kinds(&over),
+            ["B8", "B4", "B2", "R"],
+            "the last block would pass slot 16"
+        );
+        let large = system(&[8, 6, 3, 4]);
+        assert_eq!(plan_kinds(&large), ["B8", "B6", "B4", "B4"]);
+        let mut systems = qrc_systems();
+        systems.extend([small, tight, over, large]);
+        let mut rnd = crate::fuzzy::test_support::uniform(0xbb67_ae85_84ca_a73b);
+        let mut blocks = 0;
+        let mut fired = 0;
+        for system in &systems {
+            let mut reference = system.clone();
+            for step in &mut reference.degree_plan {
+                if matches!(step.degrees, Degrees::Block { .. }) {
+                    step.degrees = Degrees::Ramps;
+                    blocks += 1;
+                }
+            }
+            fired += assert_same_evaluations(system, &reference, &mut rnd);
+        }
+        assert!(blocks >= 16, "{blocks} inputs took a block");
+        assert!(fired > 100_000, "{fired}");
     }
 }
