@@ -126,7 +126,7 @@ impl KalmanEstimator {
     /// Advances with the command applied over this period and the measured output.
     #[inline]
     pub fn update(&mut self, u_n: f64, y_m: f64) {
-        self.filter.step(&[u_n, y_m]);
+        self.filter.advance(&[u_n, y_m]);
     }
 
     /// Zeroes the estimate.

@@ -16,6 +16,10 @@ pub struct CompiledLti {
     inputs: usize,
     state_from_state: [[f64; MAX_ORDER]; MAX_ORDER],
     state_from_input: [[f64; MAX_INPUTS]; MAX_ORDER],
+    /// `A` and `B` by columns (`state_columns[j][i]` is `A[i][j]`), for the sized steps,
+    /// which run down all rows at once in SIMD lanes.
+    state_columns: [[f64; MAX_ORDER]; MAX_ORDER],
+    input_columns: [[f64; MAX_ORDER]; MAX_INPUTS],
     output_from_state: [f64; MAX_ORDER],
     output_from_input: [f64; MAX_INPUTS],
     state: [f64; MAX_ORDER],
@@ -48,6 +52,8 @@ impl CompiledLti {
             inputs,
             state_from_state: [[0.0; MAX_ORDER]; MAX_ORDER],
             state_from_input: [[0.0; MAX_INPUTS]; MAX_ORDER],
+            state_columns: [[0.0; MAX_ORDER]; MAX_ORDER],
+            input_columns: [[0.0; MAX_ORDER]; MAX_INPUTS],
             output_from_state: [0.0; MAX_ORDER],
             output_from_input: [0.0; MAX_INPUTS],
             state: [0.0; MAX_ORDER],
@@ -55,9 +61,11 @@ impl CompiledLti {
         for i in 0..order {
             for j in 0..order {
                 out.state_from_state[i][j] = sys.a[(i, j)];
+                out.state_columns[j][i] = sys.a[(i, j)];
             }
             for j in 0..inputs {
                 out.state_from_input[i][j] = sys.b[(i, j)];
+                out.input_columns[j][i] = sys.b[(i, j)];
             }
             out.output_from_state[i] = sys.c[(0, i)];
         }
@@ -95,13 +103,26 @@ impl CompiledLti {
     /// so the result is bit for bit that of the general loop (tested).
     #[inline]
     pub fn step(&mut self, input: &[f64]) -> f64 {
+        self.step_with::<true>(input)
+    }
+
+    /// [`step`](Self::step) without the output: advances `x` to `x[n+1]` only (a filter
+    /// whose estimate is its state).
+    #[inline]
+    pub fn advance(&mut self, input: &[f64]) {
+        self.step_with::<false>(input);
+    }
+
+    /// The step, with the output computed if `OUTPUT` (0 otherwise).
+    #[inline(always)]
+    fn step_with<const OUTPUT: bool>(&mut self, input: &[f64]) -> f64 {
         let m = self.inputs.min(input.len());
         macro_rules! sized {
             ($($n:literal),*) => {
                 match (self.order, m) {
-                    $(($n, 1) => self.step_sized::<$n, 1>(input),
-                      ($n, 2) => self.step_sized::<$n, 2>(input),
-                      ($n, 4) => self.step_sized::<$n, 4>(input),)*
+                    $(($n, 1) => self.step_sized::<$n, 1, OUTPUT>(input),
+                      ($n, 2) => self.step_sized::<$n, 2, OUTPUT>(input),
+                      ($n, 4) => self.step_sized::<$n, 4, OUTPUT>(input),)*
                     _ => self.step_general(input),
                 }
             };
@@ -109,15 +130,34 @@ impl CompiledLti {
         sized!(0, 1, 2, 3, 4, 5, 6, 7, 8)
     }
 
+    /// Row `i` of the next state is `dot(A_i, x) + dot(B_i, u)`, each dot summed left to
+    /// right from `-0.0` as `Sum` does in the general loop; here every row's sum advances
+    /// at once, a column at a time.
     #[inline(always)]
-    fn step_sized<const N: usize, const M: usize>(&mut self, input: &[f64]) -> f64 {
+    fn step_sized<const N: usize, const M: usize, const OUTPUT: bool>(&mut self, input: &[f64]) -> f64 {
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
         let mut x = [0.0; N];
         x.copy_from_slice(&self.state[..N]);
         let u = &input[..M];
-        let y = dot(&self.output_from_state[..N], &x) + dot(&self.output_from_input[..M], u);
-        for i in 0..N {
-            self.state[i] = dot(&self.state_from_state[i][..N], &x) + dot(&self.state_from_input[i][..M], u);
+        let y = if OUTPUT {
+            dot(&self.output_from_state[..N], &x) + dot(&self.output_from_input[..M], u)
+        } else {
+            0.0
+        };
+        let mut ax = [-0.0f64; N];
+        for (column, &xj) in self.state_columns.iter().zip(&x) {
+            for (acc, &a) in ax.iter_mut().zip(column) {
+                *acc += a * xj;
+            }
+        }
+        let mut bu = [-0.0f64; N];
+        for (column, &uk) in self.input_columns.iter().zip(u) {
+            for (acc, &b) in bu.iter_mut().zip(column) {
+                *acc += b * uk;
+            }
+        }
+        for ((slot, p), q) in self.state.iter_mut().zip(ax).zip(bu) {
+            *slot = p + q;
         }
         y
     }
@@ -185,17 +225,20 @@ mod tests {
                 };
                 let mut sized = CompiledLti::new(&sys).expect("fits");
                 let mut general = sized.clone();
+                let mut advanced = sized.clone();
                 for n in 0..200 {
                     let u: Vec<f64> = (0..inputs).map(|j| ((n * (j + 1)) as f64 * 0.37).sin() * 1e3).collect();
                     let ys = sized.step(&u);
+                    advanced.advance(&u);
                     let yg = general.step_general(&u);
                     assert_eq!(ys.to_bits(), yg.to_bits(), "order {order}, inputs {inputs}, step {n}");
-                    let same = sized
-                        .state()
-                        .iter()
-                        .zip(general.state())
-                        .all(|(p, q)| p.to_bits() == q.to_bits());
-                    assert!(same, "order {order}, inputs {inputs}, step {n}");
+                    let bits = |s: &CompiledLti| s.state().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&sized), bits(&general), "order {order}, inputs {inputs}, step {n}");
+                    assert_eq!(
+                        bits(&advanced),
+                        bits(&general),
+                        "advance: order {order}, inputs {inputs}, step {n}"
+                    );
                 }
             }
         }
