@@ -128,6 +128,8 @@ pub struct SimulatedRig {
     sample: u64,
     plant_steps: u64,
     diverged: bool,
+    /// The metrics no longer accumulate ([`Self::freeze_metrics`]).
+    metrics_frozen: bool,
 }
 
 impl SimulatedRig {
@@ -157,6 +159,7 @@ impl SimulatedRig {
             controller_period_s: run.controller_period_s,
             total_samples: (run.duration_s / run.controller_period_s).round() as u64,
             sample: 0,
+            metrics_frozen: false,
             plant_steps: 0,
             diverged: false,
         })
@@ -245,15 +248,17 @@ impl SimulatedRig {
             self.plant_steps += 1;
             let xs = self.plant.state();
             let ts = t + (i + 1) as f64 * h;
-            self.metrics.update(&StepSignals {
-                time_s: ts,
-                y_m: xs[1],
-                spring_length_m: xs[1] - xs[0],
-                reference_m: self.scenario.reference_m(ts),
-                force_start_n: force_start,
-                force_end_n: self.plant.applied_force_n(),
-                step_s: h,
-            });
+            if !self.metrics_frozen {
+                self.metrics.update(&StepSignals {
+                    time_s: ts,
+                    y_m: xs[1],
+                    spring_length_m: xs[1] - xs[0],
+                    reference_m: self.scenario.reference_m(ts),
+                    force_start_n: force_start,
+                    force_end_n: self.plant.applied_force_n(),
+                    step_s: h,
+                });
+            }
             if xs.iter().any(|v| v.is_nan() || v.abs() > limit) {
                 self.metrics.diverged(ts);
                 self.diverged = true;
@@ -266,6 +271,14 @@ impl SimulatedRig {
     /// The metrics so far.
     pub fn metrics(&self) -> Metrics {
         self.metrics.finish()
+    }
+
+    /// Stops accumulating the metrics: from now on [`Self::metrics`] are those of the
+    /// samples so far, except that a later divergence is still recorded (its time in
+    /// `diverged_at_s`, and [`Self::diverged`]). For a run that goes on past its metrics'
+    /// duration for another criterion, which then need not pay for them.
+    pub fn freeze_metrics(&mut self) {
+        self.metrics_frozen = true;
     }
 }
 
@@ -292,5 +305,80 @@ impl Rig for SimulatedRig {
     }
     fn metrics(&self) -> Metrics {
         SimulatedRig::metrics(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{ActuatorConfig, NoiseConfig, PlantConfig, RunSection};
+
+    fn rig(duration_s: f64, divergence_limit: f64) -> SimulatedRig {
+        let run = RunSection {
+            name: None,
+            duration_s,
+            plant_step_s: 0.001,
+            controller_period_s: 0.001,
+            seed: 3,
+        };
+        let plant = PlantConfig {
+            m1_kg: 1.0,
+            m2_kg: 1.0,
+            k_n_per_m: 1.0,
+            actuator: ActuatorConfig::default(),
+        };
+        let metrics = MetricsConfig {
+            divergence_limit,
+            ..MetricsConfig::default()
+        };
+        SimulatedRig::new(
+            &run,
+            &plant,
+            Scenario::ImpulseOnM2 { impulse_n_s: 1.0 },
+            &NoiseConfig::default(),
+            metrics,
+        )
+        .expect("builds")
+    }
+
+    #[test]
+    fn frozen_metrics_stay_those_of_the_freeze_and_still_record_a_divergence() {
+        // A constant push: the masses drift away and pass the 50 m limit after about 10 s.
+        let mut live = rig(20.0, 50.0);
+        let mut frozen = rig(20.0, 50.0);
+        for _ in 0..3000 {
+            live.advance(1.0);
+            frozen.advance(1.0);
+        }
+        let at_freeze = frozen.metrics();
+        assert_eq!(at_freeze, live.metrics());
+        frozen.freeze_metrics();
+        while !frozen.finished() && !frozen.diverged() {
+            live.advance(1.0);
+            frozen.advance(1.0);
+        }
+        assert!(frozen.diverged() && live.diverged(), "the drift diverges within 20 s");
+        let diverged_at = live.metrics().diverged_at_s;
+        assert!(diverged_at.is_some_and(|t| t > 3.0));
+        let after = frozen.metrics();
+        assert_eq!(after.diverged_at_s, diverged_at, "the divergence is recorded");
+        // What the samples accumulate stays as at the freeze (t_y and t_L now read
+        // "unstable", as they do for any diverged run).
+        let accumulated = |m: &Metrics| {
+            [
+                m.y_max_m,
+                m.y_abs_max_m,
+                m.u_abs_max_n,
+                m.effort_abs_n_s,
+                m.effort_signed_n_s,
+                m.simulated_s,
+            ]
+        };
+        assert_eq!(accumulated(&after), accumulated(&at_freeze), "nothing else moved");
+        assert_ne!(
+            live.metrics().y_abs_max_m,
+            at_freeze.y_abs_max_m,
+            "the live metrics did"
+        );
     }
 }

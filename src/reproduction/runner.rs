@@ -263,6 +263,8 @@ impl Prepared {
             rig.advance(u);
             if rig.sample() == metrics_samples {
                 metrics = Some(rig.metrics());
+                // Only a divergence's time is read from the rig's metrics after this.
+                rig.freeze_metrics();
             }
         }
         (metrics, non_finite)
