@@ -178,10 +178,12 @@ pub struct FuzzySystem {
     pairs: Option<PairPlan>,
 }
 
-/// The rules of a `min` rule base whose rules have one or two clauses, in the order of
-/// `by_consequent`: each rule's two term indices inline (a one-clause rule repeats its term,
-/// and `min(d, d) = d`) and its weight. One pass over it writes every firing strength and
-/// folds each Mamdani clip height in a register. Each operation is the general loop's, on
+/// The rules of a `min` rule base whose rules have one or two clauses: each rule's two term
+/// indices inline (a one-clause rule repeats its term, and `min(d, d) = d`), its output term
+/// and its weight. Mamdani: in the order of `by_consequent`; one pass writes every firing
+/// strength and folds each clip height in a register. Sugeno: in rule order; one pass writes
+/// every firing strength and adds it to the weighted sums in the order the general loop
+/// does. Each operation is the general loop's, on
 /// the same operands in the same order, except `min(1, d)`, dropped because it is `d` for
 /// every degree in `[0, 1]`: the bits are the general loop's (unit test below).
 #[derive(Debug, Clone)]
@@ -195,6 +197,8 @@ struct PairRule {
     terms: [u8; 2],
     /// The rule's index (its slot in `firing`).
     rule: u16,
+    /// Its output term (Sugeno: its output function).
+    output: u16,
     weight: f64,
 }
 
@@ -204,6 +208,17 @@ struct PairRule {
 fn block_degrees<const N: usize>(block: &RampBlock, x: f64, out: &mut [f64]) {
     if let Some(out) = out.first_chunk_mut::<N>() {
         block.degrees::<N>(x, out);
+    }
+}
+
+impl PairRule {
+    /// The rule's firing strength from the degrees. `T` is a power of two and every term
+    /// index is below it, so `& (T - 1)` keeps the index and spares the bounds test.
+    #[inline(always)]
+    fn strength<const T: usize>(&self, degree: &[f64; T]) -> f64 {
+        const { assert!(T.is_power_of_two()) };
+        let at = |t: u8| degree[usize::from(t) & (T - 1)];
+        lesser(at(self.terms[0]), at(self.terms[1])) * self.weight
     }
 }
 
@@ -679,13 +694,20 @@ impl FuzzySystem {
             }
         }
         let min_pairs = config.and == AndOperator::Min && rules.iter().all(|r| (1..=2).contains(&r.count));
-        let pairs = (min_pairs && rules.len() <= usize::from(u16::MAX)).then(|| PairPlan {
-            rules: by_consequent
+        let fits = rules.len() <= usize::from(u16::MAX) && out.terms.len() <= usize::from(u16::MAX);
+        let in_rule_order: Vec<usize> = (0..rules.len()).collect();
+        let order = match config.kind {
+            InferenceKind::Mamdani => &by_consequent,
+            InferenceKind::Sugeno => &in_rule_order,
+        };
+        let pairs = (min_pairs && fits).then(|| PairPlan {
+            rules: order
                 .iter()
                 .map(|&i| PairRule {
                     // term indices are below MAX_INPUT_TERMS (checked above), so they fit a u8
                     terms: rules[i].pair.map(|t| t as u8),
                     rule: i as u16,
+                    output: rules[i].consequent as u16,
                     weight: rules[i].weight,
                 })
                 .collect(),
@@ -874,36 +896,17 @@ impl FuzzySystem {
         }
     }
 
-    /// [`Self::fire`] by the [`PairPlan`]: every firing strength, and for `MAMDANI` each
-    /// concluded term's clip height into `heights` (one per output term). There is no test
-    /// of whether a rule fired: no rule fired exactly when every height is 0 (Mamdani: the
-    /// centroid has no area) or the weights sum to 0 (Sugeno), which the output stages see. `T` is a power of two and
-    /// every term index is below it, so `& (T - 1)` keeps the index and spares the bounds
-    /// test.
+    /// [`Self::fire`] by a Mamdani [`PairPlan`]: every firing strength, and each concluded
+    /// term's clip height into `heights` (one per output term). There is no test of whether
+    /// a rule fired: no rule fired exactly when every height is 0 and the centroid has no
+    /// area, which the output stage sees.
     #[inline(always)]
-    fn fire_pairs<const T: usize, const MAMDANI: bool>(
-        &self,
-        plan: &PairPlan,
-        degree: &[f64; T],
-        firing: &mut [f64],
-        heights: &mut [f64],
-    ) {
-        const { assert!(T.is_power_of_two()) };
-        let at = |t: u8| degree[usize::from(t) & (T - 1)];
-        let strength = |r: &PairRule| lesser(at(r.terms[0]), at(r.terms[1])) * r.weight;
-        if !MAMDANI {
-            for r in &plan.rules {
-                if let Some(slot) = firing.get_mut(usize::from(r.rule)) {
-                    *slot = strength(r);
-                }
-            }
-            return;
-        }
+    fn fire_pairs<const T: usize>(&self, plan: &PairPlan, degree: &[f64; T], firing: &mut [f64], heights: &mut [f64]) {
         let mut start = 0;
         for &(term, end) in &self.consequent_groups {
             let mut h = 0.0f64;
             for r in plan.rules.get(start..end).unwrap_or_default() {
-                let w = strength(r);
+                let w = r.strength(degree);
                 if let Some(slot) = firing.get_mut(usize::from(r.rule)) {
                     *slot = w;
                 }
@@ -965,7 +968,7 @@ impl FuzzySystem {
             } => {
                 let mut heights = [0.0f64; MAX_OUTPUT_TERMS];
                 match &self.pairs {
-                    Some(plan) => self.fire_pairs::<T, true>(plan, &degree, firing, &mut heights),
+                    Some(plan) => self.fire_pairs::<T>(plan, &degree, firing, &mut heights),
                     None => {
                         self.fire(&degree, firing);
                         let mut start = 0;
@@ -987,21 +990,35 @@ impl FuzzySystem {
                 functions,
                 weighted_sum,
             } => {
-                match &self.pairs {
-                    Some(plan) => self.fire_pairs::<T, false>(plan, &degree, firing, &mut []),
-                    None => self.fire(&degree, firing),
-                }
                 let mut num = 0.0;
                 let mut den = 0.0;
-                for (rule, &w) in self.rules.iter().zip(firing.iter()) {
+                let mut add = |w: f64, output: usize| {
                     if w > 0.0 {
-                        let func = &functions[rule.consequent];
+                        let func = &functions[output];
                         let z = func
                             .coefficients
                             .iter()
                             .fold(func.constant, |acc, &(i, c)| acc + c * inputs[i]);
                         num += w * z;
                         den += w;
+                    }
+                };
+                match &self.pairs {
+                    // in rule order: fired and summed in one pass, in the general loop's order
+                    Some(plan) => {
+                        for r in &plan.rules {
+                            let w = r.strength(&degree);
+                            if let Some(slot) = firing.get_mut(usize::from(r.rule)) {
+                                *slot = w;
+                            }
+                            add(w, usize::from(r.output));
+                        }
+                    }
+                    None => {
+                        self.fire(&degree, firing);
+                        for (rule, &w) in self.rules.iter().zip(firing.iter()) {
+                            add(w, rule.consequent);
+                        }
                     }
                 }
                 match (den > 0.0, weighted_sum) {
