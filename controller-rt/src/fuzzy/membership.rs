@@ -187,19 +187,10 @@ impl MembershipFunction {
                 center,
                 half_width,
                 slope,
-            } => {
-                let u = ((x - center) / half_width).abs();
-                // An integer power (the usual slopes 1, 1.5, 2, ...) by multiplications, some
-                // ulps from `powf` and several times cheaper; others by `powf`.
-                let e = 2.0 * slope;
-                let p = if (1.0..=64.0).contains(&e) && f64::from(e as i32) == e {
-                    u.powi(e as i32)
-                } else {
-                    u.powf(e)
-                };
-                let v = 1.0 / (1.0 + p);
-                if v.is_nan() { 0.0 } else { v }
-            }
+            } => bell_degree(x, center, half_width, |u| match integer_exponent(slope) {
+                Some(n) => powi_by_squaring(u, n),
+                None => u.powf(2.0 * slope),
+            }),
         }
     }
 
@@ -342,6 +333,91 @@ fn ramp_degree(x: f64, a: f64, rise: f64, d: f64, fall: f64) -> f64 {
     if v > 0.0 { v } else { 0.0 }
 }
 
+/// The bell `1 / (1 + power(|(x - center) / half_width|))`, 0 where that is NaN.
+#[inline(always)]
+fn bell_degree(x: f64, center: f64, half_width: f64, power: impl Fn(f64) -> f64) -> f64 {
+    let u = ((x - center) / half_width).abs();
+    let v = 1.0 / (1.0 + power(u));
+    if v.is_nan() { 0.0 } else { v }
+}
+
+/// A bell's exponent `2 slope` when it is an integer in `1..=64` (the usual slopes 1, 1.5,
+/// 2, ...): raised by multiplications, some ulps from `powf` and several times cheaper.
+fn integer_exponent(slope: f64) -> Option<u32> {
+    let e = 2.0 * slope;
+    ((1.0..=64.0).contains(&e) && f64::from(e as u32) == e).then_some(e as u32)
+}
+
+/// `x.powi(n)` for `n >= 1` as compiler-builtins' `__powidf2` computes it, square and
+/// multiply from the lowest bit, but inline: the same operations in the same order, so the
+/// same bits (`powi_by_squaring_is_powi_bit_for_bit`).
+#[inline(always)]
+fn powi_by_squaring(mut x: f64, mut n: u32) -> f64 {
+    let mut r = 1.0;
+    loop {
+        if n & 1 != 0 {
+            r *= x;
+        }
+        n >>= 1;
+        if n == 0 {
+            return r;
+        }
+        x *= x;
+    }
+}
+
+/// A term's membership function as the step evaluates it: a bell with an integer exponent
+/// has it decided at load, where [`MembershipFunction::degree`] decides it at every call.
+/// The degrees are those of [`MembershipFunction::degree`], bit for bit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum CompiledTerm {
+    /// A bell whose `2 slope` is the integer `exponent`.
+    IntegerBell {
+        /// Centre.
+        center: f64,
+        /// Half width at half height.
+        half_width: f64,
+        /// `2 slope`.
+        exponent: u32,
+    },
+    /// Any other term.
+    Shape(MembershipFunction),
+}
+
+impl CompiledTerm {
+    /// The compiled form of `mf`.
+    pub(crate) fn new(mf: MembershipFunction) -> Self {
+        match mf {
+            MembershipFunction::Bell {
+                center,
+                half_width,
+                slope,
+            } => match integer_exponent(slope) {
+                Some(exponent) => Self::IntegerBell {
+                    center,
+                    half_width,
+                    exponent,
+                },
+                None => Self::Shape(mf),
+            },
+            _ => Self::Shape(mf),
+        }
+    }
+
+    /// [`MembershipFunction::degree`].
+    #[inline(always)]
+    pub(crate) fn degree(&self, x: f64) -> f64 {
+        match *self {
+            Self::IntegerBell {
+                center,
+                half_width,
+                exponent,
+            } => bell_degree(x, center, half_width, |u| powi_by_squaring(u, exponent)),
+            Self::Shape(mf) => mf.degree(x),
+        }
+    }
+}
+
 /// The most terms of one input a [`RampBlock`] holds.
 pub(crate) const BLOCK_LANES: usize = 8;
 
@@ -419,6 +495,52 @@ fn finite(values: &[f64]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn powi_by_squaring_is_powi_bit_for_bit() {
+        let mut rnd = crate::fuzzy::test_support::uniform(0x3c6e_f372_fe94_f82b);
+        let mut cases = 0;
+        for _ in 0..20_000 {
+            // magnitudes from 1e-40 to 1e40 (products that overflow, underflow and go subnormal)
+            let x = (rnd() - 0.5).signum() * 10f64.powf(80.0 * rnd() - 40.0);
+            for n in 1..=64u32 {
+                assert_eq!(powi_by_squaring(x, n).to_bits(), x.powi(n as i32).to_bits(), "{x}^{n}");
+                cases += 1;
+            }
+        }
+        for x in [0.0, -0.0, 1.0, -1.0, f64::MIN_POSITIVE, f64::INFINITY, f64::NAN] {
+            for n in 1..=64u32 {
+                assert_eq!(powi_by_squaring(x, n).to_bits(), x.powi(n as i32).to_bits(), "{x}^{n}");
+            }
+        }
+        assert!(cases > 1_000_000);
+    }
+
+    #[test]
+    fn compiled_terms_give_the_degrees_of_their_shapes_bit_for_bit() {
+        let shapes = [
+            MembershipFunction::bell(0.0, 0.1875, 2.0),
+            MembershipFunction::bell(-0.3, 0.5, 0.5),
+            MembershipFunction::bell(1.0, 2.0, 1.5),
+            MembershipFunction::bell(0.2, 0.7, 32.0),
+            MembershipFunction::bell(0.2, 0.7, 1.25),
+            MembershipFunction::bell(0.0, 1.0, 40.0),
+            MembershipFunction::gaussian(0.1, 0.3),
+            MembershipFunction::triangle(-1.0, 0.0, 0.5),
+        ];
+        let mut rnd = crate::fuzzy::test_support::uniform(0xa54f_f53a_5f1d_36f1);
+        let mut integer_bells = 0;
+        for mf in shapes.into_iter().map(|s| s.expect("valid")) {
+            let compiled = CompiledTerm::new(mf);
+            integer_bells += usize::from(matches!(compiled, CompiledTerm::IntegerBell { .. }));
+            for _ in 0..20_000 {
+                let x = 6.0 * rnd() - 3.0;
+                assert_eq!(compiled.degree(x).to_bits(), mf.degree(x).to_bits(), "{mf:?} at {x}");
+            }
+        }
+        // 2 slope = 4, 1, 3, 64: integers; 2.5 and 80 are not (80 is past the 64 limit)
+        assert_eq!(integer_bells, 4);
+    }
 
     /// The compiled trapezoid against the branching one: equal to a few ulps on random
     /// trapezoids (triangles, vertical edges, shoulders, spikes) at random points, at every

@@ -5,7 +5,7 @@ use std::collections::HashSet;
 use super::FuzzyError;
 use super::centroid::{self, ExactCentroid, MAX_OUTPUT_TERMS};
 use super::config::{AndOperator, FuzzySystemConfig, InferenceKind, SugenoAggregation, TermConfig};
-use super::membership::{BLOCK_LANES, MembershipFunction, RampBlock, Ramps};
+use super::membership::{BLOCK_LANES, CompiledTerm, MembershipFunction, RampBlock, Ramps};
 use super::rule::{is_identifier, parse_rule};
 
 /// The largest total number of input terms of a system (a stack buffer in the hot path).
@@ -73,8 +73,8 @@ struct DegreeStep {
 /// How an input's degrees are computed.
 #[derive(Debug, Clone)]
 enum Degrees {
-    /// Term by term, [`MembershipFunction::degree`].
-    Terms,
+    /// Term by term, by the input's terms in their compiled form.
+    Terms(Box<[CompiledTerm]>),
     /// Every term is a trapezoid with a compiled [`Ramps`] form: term by term on those.
     Ramps,
     /// Every term is a trapezoid and there are at most [`BLOCK_LANES`]: all degrees in one
@@ -403,14 +403,14 @@ impl FuzzySystem {
             .filter_map(|(i, input)| {
                 let (lo, hi) = input.universe?;
                 let range = input.first_term..input.first_term + input.term_count;
-                let ramps: Option<Vec<Ramps>> = terms[range].iter().map(MembershipFunction::ramps).collect();
+                let ramps: Option<Vec<Ramps>> = terms[range.clone()].iter().map(MembershipFunction::ramps).collect();
                 let degrees = match ramps.as_deref().map(|r| (r, RampBlock::new(r))) {
                     Some((_, Some((block, lanes)))) if input.first_term + lanes <= buffer => Degrees::Block {
                         lanes,
                         block: Box::new(block),
                     },
                     Some(_) => Degrees::Ramps,
-                    None => Degrees::Terms,
+                    None => Degrees::Terms(terms[range.clone()].iter().map(|&mf| CompiledTerm::new(mf)).collect()),
                 };
                 Some(DegreeStep {
                     input: i,
@@ -951,9 +951,9 @@ impl FuzzySystem {
                         *d = r.degree(x);
                     }
                 }
-                Degrees::Terms => {
-                    for (d, mf) in degree[range.clone()].iter_mut().zip(&self.terms[range]) {
-                        *d = mf.degree(x);
+                Degrees::Terms(terms) => {
+                    for (d, term) in degree[range].iter_mut().zip(terms.iter()) {
+                        *d = term.degree(x);
                     }
                 }
             }
@@ -1236,7 +1236,7 @@ terms = [{ name = "low", triangle = [0.0, 0.25, 0.6] }, { name = "high", triangl
             .map(|step| match &step.degrees {
                 Degrees::Block { lanes, .. } => format!("B{lanes}"),
                 Degrees::Ramps => "R".into(),
-                Degrees::Terms => "T".into(),
+                Degrees::Terms(_) => "T".into(),
             })
             .collect()
     }
