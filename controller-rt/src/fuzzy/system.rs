@@ -169,7 +169,7 @@ pub struct FuzzySystem {
     by_consequent: Vec<usize>,
     consequent_groups: Vec<(usize, usize)>,
     /// The compiled trapezoids, one per entry of `terms` (a placeholder where the term is
-    /// not one; read only for inputs with `ramps`).
+    /// not one; read only for the inputs whose degrees are [`Degrees::Ramps`]).
     ramps: Vec<Ramps>,
     /// How each input's degrees are computed, in input order.
     degree_plan: Vec<DegreeStep>,
@@ -183,9 +183,9 @@ pub struct FuzzySystem {
 /// and its weight. Mamdani: in the order of `by_consequent`; one pass writes every firing
 /// strength and folds each clip height in a register. Sugeno: in rule order; one pass writes
 /// every firing strength and adds it to the weighted sums in the order the general loop
-/// does. Each operation is the general loop's, on
-/// the same operands in the same order, except `min(1, d)`, dropped because it is `d` for
-/// every degree in `[0, 1]`: the bits are the general loop's (unit test below).
+/// does. Each operation is the general loop's, on the same operands in the same order,
+/// except `min(1, d)`, dropped because it is `d` for every degree in `[0, 1]`: the bits are
+/// the general loop's (unit test below).
 #[derive(Debug, Clone)]
 struct PairPlan {
     rules: Vec<PairRule>,
