@@ -294,7 +294,7 @@ pub(crate) fn closed_form_edges(k: &[f64; 4]) -> bool {
 /// `fall = 1 / (d - c)` (infinite for a vertical edge). It agrees with [`trapezoid_degree`]
 /// to rounding (the reciprocal is taken once), not bit for bit. The branches of that form
 /// are mispredicted as the input moves across the terms; these selections are not.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct Ramps {
     a: f64,
     rise: f64,
@@ -366,11 +366,14 @@ fn powi_by_squaring(mut x: f64, mut n: u32) -> f64 {
     }
 }
 
-/// A term's membership function as the step evaluates it: a bell with an integer exponent
-/// has it decided at load, where [`MembershipFunction::degree`] decides it at every call.
-/// The degrees are those of [`MembershipFunction::degree`], bit for bit.
+/// A term's membership function as the step evaluates it, term by term. A bell with an
+/// integer exponent has it decided at load, where [`MembershipFunction::degree`] decides it
+/// at every call (the same bits). A trapezoid of an input whose terms are all trapezoids
+/// takes its [`Ramps`] (equal to rounding, see [`Ramps`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum CompiledTerm {
+    /// A trapezoid's ramps.
+    Ramps(Ramps),
     /// A bell whose `2 slope` is the integer `exponent`.
     IntegerBell {
         /// Centre.
@@ -404,7 +407,7 @@ impl CompiledTerm {
         }
     }
 
-    /// [`MembershipFunction::degree`].
+    /// The degree of `x`, finite.
     #[inline(always)]
     pub(crate) fn degree(&self, x: f64) -> f64 {
         match *self {
@@ -413,6 +416,7 @@ impl CompiledTerm {
                 half_width,
                 exponent,
             } => bell_degree(x, center, half_width, |u| powi_by_squaring(u, exponent)),
+            Self::Ramps(r) => r.degree(x),
             Self::Shape(mf) => mf.degree(x),
         }
     }
@@ -422,10 +426,10 @@ impl CompiledTerm {
 pub(crate) const BLOCK_LANES: usize = 8;
 
 /// The [`Ramps`] of one input's terms as four arrays, padded to [`BLOCK_LANES`], so that
-/// all its degrees are one fixed-length, branch-free pass (`N` lanes, the term count
-/// rounded up to even: whole pairs of SIMD lanes) with no loop count, remainder or gather. Each lane is
-/// [`Ramps::degree`], operation for operation, so the degrees are its bits. A padding lane
-/// has `a = d = rise = fall = 0`: its degree is 0 (`x` is finite) and is never read.
+/// all its degrees are one fixed-length, branch-free pass (`N` lanes, the term count rounded
+/// up to even: whole pairs of SIMD lanes) with no loop count, remainder or gather. Each lane
+/// is [`Ramps::degree`], operation for operation, so the degrees are its bits. A padding
+/// lane has `a = d = rise = fall = 0`: its degree is 0 (`x` is finite) and is never read.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(64))]
 pub(crate) struct RampBlock {

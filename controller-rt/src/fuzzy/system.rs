@@ -65,7 +65,6 @@ struct DegreeStep {
     hi: f64,
     /// Its first term's index (and degree slot).
     first_term: usize,
-    term_count: usize,
     /// How its degrees are computed.
     degrees: Degrees,
 }
@@ -75,8 +74,6 @@ struct DegreeStep {
 enum Degrees {
     /// Term by term, by the input's terms in their compiled form.
     Terms(Box<[CompiledTerm]>),
-    /// Every term is a trapezoid with a compiled [`Ramps`] form: term by term on those.
-    Ramps,
     /// Every term is a trapezoid and there are at most [`BLOCK_LANES`]: all degrees in one
     /// pass of `lanes` lanes. The lanes past the input's terms are written into the slots
     /// of the inputs after it, which overwrite them (inputs are evaluated in order, and an
@@ -168,9 +165,6 @@ pub struct FuzzySystem {
     /// clip height is then one fold in a register instead of a read-modify-write per rule.
     by_consequent: Vec<usize>,
     consequent_groups: Vec<(usize, usize)>,
-    /// The compiled trapezoids, one per entry of `terms` (a placeholder where the term is
-    /// not one; read only for the inputs whose degrees are [`Degrees::Ramps`]).
-    ramps: Vec<Ramps>,
     /// How each input's degrees are computed, in input order.
     degree_plan: Vec<DegreeStep>,
     /// AND is `min` and every rule has one or two clauses (every QRC rule base): the rules
@@ -409,15 +403,14 @@ impl FuzzySystem {
                         lanes,
                         block: Box::new(block),
                     },
-                    Some(_) => Degrees::Ramps,
-                    None => Degrees::Terms(terms[range.clone()].iter().map(|&mf| CompiledTerm::new(mf)).collect()),
+                    Some((r, _)) => Degrees::Terms(r.iter().map(|&r| CompiledTerm::Ramps(r)).collect()),
+                    None => Degrees::Terms(terms[range].iter().map(|&mf| CompiledTerm::new(mf)).collect()),
                 };
                 Some(DegreeStep {
                     input: i,
                     lo,
                     hi,
                     first_term: input.first_term,
-                    term_count: input.term_count,
                     degrees,
                 })
             })
@@ -712,9 +705,7 @@ impl FuzzySystem {
                 })
                 .collect(),
         });
-        let ramps = terms.iter().map(|mf| mf.ramps().unwrap_or_default()).collect();
         Ok(Self {
-            ramps,
             degree_plan,
             by_consequent,
             consequent_groups,
@@ -938,21 +929,16 @@ impl FuzzySystem {
             } else {
                 x
             };
-            let range = step.first_term..step.first_term + step.term_count;
+            let out = &mut degree[step.first_term..];
             match &step.degrees {
                 Degrees::Block { lanes, block } => match lanes {
-                    2 => block_degrees::<2>(block, x, &mut degree[range.start..]),
-                    4 => block_degrees::<4>(block, x, &mut degree[range.start..]),
-                    6 => block_degrees::<6>(block, x, &mut degree[range.start..]),
-                    _ => block_degrees::<BLOCK_LANES>(block, x, &mut degree[range.start..]),
+                    2 => block_degrees::<2>(block, x, out),
+                    4 => block_degrees::<4>(block, x, out),
+                    6 => block_degrees::<6>(block, x, out),
+                    _ => block_degrees::<BLOCK_LANES>(block, x, out),
                 },
-                Degrees::Ramps => {
-                    for (d, r) in degree[range.clone()].iter_mut().zip(&self.ramps[range]) {
-                        *d = r.degree(x);
-                    }
-                }
                 Degrees::Terms(terms) => {
-                    for (d, term) in degree[range].iter_mut().zip(terms.iter()) {
+                    for (d, term) in out.iter_mut().zip(terms.iter()) {
                         *d = term.degree(x);
                     }
                 }
@@ -1228,14 +1214,15 @@ terms = [{ name = "low", triangle = [0.0, 0.25, 0.6] }, { name = "high", triangl
         fired
     }
 
-    /// The kinds of an input degree plan, `B<lanes>`, `R` (ramps term by term) or `T`.
+    /// The kinds of an input degree plan, `B<lanes>`, `R` (ramps term by term) or `T` (other
+    /// terms, term by term).
     fn plan_kinds(system: &FuzzySystem) -> Vec<String> {
         system
             .degree_plan
             .iter()
             .map(|step| match &step.degrees {
                 Degrees::Block { lanes, .. } => format!("B{lanes}"),
-                Degrees::Ramps => "R".into(),
+                Degrees::Terms(terms) if terms.iter().all(|t| matches!(t, CompiledTerm::Ramps(_))) => "R".into(),
                 Degrees::Terms(_) => "T".into(),
             })
             .collect()
@@ -1313,7 +1300,10 @@ terms = [{ name = "low", triangle = [0.0, 0.25, 0.6] }, { name = "high", triangl
             let mut reference = system.clone();
             for step in &mut reference.degree_plan {
                 if matches!(step.degrees, Degrees::Block { .. }) {
-                    step.degrees = Degrees::Ramps;
+                    let input = &system.inputs[step.input];
+                    let terms = &system.terms[input.first_term..input.first_term + input.term_count];
+                    let ramps = terms.iter().filter_map(MembershipFunction::ramps);
+                    step.degrees = Degrees::Terms(ramps.map(CompiledTerm::Ramps).collect());
                     blocks += 1;
                 }
             }
