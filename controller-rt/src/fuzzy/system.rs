@@ -189,7 +189,8 @@ struct PairPlan {
 #[derive(Debug, Clone, Copy)]
 struct PairRule {
     terms: [u8; 2],
-    /// The rule's index (its slot in `firing`).
+    /// The rule's index (its slot in `firing`; a Sugeno plan, in rule order, is zipped with
+    /// `firing` instead).
     rule: u16,
     /// Its output term (Sugeno: its output function).
     output: u16,
@@ -992,11 +993,9 @@ impl FuzzySystem {
                 match &self.pairs {
                     // in rule order: fired and summed in one pass, in the general loop's order
                     Some(plan) => {
-                        for r in &plan.rules {
+                        for (r, slot) in plan.rules.iter().zip(firing.iter_mut()) {
                             let w = r.strength(&degree);
-                            if let Some(slot) = firing.get_mut(usize::from(r.rule)) {
-                                *slot = w;
-                            }
+                            *slot = w;
                             add(w, usize::from(r.output));
                         }
                     }
