@@ -8,16 +8,16 @@ pub const MAX_ORDER: usize = 12;
 /// Largest input dimension a [`CompiledLti`] holds.
 pub const MAX_INPUTS: usize = 4;
 
-/// `x[n+1] = A x[n] + B u[n]`, `y[n] = C x[n] + D u[n]` with one output, stored row-major
-/// in fixed arrays so that a step is a few dozen multiply-adds and never allocates.
+/// `x[n+1] = A x[n] + B u[n]`, `y[n] = C x[n] + D u[n]` with one output, stored in fixed
+/// arrays so that a step is a few dozen multiply-adds and never allocates. Row `i` of the
+/// next state is `dot(A_i, x) + dot(B_i, u)`, each dot summed left to right from `-0.0` as
+/// `Sum` does; `A` and `B` are kept by columns so that every row's sum advances at once, a
+/// column at a time (in SIMD lanes).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CompiledLti {
     order: usize,
     inputs: usize,
-    state_from_state: [[f64; MAX_ORDER]; MAX_ORDER],
-    state_from_input: [[f64; MAX_INPUTS]; MAX_ORDER],
-    /// `A` and `B` by columns (`state_columns[j][i]` is `A[i][j]`), for the sized steps,
-    /// which run down all rows at once in SIMD lanes.
+    /// `A` and `B` by columns: `state_columns[j][i]` is `A[i][j]`.
     state_columns: [[f64; MAX_ORDER]; MAX_ORDER],
     input_columns: [[f64; MAX_ORDER]; MAX_INPUTS],
     output_from_state: [f64; MAX_ORDER],
@@ -50,8 +50,6 @@ impl CompiledLti {
         let mut out = Self {
             order,
             inputs,
-            state_from_state: [[0.0; MAX_ORDER]; MAX_ORDER],
-            state_from_input: [[0.0; MAX_INPUTS]; MAX_ORDER],
             state_columns: [[0.0; MAX_ORDER]; MAX_ORDER],
             input_columns: [[0.0; MAX_ORDER]; MAX_INPUTS],
             output_from_state: [0.0; MAX_ORDER],
@@ -60,11 +58,9 @@ impl CompiledLti {
         };
         for i in 0..order {
             for j in 0..order {
-                out.state_from_state[i][j] = sys.a[(i, j)];
                 out.state_columns[j][i] = sys.a[(i, j)];
             }
             for j in 0..inputs {
-                out.state_from_input[i][j] = sys.b[(i, j)];
                 out.input_columns[j][i] = sys.b[(i, j)];
             }
             out.output_from_state[i] = sys.c[(0, i)];
@@ -130,9 +126,7 @@ impl CompiledLti {
         sized!(0, 1, 2, 3, 4, 5, 6, 7, 8)
     }
 
-    /// Row `i` of the next state is `dot(A_i, x) + dot(B_i, u)`, each dot summed left to
-    /// right from `-0.0` as `Sum` does in the general loop; here every row's sum advances
-    /// at once, a column at a time.
+    /// The step for `N` states and `M` inputs known at compile time (unrolled).
     #[inline(always)]
     fn step_sized<const N: usize, const M: usize, const OUTPUT: bool>(&mut self, input: &[f64]) -> f64 {
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
@@ -162,25 +156,31 @@ impl CompiledLti {
         y
     }
 
-    /// The loop for any size.
+    /// The loop for any size: [`Self::step_sized`]'s operations with the sizes at run time.
     #[inline(never)]
     fn step_general(&mut self, input: &[f64]) -> f64 {
         let n = self.order;
         let m = self.inputs.min(input.len());
-        let x = &self.state[..n];
+        let mut x = [0.0; MAX_ORDER];
+        x[..n].copy_from_slice(&self.state[..n]);
         let u = &input[..m];
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
-        let y = dot(&self.output_from_state[..n], x) + dot(&self.output_from_input[..m], u);
-        let mut next = [0.0; MAX_ORDER];
-        for ((slot, row), brow) in next
-            .iter_mut()
-            .zip(&self.state_from_state)
-            .zip(&self.state_from_input)
-            .take(n)
-        {
-            *slot = dot(&row[..n], x) + dot(&brow[..m], u);
+        let y = dot(&self.output_from_state[..n], &x[..n]) + dot(&self.output_from_input[..m], u);
+        let mut ax = [-0.0f64; MAX_ORDER];
+        for (column, &xj) in self.state_columns.iter().zip(&x[..n]) {
+            for (acc, &a) in ax[..n].iter_mut().zip(column) {
+                *acc += a * xj;
+            }
         }
-        self.state = next;
+        let mut bu = [-0.0f64; MAX_ORDER];
+        for (column, &uk) in self.input_columns.iter().zip(u) {
+            for (acc, &b) in bu[..n].iter_mut().zip(column) {
+                *acc += b * uk;
+            }
+        }
+        for ((slot, p), q) in self.state[..n].iter_mut().zip(ax).zip(bu) {
+            *slot = p + q;
+        }
         y
     }
 }
@@ -226,17 +226,40 @@ mod tests {
                 let mut sized = CompiledLti::new(&sys).expect("fits");
                 let mut general = sized.clone();
                 let mut advanced = sized.clone();
+                // the row form: each row's dot products in turn, as `Sum` adds them
+                let row_dot =
+                    |m: &DMatrix<f64>, i: usize, v: &[f64]| (0..v.len()).map(|j| m[(i, j)] * v[j]).sum::<f64>();
+                let mut rows = vec![0.0; order];
                 for n in 0..200 {
                     let u: Vec<f64> = (0..inputs).map(|j| ((n * (j + 1)) as f64 * 0.37).sin() * 1e3).collect();
+                    let y_rows = row_dot(&sys.c, 0, &rows) + row_dot(&sys.d, 0, &u);
+                    rows = (0..order)
+                        .map(|i| row_dot(&sys.a, i, &rows) + row_dot(&sys.b, i, &u))
+                        .collect();
                     let ys = sized.step(&u);
                     advanced.advance(&u);
                     let yg = general.step_general(&u);
                     assert_eq!(ys.to_bits(), yg.to_bits(), "order {order}, inputs {inputs}, step {n}");
-                    let bits = |s: &CompiledLti| s.state().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-                    assert_eq!(bits(&sized), bits(&general), "order {order}, inputs {inputs}, step {n}");
                     assert_eq!(
-                        bits(&advanced),
-                        bits(&general),
+                        ys.to_bits(),
+                        y_rows.to_bits(),
+                        "rows: order {order}, inputs {inputs}, step {n}"
+                    );
+                    let bits = |s: &[f64]| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                    let bits_of = |s: &CompiledLti| bits(s.state());
+                    assert_eq!(
+                        bits_of(&sized),
+                        bits(&rows),
+                        "rows: order {order}, inputs {inputs}, step {n}"
+                    );
+                    assert_eq!(
+                        bits_of(&sized),
+                        bits_of(&general),
+                        "order {order}, inputs {inputs}, step {n}"
+                    );
+                    assert_eq!(
+                        bits_of(&advanced),
+                        bits_of(&general),
                         "advance: order {order}, inputs {inputs}, step {n}"
                     );
                 }
