@@ -14,7 +14,7 @@ use crate::stability::StableInterval;
 use anyhow::Context;
 use plant_rt::metrics::{Metrics, Settling};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -254,9 +254,11 @@ struct Memo {
 /// taken at the config's duration, so they are those of a run of the config), a bisection
 /// step of the L-settling search runs only the config's duration, one of the stable search
 /// the criterion's horizon, and each stops once its verdict is decided
-/// ([`Prepared::judge`]). Eigenvalue verdicts are not snapped. The grid points and then all
-/// edges of the searches run on every core; each edge's bisection is sequential, so the
-/// intervals are those of the sequential search.
+/// ([`Prepared::judge`]). The refined points of both searches, known once the grid is, are
+/// judged next, once each (converging where the stable search refines them: that run gives
+/// the L verdict too). Eigenvalue verdicts are not snapped. The grid points, the refined
+/// points and then all edges of the searches run on every core; each edge's bisection is
+/// sequential, so the intervals are those of the sequential search.
 pub fn k_ranges(
     prepared: &Prepared,
     point: &Point,
@@ -277,7 +279,7 @@ pub fn k_ranges_with_stats(
     scan: &EdgeScan,
     simulate_linear: bool,
 ) -> (KRanges, SearchStats) {
-    use crate::stability::{Probe, SearchResolution, eigen_probe, find_intervals};
+    use crate::stability::{Probe, SearchResolution, eigen_probe, find_intervals, refined_points};
     use rayon::prelude::*;
     let linear = prepared.linear_model().is_some();
     let simulate = !linear || simulate_linear;
@@ -380,6 +382,25 @@ pub fn k_ranges_with_stats(
         points: scan.points,
         fine_step: scan.fine_step,
     };
+    // Both searches' refined points follow from the grid's verdicts: judge each once, for
+    // every verdict it will be asked for. A point both searches refine is judged converging
+    // (that run gives the L verdict too); left to the two searches, the L search could judge
+    // it first and the stable search run it again.
+    let mut wanted: BTreeMap<i64, (f64, bool)> = BTreeMap::new();
+    let memos: Vec<Memo> = grid.iter().map(|&k| lookup(index_of(k))).collect();
+    if simulate {
+        let probes: Vec<Probe> = memos.iter().map(|m| m.stable_probe.unwrap_or_default()).collect();
+        for k in refined_points(&grid, &probes, scan.fine_step) {
+            wanted.insert(index_of(k), (k, true));
+        }
+    }
+    let probes: Vec<Probe> = memos.iter().map(|m| m.l_probe.unwrap_or_default()).collect();
+    for k in refined_points(&grid, &probes, scan.fine_step) {
+        wanted.entry(index_of(k)).or_insert((k, false));
+    }
+    wanted.into_par_iter().for_each(|(_, (k, converging))| {
+        verdicts(k, converging);
+    });
     let period_s = prepared.config.run.controller_period_s;
     let ((l_settles, simulated), eigen) = rayon::join(
         || {
