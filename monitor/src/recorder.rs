@@ -745,16 +745,24 @@ impl Recorder {
             sim_ns: self.sim_ns_of(seq),
             wall_ns: self.wall_of_monotonic(t.tick_monotonic_ns),
         };
+        // The values in the order of `timing_series`, which chose the columns by the source
+        // (in-process, only the controller's execution time exists).
+        let exec_us = t.controller_execution_ns as f64 / 1e3;
+        let full = [
+            t.round_trip_ns as f64 / 1e3,
+            t.wakeup_error_ns as f64 / 1e3,
+            exec_us,
+            t.misses_total as f64,
+        ];
+        let values: &[f64] = if has_full_streams(&self.source) {
+            &full
+        } else {
+            std::slice::from_ref(&exec_us)
+        };
         let b = &mut self.timing;
         b.times.push(at);
-        if let [exec] = b.columns.as_mut_slice() {
-            // In-process: only the controller's execution time exists.
-            exec.values.push(t.controller_execution_ns as f64 / 1e3);
-        } else {
-            b.columns[0].values.push(t.round_trip_ns as f64 / 1e3);
-            b.columns[1].values.push(t.wakeup_error_ns as f64 / 1e3);
-            b.columns[2].values.push(t.controller_execution_ns as f64 / 1e3);
-            b.columns[3].values.push(t.misses_total as f64);
+        for (c, &v) in b.columns.iter_mut().zip(values) {
+            c.values.push(v);
         }
         self.stats.timing += 1;
         self.after_push(StreamId::Timing)
