@@ -497,7 +497,8 @@ fn separate_terms(knots: &[[f64; 4]], heights: &[f64], lo: f64, hi: f64) -> Opti
 }
 
 /// Midpoint-rule centroid on `intervals` equal cells of `[lo, hi]`, and the area it found
-/// (the `D_h` of [`grid_error_bound`]). No allocation.
+/// (the `D_h` of [`grid_error_bound`]); `None` when no term has a positive height (no
+/// rule fired), without sweeping the grid. No allocation.
 pub fn grid_centroid(
     terms: &[MembershipFunction],
     heights: &[f64],
@@ -505,6 +506,10 @@ pub fn grid_centroid(
     hi: f64,
     intervals: usize,
 ) -> Option<(f64, f64)> {
+    // Every cell would take only the terms of positive height: with none, the area is 0.
+    if !heights.iter().any(|&ht| ht > 0.0) {
+        return None;
+    }
     let h = (hi - lo) / intervals as f64;
     let origin = 0.5 * (lo + hi);
     let mut area = 0.0;
