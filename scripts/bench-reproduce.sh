@@ -13,7 +13,8 @@
 #   BINARY   testbench binaries to time (default: target/release/testbench, built first)
 # Prints one line per run (label, wall s, user s, UTC time), then min / median / max of wall
 # and user time per binary, and exits non-zero if a run's results differ from
-# docs/reproduction/results.json.
+# docs/reproduction/results.json. Each binary's stderr of its last run is in
+# target/reproduce-bench/stderr-N.txt.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 reps=${1:-5}
@@ -37,7 +38,7 @@ for round in $(seq 1 "$reps"); do
     bin=${!i}
     label="$i:$(basename "$bin")"
     rm -rf "$out/run"
-    /usr/bin/time -f "%e %U" -o "$out/time.txt" "$bin" reproduce --out "$out/run" --quiet >/dev/null
+    /usr/bin/time -f "%e %U" -o "$out/time.txt" "$bin" reproduce --out "$out/run" --quiet >/dev/null 2>"$out/stderr-$i.txt"
     line="$label $(cat "$out/time.txt") $(date -u +%H:%M:%S)"
     echo "$line" | tee -a "$times"
     if ! grep -v '"command"' "$out/run/results.json" | cmp -s - "$out/committed.json"; then
