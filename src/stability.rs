@@ -186,7 +186,7 @@ pub struct SearchResolution {
 
 /// The refined points inside the coarse grid's cells `(i, i + 1)` whose ends differ or
 /// either of whose ends is near its threshold: those [`find_intervals`] asks `pass` for, given
-/// the grid of `scan_grid(lo, hi, resolution.points)` and its probes.
+/// the grid of `scan_grid(lo, hi, resolution.points.max(2))` and its probes.
 pub fn refined_points(grid: &[f64], probes: &[Probe], fine_step: f64) -> Vec<f64> {
     let mut out = Vec::new();
     if !(fine_step.is_finite() && fine_step > 0.0) {
