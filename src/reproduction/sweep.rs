@@ -237,6 +237,10 @@ pub struct SearchStats {
     pub runs: u64,
     /// Simulated time of those runs, s (the runs stop once their verdicts are decided).
     pub simulated_s: f64,
+    /// Of those runs, the ones at a k that had already been simulated (for the other
+    /// verdict, or by the other search at the same moment). The refined points are judged
+    /// once for both searches, so only a bisection step the two searches share repeats.
+    pub repeated: u64,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -302,6 +306,11 @@ pub fn k_ranges_with_stats(
     // was read, and it must not be overwritten with `None`.
     let store = |index: i64, found: Memo| match memo.lock() {
         Ok(mut m) => {
+            if m.contains_key(&index)
+                && let Ok(mut s) = stats.lock()
+            {
+                s.repeated += 1;
+            }
             let e = m.entry(index).or_default();
             e.converged = e.converged.or(found.converged);
             e.l_settles = e.l_settles.or(found.l_settles);
@@ -991,5 +1000,39 @@ mod tests {
         assert_eq!(merged, whole);
         assert!(SweepPieces::merge(vec![part(1), part(2)]).is_err());
         assert!(SweepPieces::merge(vec![part(1), part(1), part(2), part(3)]).is_err());
+    }
+
+    /// The L-settling and the converging search of a noisy LQG loop refine the same cells:
+    /// each refined point is simulated once, for both verdicts. Left to the two searches side
+    /// by side, the L search judged such points first and the converging search ran them
+    /// again.
+    #[test]
+    fn refined_points_both_searches_need_are_simulated_once() {
+        let c = hil_runtime::run_config::RunConfig::load(&config("scenario1_lqg.toml")).expect("config");
+        let prepared = Prepared::new(c).expect("builds");
+        let scan = EdgeScan {
+            k_low: 0.1,
+            k_high: 100.0,
+            points: 7,
+            ..EdgeScan::default()
+        };
+        let (ranges, stats) = k_ranges_with_stats(
+            &prepared,
+            &Point::of(&prepared),
+            &BoundedCriterion::default(),
+            15.0,
+            &scan,
+            true,
+        );
+        // Not vacuous: both searches found an edge inside the scan, so both refined cells.
+        let inner = |v: &[StableInterval]| v.iter().any(|i| !(i.low_is_scan_bound && i.high_is_scan_bound));
+        assert!(inner(&ranges.l_settles), "{:?}", ranges.l_settles);
+        assert!(
+            ranges.stable_simulated.as_deref().is_some_and(inner),
+            "{:?}",
+            ranges.stable_simulated
+        );
+        assert!(stats.runs > 2 * scan.points as u64, "{stats:?}");
+        assert_eq!(stats.repeated, 0, "{stats:?}");
     }
 }
