@@ -185,9 +185,8 @@ pub struct SearchResolution {
 }
 
 /// The refined points inside the coarse grid's cells `(i, i + 1)` whose ends differ or
-/// either of whose ends is near its threshold: those [`find_intervals`] asks `pass` for, given
-/// the grid of `scan_grid(lo, hi, resolution.points.max(2))` and its probes.
-pub fn refined_points(grid: &[f64], probes: &[Probe], fine_step: f64) -> Vec<f64> {
+/// either of whose ends is near its threshold.
+fn refined_points(grid: &[f64], probes: &[Probe], fine_step: f64) -> Vec<f64> {
     let mut out = Vec::new();
     if !(fine_step.is_finite() && fine_step > 0.0) {
         return out;
@@ -254,11 +253,62 @@ fn assemble(flags: &[(f64, bool)], runs: &[(usize, usize)], edges: Vec<f64>) -> 
         .collect()
 }
 
+/// The first half of a search: the coarse grid judged by `probe` (with its margin) and the
+/// refined points its verdicts call for, which [`Refinement::intervals`] judges. Split from
+/// [`find_intervals`] so that a caller running two searches over the same values can judge
+/// the refined points both need once, before either finishes.
+#[derive(Debug, Clone)]
+pub struct Refinement {
+    /// The grid values with their verdicts, in order.
+    grid: Vec<(f64, bool)>,
+    /// The refined points, in order.
+    fine: Vec<f64>,
+}
+
+impl Refinement {
+    /// Judges the log grid of `resolution.points` over `[lo, hi]` by `probe`, on every core.
+    pub fn new(probe: impl Fn(f64) -> Probe + Sync, lo: f64, hi: f64, resolution: SearchResolution) -> Self {
+        use rayon::prelude::*;
+        let grid = scan_grid(lo, hi, resolution.points.max(2));
+        let probes: Vec<Probe> = grid.par_iter().map(|&v| probe(v)).collect();
+        let fine = refined_points(&grid, &probes, resolution.fine_step);
+        Self {
+            grid: grid.into_iter().zip(probes).map(|(v, p)| (v, p.pass)).collect(),
+            fine,
+        }
+    }
+
+    /// The refined points `pass` will be asked for, in order.
+    pub fn fine(&self) -> &[f64] {
+        &self.fine
+    }
+
+    /// The second half: the refined points judged by `pass`, then every edge between two
+    /// differing neighbours bisected by `pass`. Refined points and edges each run on every
+    /// core; each edge's bisection is sequential, so the intervals are those of a sequential
+    /// search.
+    pub fn intervals(self, pass: impl Fn(f64) -> bool + Sync) -> Vec<StableInterval> {
+        use rayon::prelude::*;
+        let fine_flags: Vec<bool> = self.fine.par_iter().map(|&v| pass(v)).collect();
+        let mut flags: Vec<(f64, bool)> = self
+            .grid
+            .into_iter()
+            .chain(self.fine.into_iter().zip(fine_flags))
+            .collect();
+        flags.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let runs = runs(&flags);
+        let edges = edge_requests(&flags, &runs)
+            .par_iter()
+            .map(|&(i, o)| bisect_edge(&pass, i, o))
+            .collect();
+        assemble(&flags, &runs, edges)
+    }
+}
+
 /// Every interval of `[lo, hi]` where the value passes, at the stated resolution
 /// ([`SearchResolution`]): `probe` judges the coarse grid (with its margin), `pass` the
 /// refined points and the bisection steps (it may be a cheaper test of the same verdict).
-/// Grid, refined points and edges each run on every core; each edge's bisection is
-/// sequential, so the intervals are those of a sequential search.
+/// [`Refinement::new`] then [`Refinement::intervals`].
 pub fn find_intervals(
     probe: impl Fn(f64) -> Probe + Sync,
     pass: impl Fn(f64) -> bool + Sync,
@@ -266,24 +316,7 @@ pub fn find_intervals(
     hi: f64,
     resolution: SearchResolution,
 ) -> Vec<StableInterval> {
-    use rayon::prelude::*;
-    let grid = scan_grid(lo, hi, resolution.points.max(2));
-    let probes: Vec<Probe> = grid.par_iter().map(|&v| probe(v)).collect();
-    let fine = refined_points(&grid, &probes, resolution.fine_step);
-    let fine_flags: Vec<bool> = fine.par_iter().map(|&v| pass(v)).collect();
-    let mut flags: Vec<(f64, bool)> = grid
-        .iter()
-        .zip(&probes)
-        .map(|(&v, p)| (v, p.pass))
-        .chain(fine.into_iter().zip(fine_flags))
-        .collect();
-    flags.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let runs = runs(&flags);
-    let edges = edge_requests(&flags, &runs)
-        .par_iter()
-        .map(|&(i, o)| bisect_edge(&pass, i, o))
-        .collect();
-    assemble(&flags, &runs, edges)
+    Refinement::new(probe, lo, hi, resolution).intervals(pass)
 }
 
 /// Stable intervals of `stable(value)` over `[lo, hi]`: a log grid of `points`, refined to a

@@ -283,7 +283,7 @@ pub fn k_ranges_with_stats(
     scan: &EdgeScan,
     simulate_linear: bool,
 ) -> (KRanges, SearchStats) {
-    use crate::stability::{Probe, SearchResolution, eigen_probe, find_intervals, refined_points};
+    use crate::stability::{Probe, Refinement, SearchResolution, eigen_probe, find_intervals};
     use rayon::prelude::*;
     let linear = prepared.linear_model().is_some();
     let simulate = !linear || simulate_linear;
@@ -382,11 +382,6 @@ pub fn k_ranges_with_stats(
         };
         store(index, found)
     };
-    // Every grid point once, for both verdicts, on every core.
-    let grid = crate::stability::scan_grid(scan.k_low, scan.k_high, scan.points);
-    grid.par_iter().for_each(|&k| {
-        probe_run(k);
-    });
     let resolution = SearchResolution {
         points: scan.points,
         fine_step: scan.fine_step,
@@ -395,16 +390,27 @@ pub fn k_ranges_with_stats(
     // every verdict it will be asked for. A point both searches refine is judged converging
     // (that run gives the L verdict too); left to the two searches, the L search could judge
     // it first and the stable search run it again.
+    // The L search's grid runs every grid point once, for both verdicts, on every core
+    // (`probe_run`); the stable search's grid reads them.
+    let l_search = Refinement::new(
+        |k| probe_run(k).l_probe.unwrap_or_default(),
+        scan.k_low,
+        scan.k_high,
+        resolution,
+    );
+    let stable_search = simulate.then(|| {
+        Refinement::new(
+            |k| probe_run(k).stable_probe.unwrap_or_default(),
+            scan.k_low,
+            scan.k_high,
+            resolution,
+        )
+    });
     let mut wanted: BTreeMap<i64, (f64, bool)> = BTreeMap::new();
-    let memos: Vec<Memo> = grid.iter().map(|&k| lookup(index_of(k))).collect();
-    if simulate {
-        let probes: Vec<Probe> = memos.iter().map(|m| m.stable_probe.unwrap_or_default()).collect();
-        for k in refined_points(&grid, &probes, scan.fine_step) {
-            wanted.insert(index_of(k), (k, true));
-        }
+    for &k in stable_search.iter().flat_map(Refinement::fine) {
+        wanted.insert(index_of(k), (k, true));
     }
-    let probes: Vec<Probe> = memos.iter().map(|m| m.l_probe.unwrap_or_default()).collect();
-    for k in refined_points(&grid, &probes, scan.fine_step) {
+    for &k in l_search.fine() {
         wanted.entry(index_of(k)).or_insert((k, false));
     }
     wanted.into_par_iter().for_each(|(_, (k, converging))| {
@@ -414,26 +420,8 @@ pub fn k_ranges_with_stats(
     let ((l_settles, simulated), eigen) = rayon::join(
         || {
             rayon::join(
-                || {
-                    find_intervals(
-                        |k| probe_run(k).l_probe.unwrap_or_default(),
-                        |k| verdicts(k, false).l_settles.unwrap_or(false),
-                        scan.k_low,
-                        scan.k_high,
-                        resolution,
-                    )
-                },
-                || {
-                    simulate.then(|| {
-                        find_intervals(
-                            |k| probe_run(k).stable_probe.unwrap_or_default(),
-                            |k| verdicts(k, true).converged.unwrap_or(false),
-                            scan.k_low,
-                            scan.k_high,
-                            resolution,
-                        )
-                    })
-                },
+                || l_search.intervals(|k| verdicts(k, false).l_settles.unwrap_or(false)),
+                || stable_search.map(|s| s.intervals(|k| verdicts(k, true).converged.unwrap_or(false))),
             )
         },
         || {
