@@ -399,12 +399,14 @@ impl FuzzySystem {
                 let (lo, hi) = input.universe?;
                 let range = input.first_term..input.first_term + input.term_count;
                 let ramps: Option<Vec<Ramps>> = terms[range.clone()].iter().map(MembershipFunction::ramps).collect();
-                let degrees = match ramps.as_deref().map(|r| (r, RampBlock::new(r))) {
-                    Some((_, Some((block, lanes)))) if input.first_term + lanes <= buffer => Degrees::Block {
-                        lanes,
-                        block: Box::new(block),
+                let degrees = match ramps {
+                    Some(ramps) => match RampBlock::new(&ramps) {
+                        Some((block, lanes)) if input.first_term + lanes <= buffer => Degrees::Block {
+                            lanes,
+                            block: Box::new(block),
+                        },
+                        _ => Degrees::Terms(ramps.into_iter().map(CompiledTerm::Ramps).collect()),
                     },
-                    Some((r, _)) => Degrees::Terms(r.iter().map(|&r| CompiledTerm::Ramps(r)).collect()),
                     None => Degrees::Terms(terms[range].iter().map(|&mf| CompiledTerm::new(mf)).collect()),
                 };
                 Some(DegreeStep {
